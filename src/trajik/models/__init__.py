@@ -1,0 +1,10 @@
+"""Robot models: serial chains from DH tables, joint placements (URDF) and presets."""
+
+from __future__ import annotations
+
+from trajik.models.chain import Chain, Joint, PackedChain
+from trajik.models.dh import dh_chain
+from trajik.models.limits import JointLimits, LimitViolation, LinearLimit
+
+__all__ = ["Chain", "Joint", "JointLimits", "LimitViolation", "LinearLimit", "PackedChain",
+           "dh_chain"]

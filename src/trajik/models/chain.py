@@ -1,0 +1,275 @@
+"""The serial chain: joints, coupling, base and tool, limits — and its kinematics methods.
+
+One type covers standard and modified DH tables and general joint placements (a fixed origin
+transform plus a joint axis, as URDF uses). Joint variables are linear in the actuated coordinates,
+``theta = C q + theta0``, so that parallelogram arms such as the IRb-6 (``theta4 = q4 − q3``) are
+described exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any, Literal, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from trajik._kernels import chain as _k
+from trajik.exceptions import InvalidModel
+from trajik.models._validate import as_array, as_transform
+from trajik.models.limits import JointLimits
+
+__all__ = ["Chain", "Joint", "PackedChain"]
+
+JointKind = Literal["revolute", "prismatic"]
+_KIND_CODE = {"revolute": _k.REVOLUTE, "prismatic": _k.PRISMATIC}
+
+
+@dataclass(frozen=True)
+class Joint:
+    """One joint of a serial chain.
+
+    Parameters
+    ----------
+    name : str
+        Unique within the chain.
+    kind : {"revolute", "prismatic"}
+    origin : array_like, shape (4, 4)
+        Fixed transform from the previous joint's moving frame (or the base) to this joint's frame.
+    axis : array_like, shape (3,)
+        Joint axis in this joint's frame; normalised on construction.
+    """
+
+    name: str
+    kind: JointKind = "revolute"
+    origin: NDArray[np.float64] = field(default_factory=lambda: np.eye(4))
+    axis: NDArray[np.float64] = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+
+    def __post_init__(self) -> None:
+        where = f"joints[{self.name}]"
+        if self.kind not in _KIND_CODE:
+            raise InvalidModel(f"{where}.kind", "unknown joint kind", got=self.kind,
+                               expected="'revolute' or 'prismatic'")
+        object.__setattr__(self, "origin", as_transform(self.origin, f"{where}.origin"))
+        a = as_array(self.axis, f"{where}.axis", (3,))
+        norm = float(np.linalg.norm(a))
+        if norm < 1e-12:
+            raise InvalidModel(f"{where}.axis", "must be a non-zero vector", got=a.tolist())
+        object.__setattr__(self, "axis", a / norm)
+
+
+class PackedChain(NamedTuple):
+    """The flat float64 arrays every kernel takes (see :mod:`trajik._kernels.chain`)."""
+
+    fixed: NDArray[np.float64]  # (nj + 1, 4, 4)
+    axis: NDArray[np.float64]  # (nj, 3)
+    kind: NDArray[np.int64]  # (nj,)
+    coupling: NDArray[np.float64]  # (nj, dof)
+    offset: NDArray[np.float64]  # (nj,)
+
+
+@dataclass(frozen=True)
+class Chain:
+    """A serial kinematic chain with actuated coordinates ``q`` (dof,).
+
+    Parameters
+    ----------
+    joints : tuple of Joint
+        From base to tool.
+    base : array_like, shape (4, 4)
+        Pose of the first joint's parent frame in the world (``T_world_base``).
+    tool : array_like, shape (4, 4)
+        Tool frame in the last joint's moving frame.
+    coupling : array_like, shape (n_joints, dof), optional
+        ``C`` in ``theta = C q + theta0``; identity when omitted.
+    offset : array_like, shape (n_joints,), optional
+        ``theta0`` (rad or m); zero when omitted.
+    coordinates : tuple of str, optional
+        Names of the actuated coordinates; the joint names when the coupling is the identity.
+    limits : JointLimits, optional
+        Unlimited when omitted.
+    name : str
+        Shown in reports.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from trajik import presets
+    >>> arm = presets.puma560_arm()
+    >>> np.round(arm.fk(np.zeros(3))[:3, 3], 5)
+    array([ 0.4521 , -0.15005,  0.4318 ])
+    """
+
+    joints: tuple[Joint, ...]
+    base: NDArray[np.float64] = field(default_factory=lambda: np.eye(4))
+    tool: NDArray[np.float64] = field(default_factory=lambda: np.eye(4))
+    coupling: NDArray[np.float64] | None = None
+    offset: NDArray[np.float64] | None = None
+    coordinates: tuple[str, ...] | None = None
+    limits: JointLimits | None = None
+    name: str = "chain"
+
+    def __post_init__(self) -> None:
+        joints = tuple(self.joints)
+        if not joints:
+            raise InvalidModel("chain.joints", "a chain needs at least one joint", got=joints)
+        for j in joints:
+            if not isinstance(j, Joint):
+                raise InvalidModel("chain.joints", "every entry must be a Joint", got=j)
+        names = [j.name for j in joints]
+        dupes = sorted({n for n in names if names.count(n) > 1})
+        if dupes:
+            raise InvalidModel("chain.joints", "joint names must be unique", got=dupes)
+        object.__setattr__(self, "joints", joints)
+        object.__setattr__(self, "base", as_transform(self.base, "chain.base"))
+        object.__setattr__(self, "tool", as_transform(self.tool, "chain.tool"))
+        nj = len(joints)
+        if self.coupling is None:
+            C = np.eye(nj)
+        else:
+            C = as_array(self.coupling, "chain.coupling", (nj, None))
+            if C.shape[1] == 0 or np.linalg.matrix_rank(C) < C.shape[1]:
+                raise InvalidModel("chain.coupling", "columns must be linearly independent "
+                                   "(every coordinate must move some joint)", got=C.tolist())
+        object.__setattr__(self, "coupling", C)
+        dof = C.shape[1]
+        off = np.zeros(nj) if self.offset is None else as_array(self.offset, "chain.offset", (nj,))
+        object.__setattr__(self, "offset", off)
+        if self.coordinates is None:
+            coords = tuple(names) if dof == nj else tuple(f"q{i + 1}" for i in range(dof))
+        else:
+            coords = tuple(self.coordinates)
+            if len(coords) != dof:
+                raise InvalidModel("chain.coordinates", "one name per coordinate",
+                                   got=len(coords), expected=f"{dof} names")
+        object.__setattr__(self, "coordinates", coords)
+        # A coordinate is prismatic when it moves prismatic joints only.
+        kinds = np.array([_KIND_CODE[j.kind] for j in joints])
+        for c in range(dof):
+            used = kinds[np.abs(C[:, c]) > 0]
+            if len(set(used.tolist())) > 1:
+                raise InvalidModel("chain.coupling", f"coordinate {coords[c]} mixes revolute "
+                                   "and prismatic joints", got=C[:, c].tolist())
+        if self.limits is None:
+            object.__setattr__(self, "limits", JointLimits.unlimited(coords))
+        elif self.limits.dof != dof:
+            raise InvalidModel("chain.limits", "limits must cover every coordinate",
+                               got=self.limits.dof, expected=f"{dof}")
+
+    # -- structure -------------------------------------------------------------------------
+    @property
+    def dof(self) -> int:
+        """Number of actuated coordinates."""
+        assert self.coupling is not None
+        return int(self.coupling.shape[1])
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints (equals :attr:`dof` unless coupled)."""
+        return len(self.joints)
+
+    @cached_property
+    def is_prismatic(self) -> NDArray[np.bool_]:
+        """Per coordinate: True when it is a length (m), False for an angle (rad)."""
+        assert self.coupling is not None
+        kinds = np.array([j.kind == "prismatic" for j in self.joints])
+        return np.array([bool(np.any(kinds[np.abs(self.coupling[:, c]) > 0]))
+                         for c in range(self.dof)])
+
+    @cached_property
+    def packed(self) -> PackedChain:
+        """The chain compiled to flat arrays, once."""
+        nj = self.n_joints
+        fixed = np.empty((nj + 1, 4, 4))
+        fixed[0] = self.base @ self.joints[0].origin
+        for i in range(1, nj):
+            fixed[i] = self.joints[i].origin
+        fixed[nj] = self.tool
+        axis = np.array([j.axis for j in self.joints])
+        kind = np.array([_KIND_CODE[j.kind] for j in self.joints], dtype=np.int64)
+        assert self.coupling is not None and self.offset is not None
+        return PackedChain(fixed, axis, kind, np.ascontiguousarray(self.coupling),
+                           np.ascontiguousarray(self.offset))
+
+    # -- input checking ----------------------------------------------------------------------
+    def _q(self, q: ArrayLike, field_name: str = "q") -> tuple[NDArray[np.float64], bool]:
+        if np.ndim(q) == 1:
+            out = as_array(q, field_name, (self.dof,))
+            return np.ascontiguousarray(out)[None, :], False
+        out = as_array(q, field_name, (None, self.dof))
+        return np.ascontiguousarray(out), True
+
+    # -- kinematics -------------------------------------------------------------------------
+    def fk(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Tool pose in the world frame, ``T_world_tool``.
+
+        Parameters
+        ----------
+        q : array_like, shape (dof,) or (N, dof)
+            Coordinates (rad for revolute, m for prismatic).
+
+        Returns
+        -------
+        ndarray, shape (4, 4) or (N, 4, 4)
+        """
+        Q, batch = self._q(q)
+        P = self.packed
+        T = _k.fk_batch(P.fixed, P.axis, P.kind, P.coupling, P.offset, Q)
+        return T if batch else T[0]
+
+    def frames(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Every joint frame (before its motion) and the tool, shape (n_joints + 1, 4, 4).
+
+        For a standard DH chain, entry ``i`` is DH frame ``i`` (frame 0 is the base).
+        """
+        Q, batch = self._q(q)
+        if batch:
+            return np.array([self.frames(row) for row in Q])
+        P = self.packed
+        theta = P.coupling @ Q[0] + P.offset
+        return _k.joint_frames(P.fixed, P.axis, P.kind, theta)
+
+    def jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Geometric Jacobian at the tool point, world frame, linear rows first.
+
+        Returns
+        -------
+        ndarray, shape (6, dof) or (N, 6, dof)
+            ``[v; w] = J qd`` with ``v`` the tool point's velocity (m/s) and ``w`` the angular
+            velocity (rad/s), both in the world frame.
+        """
+        Q, batch = self._q(q)
+        P = self.packed
+        J = _k.jacobian_batch(P.fixed, P.axis, P.kind, P.coupling, P.offset, Q)
+        return J if batch else J[0]
+
+    def jdot_qdot(self, q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:
+        """Exact drift term ``Jdot(q, qd) qd`` (6,) or (N, 6), so that ``xdd = J qdd + Jdot qd``."""
+        return self._drift(q, qd)[0]
+
+    def jdot(self, q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:
+        """Time derivative of the geometric Jacobian along ``qd``, (6, dof) or (N, 6, dof)."""
+        return self._drift(q, qd)[1]
+
+    def _drift(self, q: ArrayLike, qd: ArrayLike) -> tuple[NDArray[np.float64],
+                                                          NDArray[np.float64]]:
+        Q, batch = self._q(q)
+        QD, _ = self._q(qd, "qd")
+        if QD.shape != Q.shape:
+            raise InvalidModel("qd", "must have the same shape as q", got=QD.shape,
+                               expected=f"{Q.shape}")
+        P = self.packed
+        drift, jdot = _k.drift_batch(P.fixed, P.axis, P.kind, P.coupling, P.offset, Q, QD)
+        return (drift, jdot) if batch else (drift[0], jdot[0])
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-friendly summary: name, dof, coordinates, kinds, limits (SI units)."""
+        assert self.limits is not None
+        return {
+            "name": self.name,
+            "dof": self.dof,
+            "coordinates": list(self.coordinates or ()),
+            "prismatic": [bool(b) for b in self.is_prismatic],
+            "limits": self.limits.as_dict(),
+        }

@@ -1,0 +1,193 @@
+"""Joint limits: per-coordinate bounds and named linear inequalities, checked and measured.
+
+A limit is satisfied when ``lower <= value <= upper``; its *slack* is the distance to the nearer
+bound (negative when violated), in the coordinate's own unit (m or rad).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from trajik.exceptions import InvalidModel
+from trajik.models._validate import as_array
+
+__all__ = ["JointLimits", "LimitViolation", "LinearLimit"]
+
+
+@dataclass(frozen=True)
+class LinearLimit:
+    """A named inequality ``lower <= coefficients . q <= upper`` (e.g. ``65° < q3 − q4 < 130°``).
+
+    Parameters
+    ----------
+    name : str
+        Shown in reports, e.g. ``"q3-q4"``.
+    coefficients : array_like, shape (dof,)
+    lower, upper : float
+        Bounds in SI units of ``coefficients . q`` (rad for angle combinations).
+    """
+
+    name: str
+    coefficients: NDArray[np.float64]
+    lower: float
+    upper: float
+
+    def __post_init__(self) -> None:
+        c = as_array(self.coefficients, f"limits.linear[{self.name}].coefficients", (None,))
+        object.__setattr__(self, "coefficients", c)
+        _check_bounds(f"limits.linear[{self.name}]", self.lower, self.upper)
+
+
+class LimitViolation(NamedTuple):
+    """One violated limit at one configuration."""
+
+    name: str
+    value: float
+    lower: float
+    upper: float
+
+    @property
+    def amount(self) -> float:
+        """How far outside the interval the value lies (positive, SI units)."""
+        return float(max(self.lower - self.value, self.value - self.upper))
+
+    def __str__(self) -> str:
+        return (
+            f"{self.name} = {self.value:.6g} outside [{self.lower:.6g}, {self.upper:.6g}] "
+            f"by {self.amount:.3g}"
+        )
+
+
+def _check_bounds(field_name: str, lower: float, upper: float) -> None:
+    if np.isnan(lower) or np.isnan(upper):
+        raise InvalidModel(field_name, "bounds must not be NaN", got=(lower, upper))
+    if lower > upper:
+        raise InvalidModel(
+            field_name, "lower bound exceeds upper bound", got=(lower, upper),
+            expected="lower <= upper",
+        )
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Position (and optionally velocity) limits of a chain's actuated coordinates.
+
+    Parameters
+    ----------
+    lower, upper : array_like, shape (dof,)
+        Bounds per coordinate (m or rad); ``±inf`` for unlimited.
+    names : tuple of str
+        Coordinate names used in reports.
+    linear : tuple of LinearLimit
+        Coupled limits.
+    velocity : array_like, shape (dof,), optional
+        Maximum ``|qd|`` per coordinate (m/s or rad/s); ``inf`` for unlimited.
+    """
+
+    lower: NDArray[np.float64]
+    upper: NDArray[np.float64]
+    names: tuple[str, ...]
+    linear: tuple[LinearLimit, ...] = ()
+    velocity: NDArray[np.float64] | None = field(default=None)
+
+    def __post_init__(self) -> None:
+        n = len(self.names)
+        lo = np.asarray(self.lower, dtype=float)
+        hi = np.asarray(self.upper, dtype=float)
+        for label, arr in (("lower", lo), ("upper", hi)):
+            if arr.shape != (n,):
+                raise InvalidModel(f"limits.{label}", "has the wrong length",
+                                   got=arr.shape, expected=f"({n},) one per coordinate")
+            if np.any(np.isnan(arr)):
+                raise InvalidModel(f"limits.{label}", "must not contain NaN", got=arr.tolist())
+        for i in range(n):
+            _check_bounds(f"limits[{self.names[i]}]", float(lo[i]), float(hi[i]))
+        object.__setattr__(self, "lower", lo)
+        object.__setattr__(self, "upper", hi)
+        for lim in self.linear:
+            if lim.coefficients.shape != (n,):
+                raise InvalidModel(f"limits.linear[{lim.name}].coefficients",
+                                   "has the wrong length", got=lim.coefficients.shape,
+                                   expected=f"({n},)")
+        if self.velocity is not None:
+            v = np.asarray(self.velocity, dtype=float)
+            if v.shape != (n,) or np.any(np.isnan(v)) or np.any(v <= 0):
+                raise InvalidModel("limits.velocity", "must be positive, one per coordinate",
+                                   got=self.velocity, expected=f"({n},) values > 0")
+            object.__setattr__(self, "velocity", v)
+
+    @classmethod
+    def unlimited(cls, names: tuple[str, ...]) -> JointLimits:
+        """No limits at all on ``len(names)`` coordinates."""
+        n = len(names)
+        return cls(np.full(n, -np.inf), np.full(n, np.inf), names)
+
+    @property
+    def dof(self) -> int:
+        """Number of coordinates."""
+        return len(self.names)
+
+    @property
+    def limit_names(self) -> tuple[str, ...]:
+        """Names of every limit, bounds first, in the column order of :meth:`slack`."""
+        return self.names + tuple(lim.name for lim in self.linear)
+
+    def _values(self, Q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                                        NDArray[np.float64]]:
+        vals = [Q]
+        los = [self.lower]
+        his = [self.upper]
+        if self.linear:
+            C = np.array([lim.coefficients for lim in self.linear])
+            vals.append(Q @ C.T)
+            los.append(np.array([lim.lower for lim in self.linear]))
+            his.append(np.array([lim.upper for lim in self.linear]))
+        return np.concatenate(vals, axis=-1), np.concatenate(los), np.concatenate(his)
+
+    def slack(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Distance to the nearer bound of every limit, negative when violated.
+
+        Parameters
+        ----------
+        q : array_like, shape (dof,) or (N, dof)
+
+        Returns
+        -------
+        ndarray, shape (n_limits,) or (N, n_limits)
+            Columns ordered as :attr:`limit_names`; ``inf`` for unbounded limits.
+        """
+        Q = as_array(q, "q", (None,) * np.ndim(q))
+        if Q.shape[-1] != self.dof:
+            raise InvalidModel("q", "has the wrong length", got=Q.shape[-1],
+                               expected=f"{self.dof} coordinates")
+        vals, lo, hi = self._values(Q)
+        with np.errstate(invalid="ignore"):
+            return np.minimum(vals - lo, hi - vals)
+
+    def check(self, q: ArrayLike) -> list[LimitViolation]:
+        """Every limit that configuration ``q`` (dof,) violates, with the amount."""
+        Q = as_array(q, "q", (self.dof,))
+        vals, lo, hi = self._values(Q)
+        names = self.limit_names
+        return [
+            LimitViolation(names[i], float(vals[i]), float(lo[i]), float(hi[i]))
+            for i in range(len(names))
+            if vals[i] < lo[i] or vals[i] > hi[i]
+        ]
+
+    def contains(self, q: ArrayLike) -> bool:
+        """True when ``q`` satisfies every limit."""
+        return not self.check(q)
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-friendly description (SI units)."""
+        d: dict[str, Any] = {
+            name: [float(self.lower[i]), float(self.upper[i])] for i, name in enumerate(self.names)
+        }
+        for lim in self.linear:
+            d[lim.name] = [lim.lower, lim.upper]
+        return d
