@@ -44,21 +44,22 @@ def joint_rates(coupling, qd, thetad):
         thetad[i] = s
 
 
-@njit(cache=True)
-def _compose_fixed(R, p, F):
-    # (R, p) <- (R, p) · F, F homogeneous 4x4
-    r00 = R[0, 0] * F[0, 0] + R[0, 1] * F[1, 0] + R[0, 2] * F[2, 0]
-    r01 = R[0, 0] * F[0, 1] + R[0, 1] * F[1, 1] + R[0, 2] * F[2, 1]
-    r02 = R[0, 0] * F[0, 2] + R[0, 1] * F[1, 2] + R[0, 2] * F[2, 2]
-    r10 = R[1, 0] * F[0, 0] + R[1, 1] * F[1, 0] + R[1, 2] * F[2, 0]
-    r11 = R[1, 0] * F[0, 1] + R[1, 1] * F[1, 1] + R[1, 2] * F[2, 1]
-    r12 = R[1, 0] * F[0, 2] + R[1, 1] * F[1, 2] + R[1, 2] * F[2, 2]
-    r20 = R[2, 0] * F[0, 0] + R[2, 1] * F[1, 0] + R[2, 2] * F[2, 0]
-    r21 = R[2, 0] * F[0, 1] + R[2, 1] * F[1, 1] + R[2, 2] * F[2, 1]
-    r22 = R[2, 0] * F[0, 2] + R[2, 1] * F[1, 2] + R[2, 2] * F[2, 2]
-    p0 = p[0] + R[0, 0] * F[0, 3] + R[0, 1] * F[1, 3] + R[0, 2] * F[2, 3]
-    p1 = p[1] + R[1, 0] * F[0, 3] + R[1, 1] * F[1, 3] + R[1, 2] * F[2, 3]
-    p2 = p[2] + R[2, 0] * F[0, 3] + R[2, 1] * F[1, 3] + R[2, 2] * F[2, 3]
+@njit(cache=True, inline="always")
+def _compose_fixed(R, p, fixed, i):
+    # (R, p) <- (R, p) · fixed[i] (homogeneous 4x4); indexing instead of slicing avoids
+    # creating (reference-counted) array views in the hot loop
+    r00 = R[0, 0] * fixed[i, 0, 0] + R[0, 1] * fixed[i, 1, 0] + R[0, 2] * fixed[i, 2, 0]
+    r01 = R[0, 0] * fixed[i, 0, 1] + R[0, 1] * fixed[i, 1, 1] + R[0, 2] * fixed[i, 2, 1]
+    r02 = R[0, 0] * fixed[i, 0, 2] + R[0, 1] * fixed[i, 1, 2] + R[0, 2] * fixed[i, 2, 2]
+    r10 = R[1, 0] * fixed[i, 0, 0] + R[1, 1] * fixed[i, 1, 0] + R[1, 2] * fixed[i, 2, 0]
+    r11 = R[1, 0] * fixed[i, 0, 1] + R[1, 1] * fixed[i, 1, 1] + R[1, 2] * fixed[i, 2, 1]
+    r12 = R[1, 0] * fixed[i, 0, 2] + R[1, 1] * fixed[i, 1, 2] + R[1, 2] * fixed[i, 2, 2]
+    r20 = R[2, 0] * fixed[i, 0, 0] + R[2, 1] * fixed[i, 1, 0] + R[2, 2] * fixed[i, 2, 0]
+    r21 = R[2, 0] * fixed[i, 0, 1] + R[2, 1] * fixed[i, 1, 1] + R[2, 2] * fixed[i, 2, 1]
+    r22 = R[2, 0] * fixed[i, 0, 2] + R[2, 1] * fixed[i, 1, 2] + R[2, 2] * fixed[i, 2, 2]
+    p0 = p[0] + R[0, 0] * fixed[i, 0, 3] + R[0, 1] * fixed[i, 1, 3] + R[0, 2] * fixed[i, 2, 3]
+    p1 = p[1] + R[1, 0] * fixed[i, 0, 3] + R[1, 1] * fixed[i, 1, 3] + R[1, 2] * fixed[i, 2, 3]
+    p2 = p[2] + R[2, 0] * fixed[i, 0, 3] + R[2, 1] * fixed[i, 1, 3] + R[2, 2] * fixed[i, 2, 3]
     R[0, 0] = r00
     R[0, 1] = r01
     R[0, 2] = r02
@@ -73,18 +74,20 @@ def _compose_fixed(R, p, F):
     p[2] = p2
 
 
-@njit(cache=True)
-def _compose_motion(R, p, a, kind, value):
+@njit(cache=True, inline="always")
+def _compose_motion(R, p, axis, i, kind, value):
     # (R, p) <- (R, p) · M where M rotates by `value` about unit axis `a` (revolute) or
     # translates by `value` along it (prismatic).
     if kind == PRISMATIC:
         for r in range(3):
-            p[r] += value * (R[r, 0] * a[0] + R[r, 1] * a[1] + R[r, 2] * a[2])
+            p[r] += value * (R[r, 0] * axis[i, 0] + R[r, 1] * axis[i, 1] + R[r, 2] * axis[i, 2])
         return
     c = np.cos(value)
     s = np.sin(value)
     v = 1.0 - c
-    x, y, z = a[0], a[1], a[2]
+    x = axis[i, 0]
+    y = axis[i, 1]
+    z = axis[i, 2]
     m00 = c + x * x * v
     m01 = x * y * v - z * s
     m02 = x * z * v + y * s
@@ -123,8 +126,8 @@ def frames_into(fixed, axis, kind, theta, z, o, R, p):
         for r in range(3):
             o[i, r] = p[r]
             z[i, r] = R[r, 0] * axis[i, 0] + R[r, 1] * axis[i, 1] + R[r, 2] * axis[i, 2]
-        _compose_motion(R, p, axis[i], kind[i], theta[i])
-        _compose_fixed(R, p, fixed[i + 1])
+        _compose_motion(R, p, axis, i, kind[i], theta[i])
+        _compose_fixed(R, p, fixed, i + 1)
 
 
 @njit(cache=True)
@@ -145,8 +148,8 @@ def joint_frames(fixed, axis, kind, theta):
             out[i, r, 3] = p[r]
         out[i, 3, 3] = 1.0
         if i < nj:
-            _compose_motion(R, p, axis[i], kind[i], theta[i])
-            _compose_fixed(R, p, fixed[i + 1])
+            _compose_motion(R, p, axis, i, kind[i], theta[i])
+            _compose_fixed(R, p, fixed, i + 1)
     return out
 
 

@@ -1,0 +1,187 @@
+"""Small dense linear algebra for the integration loop (k <= ~10), allocation-free.
+
+A hand-written partially pivoted LU beats ``np.linalg.solve`` inside Numba for 3x3–6x6 by about
+2x (SPEC section 6) and lets the loop reuse one factorisation for a solve, a determinant and the
+inverse iteration that tracks the smallest singular value.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+EXACT = 0
+PINV = 1
+DLS = 2
+DLS_ADAPTIVE = 3
+
+TINY = 1e-300
+RELATIVE_PIVOT = 1e-14
+
+
+@njit(cache=True)
+def lu_factor(A, k, piv):
+    """LU-factor the leading k x k block of ``A`` in place; return its determinant (0 if singular).
+
+    A pivot below ``1e-14`` times the largest entry counts as zero: the solve would only
+    amplify round-off.
+    """
+    scale = 0.0
+    for r in range(k):
+        for c in range(k):
+            scale = max(scale, abs(A[r, c]))
+    tol = max(RELATIVE_PIVOT * scale, TINY)
+    det = 1.0
+    for c in range(k):
+        best = c
+        big = abs(A[c, c])
+        for r in range(c + 1, k):
+            if abs(A[r, c]) > big:
+                big = abs(A[r, c])
+                best = r
+        piv[c] = best
+        if best != c:
+            det = -det
+            for j in range(k):
+                tmp = A[c, j]
+                A[c, j] = A[best, j]
+                A[best, j] = tmp
+        d = A[c, c]
+        det *= d
+        if abs(d) < tol:
+            return 0.0
+        for r in range(c + 1, k):
+            f = A[r, c] / d
+            A[r, c] = f
+            for j in range(c + 1, k):
+                A[r, j] -= f * A[c, j]
+    return det
+
+
+@njit(cache=True)
+def lu_solve(LU, k, piv, b):
+    """Solve with a factorisation from :func:`lu_factor`, overwriting ``b`` (k,)."""
+    for c in range(k):
+        p = piv[c]
+        if p != c:
+            tmp = b[c]
+            b[c] = b[p]
+            b[p] = tmp
+    for r in range(k):
+        s = b[r]
+        for j in range(r):
+            s -= LU[r, j] * b[j]
+        b[r] = s
+    for r in range(k - 1, -1, -1):
+        s = b[r]
+        for j in range(r + 1, k):
+            s -= LU[r, j] * b[j]
+        b[r] = s / LU[r, r]
+
+
+@njit(cache=True)
+def gram_into(J, m, n, G):
+    """``G = J J^T`` (m x m) when m <= n, else ``J^T J`` (n x n); return its size."""
+    if m <= n:
+        for a in range(m):
+            for b in range(a, m):
+                s = 0.0
+                for j in range(n):
+                    s += J[a, j] * J[b, j]
+                G[a, b] = s
+                G[b, a] = s
+        return m
+    for a in range(n):
+        for b in range(a, n):
+            s = 0.0
+            for i in range(m):
+                s += J[i, a] * J[i, b]
+            G[a, b] = s
+            G[b, a] = s
+    return n
+
+
+@njit(cache=True)
+def smallest_singular(G, k, v, LU, piv, y):
+    """Smallest singular value of J from its Gram matrix ``G`` by one warm-started inverse step.
+
+    ``v`` (k,) holds the previous estimate of the singular vector and is updated; the return value
+    is ``sqrt(lambda_min(G))`` and ``sqrt(det G)`` (manipulability) as a pair.
+    """
+    for a in range(k):
+        for b in range(k):
+            LU[a, b] = G[a, b]
+    det = lu_factor(LU, k, piv)
+    manip = np.sqrt(abs(det))
+    if det == 0.0:
+        return 0.0, 0.0
+    nv = 0.0
+    for a in range(k):
+        nv += v[a] * v[a]
+    if nv < 0.5:  # not initialised: any unit vector will do
+        for a in range(k):
+            v[a] = 1.0 / np.sqrt(k)
+    for _ in range(2):
+        for a in range(k):
+            y[a] = v[a]
+        lu_solve(LU, k, piv, y)
+        ny = 0.0
+        for a in range(k):
+            ny += y[a] * y[a]
+        ny = np.sqrt(ny)
+        if ny < TINY or not np.isfinite(ny):
+            return 0.0, manip
+        for a in range(k):
+            v[a] = y[a] / ny
+    # Rayleigh quotient of G at the refined vector.
+    lam = 0.0
+    for a in range(k):
+        s = 0.0
+        for b in range(k):
+            s += G[a, b] * v[b]
+        lam += v[a] * s
+    return np.sqrt(max(lam, 0.0)), manip
+
+
+@njit(cache=True)
+def apply_inverse(J, m, n, mode, lam2, rhs, out, G, LU, piv, y):
+    """``out (n,) = J^# rhs`` for the generalised inverse ``mode``; return False when singular.
+
+    EXACT needs m == n; PINV is Moore–Penrose (right inverse for m <= n, left for m > n);
+    DLS and DLS_ADAPTIVE are ``J^T (J J^T + lam2 I)^-1`` (damping ``lam2`` in the units of
+    ``J J^T``).
+    """
+    if mode == EXACT:
+        for a in range(n):
+            out[a] = rhs[a]
+            for b in range(n):
+                LU[a, b] = J[a, b]
+        if lu_factor(LU, n, piv) == 0.0:
+            return False
+        lu_solve(LU, n, piv, out)
+        return True
+    damp = lam2 if mode != PINV else 0.0
+    k = gram_into(J, m, n, G)
+    for a in range(k):
+        for b in range(k):
+            LU[a, b] = G[a, b]
+        LU[a, a] += damp
+    if lu_factor(LU, k, piv) == 0.0:
+        return False
+    if m <= n:
+        for a in range(m):
+            y[a] = rhs[a]
+        lu_solve(LU, m, piv, y)
+        for j in range(n):
+            s = 0.0
+            for a in range(m):
+                s += J[a, j] * y[a]
+            out[j] = s
+    else:
+        for j in range(n):
+            s = 0.0
+            for a in range(m):
+                s += J[a, j] * rhs[a]
+            out[j] = s
+        lu_solve(LU, n, piv, out)
+    return True

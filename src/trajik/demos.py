@@ -1,0 +1,101 @@
+"""The papers' worked examples as ready-made runs (``trajik demo``).
+
+* ``puma`` — seed 001: the PUMA 560 arm's wrist centre along a 0.5 m line in 0.5 s with a
+  sinusoidal velocity profile, scheme (11), ``Kp = 100``, ``Kd = 20``, forward Euler at 2 ms, the
+  end point held until ``t = 1 s`` so that the null positional error shows.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from trajik import presets
+from trajik.kinematics.tasks import Task
+from trajik.models import Chain
+from trajik.references import Hold, Line, PathReference, Sinusoidal
+from trajik.results.plots import plot_errors, plot_joints
+from trajik.results.trajectory import JointTrajectory
+from trajik.schemes.scheme import Scheme
+from trajik.tracking import track
+
+__all__ = ["DemoRun", "puma_line", "run_puma"]
+
+PUMA_LINE_DIRECTION = np.array([0.0, 1.0, -1.0]) / np.sqrt(2.0)
+PUMA_LINE_START = np.array([0.4521, -0.15005, 0.4318])
+
+
+@dataclass(frozen=True)
+class DemoRun:
+    """Everything :func:`trajik.track` needs for one demo."""
+
+    chain: Chain
+    reference: Any
+    task: Task
+    scheme: Scheme
+    q0: np.ndarray
+    dt: float
+    integrator: str
+
+
+def puma_line(integrator: str = "euler", scheme: Scheme | None = None) -> DemoRun:
+    """Seed 001's example: the set-up of the paper (scheme (11), Euler, 2 ms) by default."""
+    arm = presets.puma560_arm()
+    start = arm.fk(np.zeros(3))[:3, 3]
+    line = Line(start, start + 0.5 * PUMA_LINE_DIRECTION)
+    reference = Hold(PathReference(line, Sinusoidal(), duration=0.5), until=1.0)
+    return DemoRun(arm, reference, Task.position_only(),
+                   scheme or Scheme("resolved-acceleration", Kp=100.0, Kd=20.0),
+                   np.zeros(3), 0.002, integrator)
+
+
+def solve(run: DemoRun) -> JointTrajectory:
+    """Track a demo run."""
+    return track(run.chain, run.reference, run.scheme, q0=run.q0, dt=run.dt, task=run.task,
+                 integrator=run.integrator)  # type: ignore[arg-type]
+
+
+PUMA_COMPARISON = (
+    ("(11) resolved acceleration, Euler (the paper)", "euler",
+     Scheme("resolved-acceleration", Kp=100.0, Kd=20.0)),
+    ("(11) resolved acceleration, RK4", "rk4", Scheme("resolved-acceleration", Kp=100.0, Kd=20.0)),
+    ("(9) second order, no feed-forward, Euler", "euler", Scheme("second-order", Kp=100.0,
+                                                                 Kd=20.0)),
+    ("(6) first order, inverse, K = 100, Euler", "euler", Scheme("inverse", K=100.0)),
+    ("(5) first order, transpose, K = 1000, Euler", "euler", Scheme("transpose", K=1000.0)),
+)
+
+
+def run_puma(out: Path, overwrite: bool = False) -> tuple[JointTrajectory, list[dict[str, Any]]]:
+    """Run seed 001's example into ``out``: trajectory.csv, summary.json, errors.png, joints.png.
+
+    Returns the paper's run and a comparison table (one row per scheme/integrator).
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    rows: list[dict[str, Any]] = []
+    main: JointTrajectory | None = None
+    for label, integrator, scheme in PUMA_COMPARISON:
+        traj = solve(puma_line(integrator, scheme))
+        main = main or traj
+        en = traj.error_norm
+        moving = traj.t <= 0.5
+        rows.append({
+            "run": label,
+            "status": traj.status,
+            "max_e_m": float(en.max()),
+            "max_e_during_motion_m": float(en[moving].max()),
+            "final_e_m": float(en[-1]),
+            "max_edot_m_s": float(traj.error_rate_norm.max()),
+            "us_per_step": traj.info["timings"]["us_per_step"],
+        })
+    assert main is not None
+    main.to_csv(out / "trajectory.csv", overwrite)
+    main.write_summary(out / "summary.json", overwrite,
+                       extra={"demo": "puma", "comparison": rows})
+    plot_errors(main, out / "errors.png", overwrite,
+                title="PUMA 560 arm, scheme (11), Euler 2 ms: a) ||e||, b) ||edot||")
+    plot_joints(main, out / "joints.png", overwrite=overwrite)
+    return main, rows

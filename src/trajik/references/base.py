@@ -1,0 +1,181 @@
+"""Sample containers and the abstract reference types every task reference implements.
+
+A reference is defined, or meaningful, on ``[t_start, t_end]``; unless a class says otherwise it
+holds its end value with zero derivatives for ``t > t_end``. Samples are batches: one call gives
+all derivatives at all requested times, shape ``(N, ...)``.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = [
+    "OrientationReference",
+    "OrientationSamples",
+    "PoseReference",
+    "PoseSamples",
+    "Samples",
+    "VectorReference",
+]
+
+Array = NDArray[np.float64]
+
+
+class Samples(NamedTuple):
+    """A vector-valued reference sampled at ``N`` times.
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+        Times, s.
+    x : ndarray, shape (N, m)
+        Value (SI: m, rad).
+    xd : ndarray, shape (N, m)
+        First time derivative (per s).
+    xdd : ndarray, shape (N, m)
+        Second time derivative (per s²).
+    xddd : ndarray, shape (N, m) or None
+        Third time derivative (per s³) when the reference gives it exactly, else ``None``.
+    """
+
+    t: Array
+    x: Array
+    xd: Array
+    xdd: Array
+    xddd: Array | None
+
+
+class OrientationSamples(NamedTuple):
+    """An orientation reference sampled at ``N`` times.
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+        Times, s.
+    R : ndarray, shape (N, 3, 3)
+        Rotation of the tool in the world frame.
+    w : ndarray, shape (N, 3)
+        Angular velocity in the world frame, rad/s: ``hat(w) = Rdot R^T``.
+    wd : ndarray, shape (N, 3)
+        Angular acceleration in the world frame, rad/s².
+    """
+
+    t: Array
+    R: Array
+    w: Array
+    wd: Array
+
+
+class PoseSamples(NamedTuple):
+    """A pose reference sampled at ``N`` times (world frame throughout).
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+        Times, s.
+    p, v, a : ndarray, shape (N, 3)
+        Position (m), velocity (m/s), acceleration (m/s²).
+    j : ndarray, shape (N, 3) or None
+        Jerk (m/s³) when the position reference gives it exactly, else ``None``.
+    R : ndarray, shape (N, 3, 3)
+        Rotation.
+    w, wd : ndarray, shape (N, 3)
+        Angular velocity (rad/s) and acceleration (rad/s²).
+    """
+
+    t: Array
+    p: Array
+    v: Array
+    a: Array
+    j: Array | None
+    R: Array
+    w: Array
+    wd: Array
+
+
+class VectorReference(ABC):
+    """A reference ``x(t) ∈ R^dim`` with exact time derivatives.
+
+    Attributes
+    ----------
+    dim : int
+        Number of components ``m``.
+    t_start, t_end : float
+        Span on which the reference is defined or meaningful, s.
+    duration : float
+        ``t_end - t_start``, s.
+    """
+
+    dim: int
+    t_start: float
+    t_end: float
+    duration: float
+
+    @abstractmethod
+    def sample(self, t: ArrayLike) -> Samples:
+        """Value and derivatives at the times ``t``.
+
+        Parameters
+        ----------
+        t : array_like, shape (N,)
+            Finite times, s, in any order (a scalar counts as one time).
+
+        Returns
+        -------
+        Samples
+            Arrays of shape ``(N, dim)``.
+
+        Raises
+        ------
+        InvalidReference
+            If ``t`` is not 1-D or holds NaN/inf.
+        """
+
+
+class OrientationReference(ABC):
+    """A rotation reference ``R(t) ∈ SO(3)`` with world angular velocity and acceleration."""
+
+    t_start: float
+    t_end: float
+    duration: float
+
+    @abstractmethod
+    def sample(self, t: ArrayLike) -> OrientationSamples:
+        """Rotation, angular velocity and acceleration at the times ``t`` (shape (N,)), s."""
+
+
+class PoseReference(ABC):
+    """A tool pose reference: position with derivatives and orientation with ``w``, ``wd``."""
+
+    t_start: float
+    t_end: float
+    duration: float
+
+    @abstractmethod
+    def sample(self, t: ArrayLike) -> PoseSamples:
+        """Position, orientation and their derivatives at the times ``t`` (shape (N,)), s."""
+
+
+def hold_outside(
+    evaluate: Callable[[Array], Samples], t: Array, t_lo: float, t_hi: float
+) -> Samples:
+    """Evaluate at ``clip(t, t_lo, t_hi)`` and zero every derivative outside ``[t_lo, t_hi]``.
+
+    The held value is the reference's own value at the bound, so the hold is continuous in
+    position; pass ``t_lo = -inf`` to hold only after ``t_hi``.
+    """
+    inside = (t >= t_lo) & (t <= t_hi)
+    raw = evaluate(np.clip(t, t_lo, t_hi))
+    keep = inside[:, None]
+    return Samples(
+        t=t,
+        x=raw.x,
+        xd=np.where(keep, raw.xd, 0.0),
+        xdd=np.where(keep, raw.xdd, 0.0),
+        xddd=None if raw.xddd is None else np.where(keep, raw.xddd, 0.0),
+    )

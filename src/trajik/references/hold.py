@@ -1,0 +1,152 @@
+"""Extend a reference past its end: the end value, at rest, until a later time.
+
+Useful to watch a tracking error decay once the motion is over (seed 001 keeps the end point for a
+while after 0.5 s) and for formula references, which do not hold by themselves.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from trajik.exceptions import InvalidReference
+from trajik.references._validate import as_float, as_times
+from trajik.references.base import (
+    PoseReference,
+    PoseSamples,
+    Samples,
+    VectorReference,
+    hold_outside,
+)
+
+__all__ = ["Hold", "HoldPose"]
+
+
+def _check_until(until: float, t_end: float, field_name: str) -> float:
+    value = as_float(until, field_name)
+    if value < t_end:
+        raise InvalidReference(
+            field_name,
+            "is before the reference's end",
+            got=value,
+            expected=f">= reference.t_end = {t_end!r}",
+        )
+    return value
+
+
+@dataclass(frozen=True, eq=False)
+class Hold(VectorReference):
+    """``reference`` up to its ``t_end``, then its end value with zero derivatives.
+
+    Parameters
+    ----------
+    reference : VectorReference
+        The reference to extend.
+    until : float
+        New end of the span, s, ``>= reference.t_end``. The hold goes on after it as well (as for
+        every reference); ``until`` only sets ``t_end``.
+
+    See Also
+    --------
+    HoldPose : the same for a :class:`~trajik.references.PoseReference`.
+    """
+
+    reference: VectorReference
+    until: float
+    dim: int = field(default=0, init=False, repr=False)
+    t_start: float = field(default=0.0, init=False, repr=False)
+    t_end: float = field(default=0.0, init=False, repr=False)
+    duration: float = field(default=0.0, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        ref = self.reference
+        if isinstance(ref, PoseReference):
+            raise InvalidReference(
+                "reference", "is a PoseReference", expected="Hold for vectors, HoldPose for poses"
+            )
+        if not isinstance(ref, VectorReference):
+            raise InvalidReference("reference", "must be a VectorReference", got=type(ref).__name__)
+        until = _check_until(self.until, ref.t_end, "until")
+        for name, value in (
+            ("until", until),
+            ("dim", ref.dim),
+            ("t_start", ref.t_start),
+            ("t_end", until),
+            ("duration", until - ref.t_start),
+        ):
+            object.__setattr__(self, name, value)
+
+    def sample(self, t: ArrayLike) -> Samples:
+        """Value and derivatives at ``t``, each (N, dim); at rest after ``reference.t_end``.
+
+        Parameters
+        ----------
+        t : array_like, shape (N,)
+            Times, s.
+
+        Returns
+        -------
+        Samples
+        """
+        return hold_outside(self.reference.sample, as_times(t), -math.inf, self.reference.t_end)
+
+
+@dataclass(frozen=True, eq=False)
+class HoldPose(PoseReference):
+    """A pose reference up to its ``t_end``, then its end pose at rest (``v = a = j = w = wd = 0``).
+
+    Parameters
+    ----------
+    reference : PoseReference
+        The reference to extend.
+    until : float
+        New end of the span, s, ``>= reference.t_end``.
+    """
+
+    reference: PoseReference
+    until: float
+    t_start: float = field(default=0.0, init=False, repr=False)
+    t_end: float = field(default=0.0, init=False, repr=False)
+    duration: float = field(default=0.0, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        ref = self.reference
+        if not isinstance(ref, PoseReference):
+            raise InvalidReference("reference", "must be a PoseReference", got=type(ref).__name__)
+        until = _check_until(self.until, ref.t_end, "until")
+        for name, value in (
+            ("until", until),
+            ("t_start", ref.t_start),
+            ("t_end", until),
+            ("duration", until - ref.t_start),
+        ):
+            object.__setattr__(self, name, value)
+
+    def sample(self, t: ArrayLike) -> PoseSamples:
+        """Pose and derivatives at ``t`` (shape (N,), s); at rest after ``reference.t_end``.
+
+        Parameters
+        ----------
+        t : array_like, shape (N,)
+            Times, s.
+
+        Returns
+        -------
+        PoseSamples
+        """
+        times = as_times(t)
+        raw = self.reference.sample(np.minimum(times, self.reference.t_end))
+        moving = (times <= self.reference.t_end)[:, None]
+        return PoseSamples(
+            t=times,
+            p=raw.p,
+            v=np.where(moving, raw.v, 0.0),
+            a=np.where(moving, raw.a, 0.0),
+            j=None if raw.j is None else np.where(moving, raw.j, 0.0),
+            R=raw.R,
+            w=np.where(moving, raw.w, 0.0),
+            wd=np.where(moving, raw.wd, 0.0),
+        )

@@ -1,0 +1,225 @@
+r"""Orientation references and the pose built from a position and an orientation reference.
+
+:class:`Slerp` turns about one fixed axis at the pace of a timing law:
+
+.. math::
+
+    R(t) = R_0 \exp\!\big(s(t)[\varphi]_\times\big), \quad \varphi = \log(R_0^T R_1),
+    \qquad \omega = R_0\varphi\,\dot s, \quad \dot\omega = R_0\varphi\,\ddot s
+
+(world frame: ``exp(s φ)`` leaves ``φ`` fixed, so the body rate ``φ ṡ`` maps to the world by
+``R_0`` alone, and the axis never moves).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from trajik.exceptions import InvalidReference
+from trajik.references._validate import as_float, as_rotation, as_times
+from trajik.references.base import (
+    OrientationReference,
+    OrientationSamples,
+    PoseReference,
+    PoseSamples,
+    VectorReference,
+)
+from trajik.references.profiles import Profile
+from trajik.references.so3 import exp_so3, log_so3
+
+__all__ = ["ConstantOrientation", "PoseFromParts", "Slerp"]
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False, init=False)
+class Slerp(OrientationReference):
+    """Rotation from ``R0`` to ``R1`` about a fixed axis, timed by ``profile``.
+
+    Parameters
+    ----------
+    R0, R1 : array_like, shape (3, 3)
+        Start and end rotations (world frame), orthonormal with det +1 to 1e-9.
+    profile : Profile
+        Timing law of the turned angle.
+    duration : float
+        Motion time > 0, s.
+    t_start : float, optional
+        Start time, s; before it ``R = R0``, after ``t_end`` ``R = R1``, with ``w = wd = 0``.
+
+    Attributes
+    ----------
+    phi : ndarray, shape (3,)
+        ``log(R0^T R1)``, the turn in ``R0``'s frame, rad, ``|phi| <= π``. For a half-turn the
+        axis is one of the two equivalent ones.
+    """
+
+    R0: Array
+    R1: Array
+    profile: Profile
+    duration: float
+    t_start: float
+    t_end: float = field(repr=False)
+    phi: Array = field(repr=False)
+
+    def __init__(
+        self,
+        R0: ArrayLike,
+        R1: ArrayLike,
+        profile: Profile,
+        duration: float,
+        t_start: float = 0.0,
+    ) -> None:
+        A = as_rotation(R0, "Slerp.R0")
+        B = as_rotation(R1, "Slerp.R1")
+        if not isinstance(profile, Profile):
+            raise InvalidReference(
+                "Slerp.profile", "must be a Profile", got=profile, expected="e.g. Quintic()"
+            )
+        T = as_float(duration, "Slerp.duration", positive=True)
+        t0 = as_float(t_start, "Slerp.t_start")
+        phi = log_so3(A.T @ B)
+        phi.setflags(write=False)
+        for name, value in (
+            ("R0", A),
+            ("R1", B),
+            ("profile", profile),
+            ("duration", T),
+            ("t_start", t0),
+            ("t_end", t0 + T),
+            ("phi", phi),
+        ):
+            object.__setattr__(self, name, value)
+
+    def sample(self, t: ArrayLike) -> OrientationSamples:
+        """Rotation (N, 3, 3), angular velocity and acceleration (N, 3), world frame, at ``t``.
+
+        Parameters
+        ----------
+        t : array_like, shape (N,)
+            Times, s.
+
+        Returns
+        -------
+        OrientationSamples
+            After ``t_end`` ``R`` is exactly ``R1``.
+        """
+        times = as_times(t)
+        timing = self.profile.timing(times, self.duration, self.t_start)
+        R = self.R0 @ exp_so3(timing.s[:, None] * self.phi)
+        # Exp(φ) reproduces R1 only to round-off; the hold must be R1 itself.
+        R[timing.s == 1.0] = self.R1
+        axis_world = self.R0 @ self.phi
+        return OrientationSamples(
+            t=times, R=R, w=timing.sd[:, None] * axis_world, wd=timing.sdd[:, None] * axis_world
+        )
+
+
+@dataclass(frozen=True, eq=False, init=False)
+class ConstantOrientation(OrientationReference):
+    """The fixed rotation ``R`` at every time (``w = wd = 0``).
+
+    Parameters
+    ----------
+    R : array_like, shape (3, 3)
+        Rotation, orthonormal with det +1 to 1e-9.
+    t_start, t_end : float, optional
+        Nominal span, s (default the instant ``[0, 0]``, which a :class:`PoseFromParts` ignores).
+    """
+
+    R: Array
+    t_start: float
+    t_end: float
+    duration: float = field(repr=False)
+
+    def __init__(self, R: ArrayLike, t_start: float = 0.0, t_end: float | None = None) -> None:
+        rot = as_rotation(R, "ConstantOrientation.R")
+        t0 = as_float(t_start, "ConstantOrientation.t_start")
+        t1 = t0 if t_end is None else as_float(t_end, "ConstantOrientation.t_end")
+        if t1 < t0:
+            raise InvalidReference(
+                "ConstantOrientation.t_end", "is before t_start", got=t1, expected=f">= {t0!r}"
+            )
+        for name, value in (("R", rot), ("t_start", t0), ("t_end", t1), ("duration", t1 - t0)):
+            object.__setattr__(self, name, value)
+
+    def sample(self, t: ArrayLike) -> OrientationSamples:
+        """Return ``R`` (N, 3, 3) and zero ``w``, ``wd`` (N, 3) at ``t`` (shape (N,), s)."""
+        times = as_times(t)
+        zero = np.zeros((times.size, 3))
+        return OrientationSamples(
+            times, np.broadcast_to(self.R, (times.size, 3, 3)).copy(), zero, zero.copy()
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class PoseFromParts(PoseReference):
+    """A pose reference from a position reference and an orientation reference.
+
+    Parameters
+    ----------
+    position : VectorReference
+        Tool position, ``dim == 3``, m.
+    orientation : OrientationReference
+        Tool rotation, world frame.
+
+    Notes
+    -----
+    The span is the union of the parts' spans, ignoring a part of zero duration (a constant)
+    unless both are; each part keeps its own behaviour outside its own span.
+    """
+
+    position: VectorReference
+    orientation: OrientationReference
+    t_start: float = field(default=0.0, init=False, repr=False)
+    t_end: float = field(default=0.0, init=False, repr=False)
+    duration: float = field(default=0.0, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.position, VectorReference):
+            raise InvalidReference(
+                "position", "must be a VectorReference", got=type(self.position).__name__
+            )
+        if self.position.dim != 3:
+            raise InvalidReference(
+                "position.dim", "must be 3 (a point in space)", got=self.position.dim
+            )
+        if not isinstance(self.orientation, OrientationReference):
+            raise InvalidReference(
+                "orientation",
+                "must be an OrientationReference",
+                got=type(self.orientation).__name__,
+                expected="Slerp or ConstantOrientation",
+            )
+        parts = [p for p in (self.position, self.orientation) if p.duration > 0.0]
+        parts = parts or [self.position, self.orientation]
+        t0 = min(p.t_start for p in parts)
+        t1 = max(p.t_end for p in parts)
+        if not (math.isfinite(t0) and math.isfinite(t1)):
+            raise InvalidReference("PoseFromParts", "parts must have finite spans", got=(t0, t1))
+        object.__setattr__(self, "t_start", t0)
+        object.__setattr__(self, "t_end", t1)
+        object.__setattr__(self, "duration", t1 - t0)
+
+    def sample(self, t: ArrayLike) -> PoseSamples:
+        """Position with derivatives and orientation with ``w``, ``wd`` at ``t`` (shape (N,), s).
+
+        Parameters
+        ----------
+        t : array_like, shape (N,)
+            Times, s.
+
+        Returns
+        -------
+        PoseSamples
+        """
+        times = as_times(t)
+        pos = self.position.sample(times)
+        rot = self.orientation.sample(times)
+        return PoseSamples(
+            t=times, p=pos.x, v=pos.xd, a=pos.xdd, j=pos.xddd, R=rot.R, w=rot.w, wd=rot.wd
+        )

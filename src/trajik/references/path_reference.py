@@ -1,0 +1,107 @@
+r"""A geometric path run in time by a timing law: the position reference of a tool point.
+
+.. math::
+
+    x = p(s), \quad \dot x = p'\dot s, \quad \ddot x = p''\dot s^2 + p'\ddot s, \quad
+    \dddot x = p'''\dot s^3 + 3p''\dot s\ddot s + p'\dddot s
+
+with :math:`s = s(t)` from the profile. Seed 001's straight line with sinusoidal velocity,
+:math:`\dot s\,L = (L/T)(1 - \cos 2\pi t/T)`, is ``PathReference(Line(a, b), Sinusoidal(), T)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from numpy.typing import ArrayLike
+
+from trajik.exceptions import InvalidReference
+from trajik.references._validate import as_float, as_times
+from trajik.references.base import Samples, VectorReference
+from trajik.references.paths import Path
+from trajik.references.profiles import Profile
+
+__all__ = ["PathReference"]
+
+
+@dataclass(frozen=True, eq=False)
+class PathReference(VectorReference):
+    """Position along ``path`` with timing ``profile`` over ``duration`` seconds.
+
+    Parameters
+    ----------
+    path : Path
+        The curve, e.g. :class:`~trajik.references.Line`.
+    profile : Profile
+        The timing law, e.g. :class:`~trajik.references.Sinusoidal` (see
+        :func:`~trajik.references.profile_from_name`).
+    duration : float
+        Motion time ``T`` > 0, s.
+    t_start : float, optional
+        Start of the motion, s. Before it the reference rests at the path's start, after
+        ``t_end = t_start + duration`` at its end, with zero derivatives.
+
+    Notes
+    -----
+    ``xddd`` is exact wherever the profile's jerk is finite; at a trapezoid's corners it is the
+    value of the adjacent piece (the true jerk is an impulse there).
+
+    Examples
+    --------
+    >>> from trajik.references import Line, Sinusoidal
+    >>> ref = PathReference(Line([0, 0, 0], [0.5, 0, 0]), Sinusoidal(), duration=0.5)
+    >>> float(ref.sample([0.25]).xd[0, 0])  # peak speed 2 L / T
+    2.0
+    """
+
+    path: Path
+    profile: Profile
+    duration: float
+    t_start: float = 0.0
+    dim: int = field(default=3, init=False, repr=False)
+    t_end: float = field(default=0.0, init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.path, Path):
+            raise InvalidReference(
+                "path",
+                "must be a Path",
+                got=type(self.path).__name__,
+                expected="Line, Arc, Ellipse",
+            )
+        if not isinstance(self.profile, Profile):
+            raise InvalidReference(
+                "profile",
+                "must be a Profile",
+                got=self.profile,
+                expected="e.g. Sinusoidal() or profile_from_name('sinusoidal')",
+            )
+        T = as_float(self.duration, "duration", positive=True)
+        t0 = as_float(self.t_start, "t_start")
+        object.__setattr__(self, "duration", T)
+        object.__setattr__(self, "t_start", t0)
+        object.__setattr__(self, "t_end", t0 + T)
+
+    def sample(self, t: ArrayLike) -> Samples:
+        """Position, velocity, acceleration and jerk at ``t``, each shape (N, 3), SI.
+
+        Parameters
+        ----------
+        t : array_like, shape (N,)
+            Times, s.
+
+        Returns
+        -------
+        Samples
+        """
+        times = as_times(t)
+        s, sd, sdd, sddd = self.profile.timing(times, self.duration, self.t_start)
+        p, dp, ddp, dddp = self.path.evaluate(s)
+        sd_, sdd_, sddd_ = sd[:, None], sdd[:, None], sddd[:, None]
+        return Samples(
+            t=times,
+            x=p,
+            xd=dp * sd_,
+            xdd=ddp * sd_**2 + dp * sdd_,
+            xddd=dddp * sd_**3 + 3.0 * ddp * sd_ * sdd_ + dp * sddd_,
+        )

@@ -1,0 +1,323 @@
+r"""Timing laws: how a motion of normalised length 1 is spread over a duration.
+
+A profile is a map :math:`s(\tau)` from normalised time :math:`\tau \in [0, 1]` to normalised
+progress :math:`s \in [0, 1]` with :math:`s(0) = 0`, :math:`s(1) = 1`. Scaled to a duration
+:math:`T` starting at :math:`t_0`, :math:`\tau = (t - t_0)/T` and
+
+.. math::
+
+    \dot s = s'(\tau)/T, \qquad \ddot s = s''(\tau)/T^2, \qquad \dddot s = s'''(\tau)/T^3 .
+
+Before the start ``s = 0`` and after the end ``s = 1``, with zero derivatives (the motion holds).
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import Any, ClassVar, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from trajik.exceptions import InvalidReference
+from trajik.references._validate import as_float, as_times
+
+__all__ = [
+    "PROFILES",
+    "HalfSine",
+    "Linear",
+    "Profile",
+    "Quintic",
+    "Sinusoidal",
+    "Timing",
+    "Trapezoidal",
+    "profile_from_name",
+]
+
+Array = NDArray[np.float64]
+_TWO_PI = 2.0 * math.pi
+
+
+class Timing(NamedTuple):
+    """Progress and its derivatives, each of shape (N,).
+
+    With :meth:`Profile.law` the derivatives are with respect to normalised time τ; with
+    :meth:`Profile.timing` they are with respect to time, in 1/s, 1/s², 1/s³.
+    """
+
+    s: Array
+    sd: Array
+    sdd: Array
+    sddd: Array
+
+
+class Profile(ABC):
+    """A normalised timing law ``s(τ)`` on ``τ ∈ [0, 1]``.
+
+    Attributes
+    ----------
+    name : str
+        Registry name, see :data:`PROFILES`.
+    peak_rate : float
+        ``max ds/dτ``: a path of length ``L`` run in ``T`` seconds peaks at ``peak_rate * L / T``.
+    breakpoints : tuple of float
+        Interior values of τ where a derivative up to the third jumps.
+    """
+
+    name: ClassVar[str]
+
+    @property
+    @abstractmethod
+    def peak_rate(self) -> float:
+        """``max ds/dτ`` (a path of length ``L`` run in ``T`` s peaks at ``peak_rate * L / T``)."""
+
+    @property
+    def breakpoints(self) -> tuple[float, ...]:
+        """Interior τ where ``s'''`` (or a lower derivative) is discontinuous."""
+        return ()
+
+    @abstractmethod
+    def _inside(self, tau: Array) -> tuple[Array, Array, Array, Array]:
+        """``s, s', s'', s'''`` for ``tau`` already clipped to [0, 1]."""
+
+    def law(self, tau: ArrayLike) -> Timing:
+        """Evaluate the normalised law, holding ``s = 0`` before τ = 0 and ``s = 1`` after τ = 1.
+
+        Parameters
+        ----------
+        tau : array_like, shape (N,)
+            Normalised times (any finite values).
+
+        Returns
+        -------
+        Timing
+            ``s``, ``ds/dτ``, ``d²s/dτ²``, ``d³s/dτ³``, each shape (N,).
+        """
+        tau_arr = as_times(tau, "tau")
+        inside = (tau_arr >= 0.0) & (tau_arr <= 1.0)
+        s, ds, dds, ddds = self._inside(np.clip(tau_arr, 0.0, 1.0))
+        s = np.where(tau_arr > 1.0, 1.0, np.where(tau_arr < 0.0, 0.0, s))
+        return Timing(
+            s, np.where(inside, ds, 0.0), np.where(inside, dds, 0.0), np.where(inside, ddds, 0.0)
+        )
+
+    def timing(self, t: ArrayLike, duration: float, t_start: float = 0.0) -> Timing:
+        """Evaluate the law scaled to ``duration`` seconds starting at ``t_start``.
+
+        Parameters
+        ----------
+        t : array_like, shape (N,)
+            Times, s.
+        duration : float
+            Motion time ``T`` > 0, s.
+        t_start : float, optional
+            Start time, s.
+
+        Returns
+        -------
+        Timing
+            ``s`` (dimensionless) and ``ṡ``, ``s̈``, ``s⃛`` in 1/s, 1/s², 1/s³, each shape (N,).
+        """
+        T = as_float(duration, "duration", positive=True)
+        t0 = as_float(t_start, "t_start")
+        g = self.law((as_times(t) - t0) / T)
+        return Timing(g.s, g.sd / T, g.sdd / T**2, g.sddd / T**3)
+
+
+@dataclass(frozen=True)
+class Sinusoidal(Profile):
+    r"""Sinusoidal (cycloidal) velocity: :math:`s = \tau - \sin(2\pi\tau)/(2\pi)`.
+
+    Velocity :math:`\dot s = (1 - \cos 2\pi t/T)/T`: zero velocity and acceleration at both ends,
+    peak ``2/T`` at ``T/2``. This is the profile of seed 001's straight line. The jerk is
+    ``4π²/T³`` at the ends inside the motion and 0 outside it (a jump).
+    """
+
+    name: ClassVar[str] = "sinusoidal"
+
+    @property
+    def peak_rate(self) -> float:
+        """Peak ``ds/dτ = 2`` at ``τ = 1/2``."""
+        return 2.0
+
+    def _inside(self, tau: Array) -> tuple[Array, Array, Array, Array]:
+        a = _TWO_PI * tau
+        return (
+            tau - np.sin(a) / _TWO_PI,
+            1.0 - np.cos(a),
+            _TWO_PI * np.sin(a),
+            _TWO_PI**2 * np.cos(a),
+        )
+
+
+@dataclass(frozen=True)
+class HalfSine(Profile):
+    r"""Velocity proportional to :math:`\sin \pi\tau`: :math:`s = (1 - \cos \pi\tau)/2`.
+
+    Zero velocity at both ends but an acceleration step (``±π²/(2T²)``) there.
+    """
+
+    name: ClassVar[str] = "half-sine"
+
+    @property
+    def peak_rate(self) -> float:
+        """Peak ``ds/dτ = π/2`` at ``τ = 1/2``."""
+        return math.pi / 2.0
+
+    def _inside(self, tau: Array) -> tuple[Array, Array, Array, Array]:
+        a = math.pi * tau
+        return (
+            0.5 * (1.0 - np.cos(a)),
+            0.5 * math.pi * np.sin(a),
+            0.5 * math.pi**2 * np.cos(a),
+            -0.5 * math.pi**3 * np.sin(a),
+        )
+
+
+@dataclass(frozen=True)
+class Quintic(Profile):
+    r"""Minimum-jerk quintic :math:`s = 10\tau^3 - 15\tau^4 + 6\tau^5`.
+
+    Zero velocity and acceleration at both ends; jerk ``60/T³`` at the ends inside the motion.
+    """
+
+    name: ClassVar[str] = "quintic"
+
+    @property
+    def peak_rate(self) -> float:
+        """Peak ``ds/dτ = 15/8`` at ``τ = 1/2``."""
+        return 15.0 / 8.0
+
+    def _inside(self, tau: Array) -> tuple[Array, Array, Array, Array]:
+        t2 = tau * tau
+        return (
+            t2 * tau * (10.0 + tau * (-15.0 + 6.0 * tau)),
+            t2 * (30.0 + tau * (-60.0 + 30.0 * tau)),
+            tau * (60.0 + tau * (-180.0 + 120.0 * tau)),
+            60.0 + tau * (-360.0 + 360.0 * tau),
+        )
+
+
+@dataclass(frozen=True)
+class Linear(Profile):
+    """Constant speed ``1/T``: velocity steps at both ends (infinite acceleration there).
+
+    Suited to sampled or formula-driven references that do not need rest-to-rest motion.
+    """
+
+    name: ClassVar[str] = "linear"
+
+    @property
+    def peak_rate(self) -> float:
+        """Constant ``ds/dτ = 1``."""
+        return 1.0
+
+    def _inside(self, tau: Array) -> tuple[Array, Array, Array, Array]:
+        zero = np.zeros_like(tau)
+        return tau.copy(), np.ones_like(tau), zero, zero.copy()
+
+
+@dataclass(frozen=True)
+class Trapezoidal(Profile):
+    """Trapezoidal velocity: constant acceleration, cruise, constant deceleration.
+
+    Parameters
+    ----------
+    accel_fraction : float, optional
+        Fraction ``f ∈ (0, 0.5]`` of the duration spent accelerating (and as much decelerating);
+        ``0.5`` gives a triangular velocity. Peak rate ``1/(1 - f)``, acceleration
+        ``1/(f (1 - f))`` in normalised units.
+
+    Notes
+    -----
+    The jerk is a Dirac impulse at the four corners ``τ = 0, f, 1 - f, 1``; between corners it is
+    exactly 0 and that is what is returned (at a corner, the value of the adjacent piece).
+    """
+
+    accel_fraction: float = 0.25
+
+    name: ClassVar[str] = "trapezoidal"
+
+    def __post_init__(self) -> None:
+        f = as_float(self.accel_fraction, "accel_fraction")
+        if not 0.0 < f <= 0.5:
+            raise InvalidReference(
+                "accel_fraction", "out of range", got=self.accel_fraction, expected="0 < f <= 0.5"
+            )
+        object.__setattr__(self, "accel_fraction", f)
+
+    @property
+    def peak_rate(self) -> float:
+        """Cruise value of ``ds/dτ``, ``1/(1 - f)``."""
+        return 1.0 / (1.0 - self.accel_fraction)
+
+    @property
+    def breakpoints(self) -> tuple[float, ...]:
+        """The inner corners ``f`` and ``1 - f``."""
+        f = self.accel_fraction
+        return (f,) if f == 0.5 else (f, 1.0 - f)
+
+    def _inside(self, tau: Array) -> tuple[Array, Array, Array, Array]:
+        f = self.accel_fraction
+        v = self.peak_rate
+        acc = v / f
+        rest = 1.0 - tau
+        rising, falling = tau < f, tau > 1.0 - f
+        s = np.where(
+            rising,
+            0.5 * acc * tau**2,
+            np.where(falling, 1.0 - 0.5 * acc * rest**2, 0.5 * acc * f**2 + v * (tau - f)),
+        )
+        ds = np.where(rising, acc * tau, np.where(falling, acc * rest, v))
+        dds = np.where(rising, acc, np.where(falling, -acc, 0.0))
+        return s, ds, dds, np.zeros_like(tau)
+
+
+#: Profile classes by registry name.
+PROFILES: dict[str, type[Profile]] = {
+    cls.name: cls for cls in (Sinusoidal, HalfSine, Trapezoidal, Quintic, Linear)
+}
+
+
+def profile_from_name(name: str, **kwargs: Any) -> Profile:
+    """Build a profile from its registry name.
+
+    Parameters
+    ----------
+    name : str
+        One of ``"sinusoidal"``, ``"half-sine"``, ``"trapezoidal"``, ``"quintic"``, ``"linear"``
+        (case-insensitive; ``_`` is accepted for ``-``).
+    **kwargs
+        Parameters of the profile, e.g. ``accel_fraction=0.2`` for ``"trapezoidal"``.
+
+    Returns
+    -------
+    Profile
+
+    Raises
+    ------
+    InvalidReference
+        For an unknown name (the message lists the valid ones) or parameters the profile lacks.
+
+    Examples
+    --------
+    >>> profile_from_name("trapezoidal", accel_fraction=0.2)
+    Trapezoidal(accel_fraction=0.2)
+    """
+    key = name.strip().lower().replace("_", "-") if isinstance(name, str) else name
+    cls = PROFILES.get(key) if isinstance(key, str) else None
+    if cls is None:
+        raise InvalidReference(
+            "profile", "unknown profile name", got=name, expected=f"one of {sorted(PROFILES)}"
+        )
+    try:
+        return cls(**kwargs)
+    except TypeError:
+        raise InvalidReference(
+            f"profile.{cls.name}",
+            "unexpected parameters",
+            got=sorted(kwargs),
+            expected="accel_fraction" if cls is Trapezoidal else "no parameters",
+        ) from None

@@ -1,0 +1,305 @@
+"""A reference from sampled data: a spline through (or near) the samples, with its derivatives.
+
+Interpolation uses a quintic B-spline (:func:`scipy.interpolate.make_interp_spline`), so value,
+velocity, acceleration and jerk are continuous; smoothing uses the cubic smoothing spline of
+:func:`scipy.interpolate.make_smoothing_spline`, whose jerk is piecewise constant.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.interpolate import BSpline, make_interp_spline, make_smoothing_spline
+
+from trajik.exceptions import InvalidReference
+from trajik.references._validate import as_array, as_float, as_times, check_increasing
+from trajik.references.base import Samples, VectorReference, hold_outside
+
+__all__ = ["SampledReference"]
+
+Array = NDArray[np.float64]
+
+# The smoothing spline needs five points whatever its degree.
+_MIN_SMOOTHING_POINTS = 5
+
+
+@dataclass(frozen=True, eq=False, init=False)
+class SampledReference(VectorReference):
+    """Spline through sampled values ``x(t)``; holds the end values outside the data.
+
+    Build with :meth:`from_arrays` or :meth:`from_csv` (the constructor takes the same arguments
+    as :meth:`from_arrays`).
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+        Sample times, strictly increasing, s.
+    x : ndarray, shape (N, m)
+        Sampled values, SI.
+    smoothing : float or None
+        Smoothing parameter λ of the cubic smoothing spline, or ``None`` for interpolation.
+    degree : int
+        Spline degree (3 when smoothing).
+    names : tuple of str or None
+        Component names (the CSV columns), if known.
+
+    Notes
+    -----
+    Outside ``[t[0], t[-1]]`` the reference holds the spline's end value with zero derivatives,
+    which is discontinuous in velocity unless the data start and end at rest. ``xddd`` is the
+    spline's own third derivative: continuous for degree 5, piecewise linear for 4, piecewise
+    constant for 3 (and so for the smoothing spline).
+    """
+
+    t: Array
+    x: Array
+    smoothing: float | None
+    degree: int
+    names: tuple[str, ...] | None
+    dim: int = field(repr=False)
+    t_start: float = field(repr=False)
+    t_end: float = field(repr=False)
+    duration: float = field(repr=False)
+    _splines: tuple[BSpline, ...] = field(repr=False)
+
+    def __init__(
+        self,
+        t: ArrayLike,
+        x: ArrayLike,
+        smoothing: float | None = None,
+        degree: int | None = None,
+        names: Sequence[str] | None = None,
+    ) -> None:
+        times = as_array(t, "t", (None,))
+        try:
+            ndim = np.ndim(x)
+        except (TypeError, ValueError):
+            raise InvalidReference("x", "must be numeric", got=x) from None
+        values = as_array(x, "x", (times.size,) if ndim == 1 else (times.size, None))
+        values = values.reshape(times.size, -1)
+        values.setflags(write=False)
+        check_increasing(times, "t")
+        lam = None if smoothing is None else as_float(smoothing, "smoothing")
+        if lam is not None and lam < 0.0:
+            raise InvalidReference("smoothing", "must be >= 0", got=smoothing)
+        k = _check_degree(degree, lam)
+        need = max(k + 1, _MIN_SMOOTHING_POINTS if lam is not None else 0)
+        if times.size < need:
+            raise InvalidReference(
+                "t", "too few samples", got=times.size, expected=f">= {need} for degree {k}"
+            )
+        if names is not None:
+            names = tuple(str(n) for n in names)
+            if len(names) != values.shape[1]:
+                raise InvalidReference(
+                    "names", "one name per column", got=len(names), expected=str(values.shape[1])
+                )
+        spline = _fit(times, values, lam, k)
+        splines = (spline, *(spline.derivative(i) for i in (1, 2, 3)))
+        for name, item in (
+            ("t", times),
+            ("x", values),
+            ("smoothing", lam),
+            ("degree", k),
+            ("names", names),
+            ("dim", values.shape[1]),
+            ("t_start", float(times[0])),
+            ("t_end", float(times[-1])),
+            ("duration", float(times[-1] - times[0])),
+            ("_splines", splines),
+        ):
+            object.__setattr__(self, name, item)
+
+    @classmethod
+    def from_arrays(
+        cls,
+        t: ArrayLike,
+        x: ArrayLike,
+        smoothing: float | None = None,
+        degree: int | None = None,
+    ) -> SampledReference:
+        """Fit a spline to samples.
+
+        Parameters
+        ----------
+        t : array_like, shape (N,)
+            Strictly increasing sample times, s.
+        x : array_like, shape (N,) or (N, m)
+            Sampled values, SI; a 1-D array is one component.
+        smoothing : float, optional
+            ``None`` (default) interpolates. A value λ >= 0 fits the cubic smoothing spline
+            minimising ``Σ |x_i - f(t_i)|² + λ ∫ |f''|² dt`` (λ has units s³; larger is smoother).
+        degree : int, optional
+            Interpolation degree 3, 4 or 5 (default 5); must be 3 (or omitted) when smoothing.
+
+        Returns
+        -------
+        SampledReference
+
+        Raises
+        ------
+        InvalidReference
+            For non-finite data, mismatched lengths, non-increasing or duplicate times (the index
+            is named), too few samples, or a bad degree or smoothing value.
+        """
+        return cls(t, x, smoothing=smoothing, degree=degree)
+
+    @classmethod
+    def from_csv(
+        cls,
+        path: str | Path,
+        time_column: str = "t",
+        columns: Sequence[str] | None = None,
+        smoothing: float | None = None,
+        degree: int | None = None,
+    ) -> SampledReference:
+        """Read samples from a CSV file with a header row and fit a spline.
+
+        Parameters
+        ----------
+        path : str or Path
+            The file; comma-separated, first row the column names.
+        time_column : str, optional
+            Name of the time column (s).
+        columns : sequence of str, optional
+            Value columns in order; default every column except the time column.
+        smoothing, degree
+            As in :meth:`from_arrays`.
+
+        Returns
+        -------
+        SampledReference
+            With ``names`` set to the value columns.
+
+        Raises
+        ------
+        InvalidReference
+            For a missing or unreadable file, a missing column (the available ones are listed), a
+            non-numeric or missing cell (line and column named), non-increasing or duplicate
+            times (line named) and too few rows.
+        """
+        file = Path(path)
+        header, rows = _read_csv(file)
+        if time_column not in header:
+            raise InvalidReference(
+                f"{file.name}: time_column",
+                "not in the header",
+                got=time_column,
+                expected=f"one of {header}",
+            )
+        wanted = [c for c in header if c != time_column] if columns is None else list(columns)
+        missing = [c for c in wanted if c not in header]
+        if missing:
+            raise InvalidReference(
+                f"{file.name}: columns",
+                f"not in the header: {missing}",
+                expected=f"any of {header}",
+            )
+        if not wanted:
+            raise InvalidReference(f"{file.name}: columns", "no value columns", got=header)
+        index = [header.index(c) for c in [time_column, *wanted]]
+        data = np.empty((len(rows), len(index)))
+        for r, (line, cells) in enumerate(rows):
+            for j, col in enumerate(index):
+                try:
+                    data[r, j] = float(cells[col])
+                except ValueError:
+                    raise InvalidReference(
+                        f"{file.name}: line {line}, column {header[col]!r}",
+                        "not a number",
+                        got=cells[col],
+                    ) from None
+        if not np.all(np.isfinite(data)):
+            r, j = (int(i[0]) for i in np.nonzero(~np.isfinite(data)))
+            raise InvalidReference(
+                f"{file.name}: line {rows[r][0]}, column {header[index[j]]!r}",
+                "must be finite",
+                got=rows[r][1][index[j]],
+            )
+        steps = np.diff(data[:, 0])
+        bad = np.flatnonzero(steps <= 0.0)
+        if bad.size:
+            r = int(bad[0]) + 1
+            problem = "duplicate time" if steps[r - 1] == 0.0 else "time goes backwards"
+            raise InvalidReference(
+                f"{file.name}: line {rows[r][0]}, column {time_column!r}",
+                problem,
+                got=float(data[r, 0]),
+                expected=f"> {float(data[r - 1, 0])!r} (line {rows[r - 1][0]})",
+            )
+        return cls(data[:, 0], data[:, 1:], smoothing=smoothing, degree=degree, names=wanted)
+
+    def sample(self, t: ArrayLike) -> Samples:
+        """Spline value and derivatives at ``t``, each (N, m); held outside the data span.
+
+        Parameters
+        ----------
+        t : array_like, shape (N,)
+            Times, s.
+
+        Returns
+        -------
+        Samples
+        """
+        return hold_outside(self._evaluate, as_times(t), self.t_start, self.t_end)
+
+    def _evaluate(self, t: Array) -> Samples:
+        x, xd, xdd, xddd = (np.asarray(s(t), dtype=np.float64) for s in self._splines)
+        return Samples(t, x, xd, xdd, xddd)
+
+
+def _check_degree(degree: int | None, lam: float | None) -> int:
+    if degree is None:
+        return 5 if lam is None else 3
+    if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)):
+        raise InvalidReference("degree", "must be an integer", got=degree)
+    if lam is not None and degree != 3:
+        raise InvalidReference(
+            "degree", "the smoothing spline is cubic", got=degree, expected="3 or None"
+        )
+    if not 3 <= degree <= 5:
+        # Below 3 the acceleration is piecewise constant or zero: useless to a second-order law.
+        raise InvalidReference("degree", "out of range", got=degree, expected="3, 4 or 5")
+    return int(degree)
+
+
+def _fit(t: Array, x: Array, lam: float | None, k: int) -> BSpline:
+    if lam is None:
+        return make_interp_spline(t, x, k=k, axis=0)
+    # One fit per component (batched fits need a newer scipy); the knots depend on t alone.
+    fits = [make_smoothing_spline(t, x[:, j], lam=lam) for j in range(x.shape[1])]
+    coeffs = np.stack([f.c for f in fits], axis=-1)
+    return BSpline(fits[0].t, coeffs, fits[0].k)
+
+
+def _read_csv(file: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
+    """Header and ``(line number, cells)`` of the non-blank data rows."""
+    try:
+        with file.open(newline="") as handle:
+            lines = list(csv.reader(handle))
+    except FileNotFoundError:
+        raise InvalidReference("path", "file not found", got=str(file)) from None
+    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        raise InvalidReference("path", f"cannot read the file ({exc})", got=str(file)) from None
+    numbered = [(i + 1, row) for i, row in enumerate(lines) if any(c.strip() for c in row)]
+    if not numbered:
+        raise InvalidReference(f"{file.name}", "is empty (expected a header row)")
+    header = [c.strip() for c in numbered[0][1]]
+    if len(set(header)) != len(header):
+        raise InvalidReference(f"{file.name}: header", "duplicate column names", got=header)
+    rows = []
+    for line, cells in numbered[1:]:
+        if len(cells) != len(header):
+            raise InvalidReference(
+                f"{file.name}: line {line}",
+                "wrong number of cells",
+                got=len(cells),
+                expected=f"{len(header)} (as in the header)",
+            )
+        rows.append((line, [c.strip() for c in cells]))
+    return header, rows

@@ -1,0 +1,199 @@
+"""The result of a tracking run: a joint trajectory with per-sample diagnostics and its status."""
+
+from __future__ import annotations
+
+import csv
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from trajik.exceptions import InvalidInput
+from trajik.results.events import Event
+
+__all__ = ["JointTrajectory", "guard_path"]
+
+
+def guard_path(path: str | Path, overwrite: bool) -> Path:
+    """``path`` as a Path, refusing to replace an existing file unless ``overwrite``."""
+    p = Path(path)
+    if p.exists() and not overwrite:
+        raise InvalidInput("path", "exists and would be overwritten", got=str(p),
+                           expected="a new path, or overwrite=True (--force on the CLI)")
+    return p
+
+
+@dataclass(frozen=True, eq=False)
+class JointTrajectory:
+    """Joint positions, velocities and accelerations with task errors and diagnostics.
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+        Sample times (s).
+    q, qd, qdd : ndarray, shape (N, dof)
+        Joint positions (rad or m), velocities, accelerations.
+    x : ndarray, shape (N, nx)
+        Task value ``f(q)`` at each sample.
+    e, edot : ndarray, shape (N, m)
+        Task error ``x_d − f(q)`` and its rate ``xd_d − J qd``.
+    sigma : ndarray, shape (N,)
+        Smallest singular value of the task Jacobian.
+    manipulability : ndarray, shape (N,)
+        ``sqrt(det(J J^T))`` of the task Jacobian.
+    limit_slack : ndarray, shape (N, n_limits)
+        Distance to the nearer bound of each joint limit (negative when violated).
+    status : str
+        ``"ok"``, ``"events"`` (solved, with events to see), ``"diverged"`` or ``"failed"``.
+    events : tuple of Event
+    info : dict
+        Chain, task, scheme, integrator, dt, timings: everything to reproduce the run.
+    """
+
+    t: NDArray[np.float64]
+    q: NDArray[np.float64]
+    qd: NDArray[np.float64]
+    qdd: NDArray[np.float64]
+    x: NDArray[np.float64]
+    e: NDArray[np.float64]
+    edot: NDArray[np.float64]
+    sigma: NDArray[np.float64]
+    manipulability: NDArray[np.float64]
+    limit_slack: NDArray[np.float64]
+    flags: NDArray[np.int64]
+    coordinates: tuple[str, ...]
+    prismatic: tuple[bool, ...]
+    task_coordinates: tuple[str, ...]
+    limit_names: tuple[str, ...]
+    status: str
+    events: tuple[Event, ...] = ()
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def dof(self) -> int:
+        """Number of joint coordinates."""
+        return int(self.q.shape[1])
+
+    @property
+    def ok(self) -> bool:
+        """True when the run finished without any event."""
+        return self.status == "ok"
+
+    @property
+    def error_norm(self) -> NDArray[np.float64]:
+        """``||e(t)||`` per sample (mixed units for pose tasks: m and rad)."""
+        return np.linalg.norm(self.e, axis=1)
+
+    @property
+    def error_rate_norm(self) -> NDArray[np.float64]:
+        """``||edot(t)||`` per sample."""
+        return np.linalg.norm(self.edot, axis=1)
+
+    def events_of(self, kind: str) -> list[Event]:
+        """The events of one kind."""
+        return [ev for ev in self.events if ev.kind == kind]
+
+    # -- export ---------------------------------------------------------------------------
+    def csv_header(self) -> list[str]:
+        """``t, q1..qn, qd1..qdn, qdd1..qddn`` (SI units)."""
+        n = self.dof
+        return (["t"] + [f"q{i + 1}" for i in range(n)] + [f"qd{i + 1}" for i in range(n)]
+                + [f"qdd{i + 1}" for i in range(n)])
+
+    def to_csv(self, path: str | Path, overwrite: bool = False) -> Path:
+        """Write ``t, q, qd, qdd`` as CSV (header :meth:`csv_header`, SI units, full precision)."""
+        p = guard_path(path, overwrite)
+        data = np.column_stack([self.t, self.q, self.qd, self.qdd])
+        with p.open("w", newline="") as fh:
+            w = csv.writer(fh)
+            w.writerow(self.csv_header())
+            for row in data:
+                w.writerow([repr(float(v)) for v in row])
+        return p
+
+    def to_npz(self, path: str | Path, overwrite: bool = False) -> Path:
+        """Write every per-sample array to a compressed ``.npz``."""
+        p = guard_path(path, overwrite)
+        np.savez_compressed(
+            p, t=self.t, q=self.q, qd=self.qd, qdd=self.qdd, x=self.x, e=self.e,
+            edot=self.edot, sigma=self.sigma, manipulability=self.manipulability,
+            limit_slack=self.limit_slack, flags=self.flags,
+            coordinates=np.array(self.coordinates), prismatic=np.array(self.prismatic),
+            task_coordinates=np.array(self.task_coordinates),
+            limit_names=np.array(self.limit_names), status=np.array(self.status),
+            info=np.array(json.dumps(self.info, default=_json_default)),
+        )
+        return p
+
+    @classmethod
+    def from_npz(cls, path: str | Path) -> JointTrajectory:
+        """Read a trajectory written by :meth:`to_npz` (events are kept in ``info``)."""
+        with np.load(Path(path), allow_pickle=False) as z:
+            info = json.loads(str(z["info"]))
+            events = tuple(Event(**{**ev, "value": float("nan") if ev["value"] is None
+                                    else ev["value"]}) for ev in info.get("events", []))
+            return cls(
+                t=z["t"], q=z["q"], qd=z["qd"], qdd=z["qdd"], x=z["x"], e=z["e"],
+                edot=z["edot"], sigma=z["sigma"], manipulability=z["manipulability"],
+                limit_slack=z["limit_slack"], flags=z["flags"],
+                coordinates=tuple(str(s) for s in z["coordinates"]),
+                prismatic=tuple(bool(b) for b in z["prismatic"]),
+                task_coordinates=tuple(str(s) for s in z["task_coordinates"]),
+                limit_names=tuple(str(s) for s in z["limit_names"]), status=str(z["status"]),
+                events=events, info=info,
+            )
+
+    def summary(self) -> dict[str, Any]:
+        """Headline figures: errors, speeds, limit slack, status and events (SI units)."""
+        en = self.error_norm
+        finite_slack = np.where(np.isfinite(self.limit_slack), self.limit_slack, np.nan)
+        with np.errstate(all="ignore"):
+            slack_min = {name: _num(np.nanmin(finite_slack[:, i]))
+                         for i, name in enumerate(self.limit_names)
+                         if np.any(np.isfinite(finite_slack[:, i]))}
+        return {
+            "status": self.status,
+            "samples": len(self.t),
+            "t_start": float(self.t[0]),
+            "t_end": float(self.t[-1]),
+            "max_task_error": _num(en.max()),
+            "final_task_error": _num(en[-1]),
+            "max_task_error_rate": _num(self.error_rate_norm.max()),
+            "max_joint_speed": {c: _num(np.abs(self.qd[:, i]).max())
+                                for i, c in enumerate(self.coordinates)},
+            "max_joint_acceleration": {c: _num(np.nanmax(np.abs(self.qdd[:, i])))
+                                       if np.any(np.isfinite(self.qdd[:, i])) else None
+                                       for i, c in enumerate(self.coordinates)},
+            "min_sigma": _num(self.sigma.min()),
+            "min_limit_slack": slack_min,
+            "events": [ev.as_dict() for ev in self.events],
+            **self.info,
+        }
+
+    def write_summary(self, path: str | Path, overwrite: bool = False,
+                      extra: dict[str, Any] | None = None) -> Path:
+        """Write :meth:`summary` (plus ``extra``) as JSON."""
+        p = guard_path(path, overwrite)
+        doc = self.summary()
+        if extra:
+            doc.update(extra)
+        p.write_text(json.dumps(doc, indent=2, default=_json_default) + "\n")
+        return p
+
+
+def _num(v: Any) -> float | None:
+    f = float(v)
+    return f if np.isfinite(f) else None
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.floating, np.integer, np.bool_)):
+        return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")

@@ -1,0 +1,185 @@
+"""CLIK schemes: the law, the generalised inverse and the gains (SPEC section 2).
+
+The laws themselves are compiled in :mod:`trajik._kernels.clik`; a :class:`Scheme` validates the
+user's choice and packs it for that loop.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from trajik._kernels import clik as _clik
+from trajik._kernels import linalg as _la
+from trajik.exceptions import InvalidScheme
+
+__all__ = ["INVERSES", "LAWS", "PackedScheme", "Scheme"]
+
+Law = Literal["resolved-rate", "inverse", "transpose", "second-order", "second-order-transpose",
+              "resolved-acceleration"]
+Inverse = Literal["exact", "pinv", "dls", "dls-adaptive"]
+
+LAWS: dict[str, tuple[int, str]] = {
+    "resolved-rate": (_clik.RESOLVED_RATE, "qd = J^# xd_d (open loop)"),
+    "inverse": (_clik.FIRST_INVERSE, "(6) qd = J^# (xd_d + K e)"),
+    "transpose": (_clik.FIRST_TRANSPOSE, "(5) qd = J^T K e"),
+    "second-order": (_clik.SECOND_NO_FF, "(9) qdd = J^# (-Jdot qd + Kp e - Kd J qd)"),
+    "second-order-transpose": (_clik.SECOND_TRANSPOSE, "(10) qdd = J^T (Kp e + Kd edot) - Kv qd"),
+    "resolved-acceleration": (_clik.SECOND_INVERSE,
+                              "(11) qdd = J^# (xdd_d - Jdot qd + Kd edot + Kp e)"),
+}
+_ALIASES = {"eq5": "transpose", "eq6": "inverse", "eq9": "second-order",
+            "eq10": "second-order-transpose", "eq11": "resolved-acceleration",
+            "clik1": "inverse", "clik2": "resolved-acceleration"}
+INVERSES: dict[str, int] = {"exact": _la.EXACT, "pinv": _la.PINV, "dls": _la.DLS,
+                            "dls-adaptive": _la.DLS_ADAPTIVE}
+
+
+class PackedScheme(NamedTuple):
+    """A scheme's kernel arguments for a task of dimension m and a chain of dof coordinates."""
+
+    law: int
+    inv: int
+    K: NDArray[np.float64]
+    Kp: NDArray[np.float64]
+    Kd: NDArray[np.float64]
+    Kv: NDArray[np.float64]
+    lam_max: float
+    eps: float
+    null_gain: float
+    q_rest: NDArray[np.float64]
+    vmax: NDArray[np.float64]
+
+
+def _gain(value: Any, n: int, field_name: str, allow_zero: bool = False) -> NDArray[np.float64]:
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidScheme(field_name, "must be a number or a vector of numbers",
+                            got=value) from None
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if arr.shape != (n,):
+        raise InvalidScheme(field_name, "has the wrong length", got=arr.shape,
+                            expected=f"a scalar or {n} values (a diagonal gain)")
+    bad = ~np.isfinite(arr) | (arr < 0 if allow_zero else arr <= 0)
+    if np.any(bad):
+        raise InvalidScheme(field_name, "gains must be finite and " +
+                            ("non-negative" if allow_zero else "positive"), got=arr.tolist())
+    return arr
+
+
+@dataclass(frozen=True)
+class Scheme:
+    """A closed-loop inverse kinematics scheme.
+
+    Parameters
+    ----------
+    law : str
+        One of :data:`LAWS` (aliases ``eq5``, ``eq6``, ``eq9``, ``eq10``, ``eq11``).
+    inverse : {"exact", "pinv", "dls", "dls-adaptive"}
+        Generalised inverse ``J^#``: exact solve (square ``J``), Moore–Penrose, damped least
+        squares with constant damping ``damping``, or damping that grows as the smallest singular
+        value falls below ``threshold``: ``lambda^2 = damping^2 (1 − (sigma/threshold)^2)``.
+    K : float or array_like, shape (m,)
+        First-order gain (1/s).
+    Kp, Kd : float or array_like, shape (m,)
+        Second-order gains (1/s², 1/s).
+    Kv : float or array_like, shape (dof,)
+        Joint damping of the transpose second-order law (1/s).
+    damping : float
+        DLS damping ``lambda`` (units of the task Jacobian's singular values).
+    threshold : float
+        Smallest-singular-value threshold: adaptive damping starts, and samples are flagged
+        near-singular, below it.
+    null_gain : float
+        Redundant chains: gain (1/s) of the null-space motion towards ``q_rest``; 0 disables.
+    q_rest : array_like, shape (dof,), optional
+        Rest posture of the null-space term (zero when omitted).
+
+    Examples
+    --------
+    >>> s = Scheme("resolved-acceleration", Kp=100.0, Kd=20.0)
+    >>> s.is_second_order
+    True
+    """
+
+    law: str = "resolved-acceleration"
+    inverse: str = "exact"
+    K: Any = 100.0
+    Kp: Any = 100.0
+    Kd: Any = 20.0
+    Kv: Any = 0.0
+    damping: float = 0.0
+    threshold: float = 1e-3
+    null_gain: float = 0.0
+    q_rest: Any = None
+    label: str = field(default="")
+
+    def __post_init__(self) -> None:
+        law = _ALIASES.get(self.law, self.law)
+        if law not in LAWS:
+            raise InvalidScheme("scheme.law", "unknown law", got=self.law,
+                                expected="one of " + ", ".join([*LAWS, *_ALIASES]))
+        object.__setattr__(self, "law", law)
+        if self.inverse not in INVERSES:
+            raise InvalidScheme("scheme.inverse", "unknown generalised inverse",
+                                got=self.inverse, expected="one of " + ", ".join(INVERSES))
+        for name in ("damping", "threshold", "null_gain"):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
+                raise InvalidScheme(f"scheme.{name}", "must be a finite number >= 0", got=v)
+        if self.inverse in ("dls", "dls-adaptive") and self.damping <= 0:
+            raise InvalidScheme("scheme.damping", f"inverse '{self.inverse}' needs a positive "
+                                "damping", got=self.damping, expected="e.g. 0.05")
+        if self.inverse == "dls-adaptive" and self.threshold <= 0:
+            raise InvalidScheme("scheme.threshold", "adaptive damping needs a positive "
+                                "threshold", got=self.threshold)
+
+    @property
+    def is_second_order(self) -> bool:
+        """True when the law outputs joint accelerations."""
+        return bool(_clik.is_second_order(LAWS[self.law][0]))
+
+    @property
+    def equation(self) -> str:
+        """The law as text."""
+        return LAWS[self.law][1]
+
+    def packed(self, m: int, dof: int, velocity_limits: ArrayLike | None = None) -> PackedScheme:
+        """Validate the gains against the task size ``m`` and pack them for the loop."""
+        law = LAWS[self.law][0]
+        uses_k = law in (_clik.FIRST_INVERSE, _clik.FIRST_TRANSPOSE)
+        uses_kpkd = law in (_clik.SECOND_NO_FF, _clik.SECOND_TRANSPOSE, _clik.SECOND_INVERSE)
+        K = _gain(self.K, m, "scheme.K") if uses_k else np.zeros(m)
+        Kp = _gain(self.Kp, m, "scheme.Kp") if uses_kpkd else np.zeros(m)
+        Kd = _gain(self.Kd, m, "scheme.Kd") if uses_kpkd else np.zeros(m)
+        Kv = _gain(self.Kv, dof, "scheme.Kv", allow_zero=True)
+        if self.inverse == "exact" and m != dof and law not in (_clik.FIRST_TRANSPOSE,
+                                                                _clik.SECOND_TRANSPOSE):
+            raise InvalidScheme("scheme.inverse", f"'exact' needs a square task Jacobian but "
+                                f"the task has {m} coordinates for {dof} joints",
+                                expected="'pinv', 'dls' or 'dls-adaptive'")
+        if self.q_rest is None:
+            q_rest = np.zeros(dof)
+        else:
+            q_rest = np.asarray(self.q_rest, dtype=float)
+            if q_rest.shape != (dof,) or not np.all(np.isfinite(q_rest)):
+                raise InvalidScheme("scheme.q_rest", "one finite value per coordinate",
+                                    got=self.q_rest, expected=f"({dof},)")
+        vmax = (np.full(dof, np.inf) if velocity_limits is None
+                else np.asarray(velocity_limits, dtype=float))
+        return PackedScheme(law, INVERSES[self.inverse], K, Kp, Kd, Kv, float(self.damping),
+                            float(self.threshold), float(self.null_gain), q_rest, vmax)
+
+    def describe(self) -> dict[str, Any]:
+        """JSON-friendly description (gains as given)."""
+        def plain(v: Any) -> Any:
+            return np.asarray(v).tolist() if v is not None else None
+        return {"law": self.law, "equation": self.equation, "inverse": self.inverse,
+                "K": plain(self.K), "Kp": plain(self.Kp), "Kd": plain(self.Kd),
+                "Kv": plain(self.Kv), "damping": self.damping, "threshold": self.threshold,
+                "null_gain": self.null_gain, "q_rest": plain(self.q_rest)}

@@ -1,0 +1,59 @@
+import numpy as np
+import pytest
+
+from trajik.exceptions import InvalidReference
+from trajik.references import (
+    ConstantOrientation,
+    FormulaReference,
+    Hold,
+    Line,
+    PathReference,
+    PoseFromParts,
+    Sinusoidal,
+)
+
+
+def test_hold_freezes_a_formula_after_its_end():
+    ref = FormulaReference(["sin(t)", "t**2"], t_end=1.0, t_start=0.5)
+    held = Hold(ref, until=3.0)
+    assert (held.t_start, held.t_end, held.duration, held.dim) == (0.5, 3.0, 2.5, 2)
+    t = np.array([0.0, 0.7, 1.0, 2.0, 3.0, 4.0])
+    s, raw = held.sample(t), ref.sample(t)
+    for name in ("x", "xd", "xdd", "xddd"):
+        np.testing.assert_array_equal(getattr(s, name)[:3], getattr(raw, name)[:3])
+    np.testing.assert_array_equal(s.x[3:], np.broadcast_to(raw.x[2], (3, 2)))
+    for arr in (s.xd, s.xdd, s.xddd):
+        np.testing.assert_array_equal(arr[3:], 0.0)
+    np.testing.assert_array_equal(s.t, t)
+
+
+def test_hold_of_a_path_reference_only_extends_the_span():
+    ref = PathReference(Line([0, 0, 0], [1, 0, 0]), Sinusoidal(), 0.5)
+    held = Hold(ref, 2.0)
+    t = np.linspace(-1.0, 3.0, 41)
+    for a, b in zip(held.sample(t), ref.sample(t), strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize(
+    ("call", "field"),
+    [
+        (lambda: Hold(FormulaReference(["t"], 1.0), until=0.5), "until"),
+        (lambda: Hold(FormulaReference(["t"], 1.0), until=np.inf), "until"),
+        (lambda: Hold("ref", until=2.0), "reference"),
+        (
+            lambda: Hold(
+                PoseFromParts(
+                    PathReference(Line([0, 0, 0], [1, 0, 0]), Sinusoidal(), 0.5),
+                    ConstantOrientation(np.eye(3)),
+                ),
+                until=2.0,
+            ),
+            "reference",
+        ),
+    ],
+)
+def test_bad_input(call, field):
+    with pytest.raises(InvalidReference) as info:
+        call()
+    assert str(info.value).startswith(field)
