@@ -19,10 +19,12 @@ from typing import NamedTuple
 import numpy as np
 
 from trajik.exceptions import UnknownPreset
+from trajik.kinematics.tasks import Task
 from trajik.models import Chain, JointLimits, LinearLimit, dh_chain
 from trajik.models.transforms import trans
 
-__all__ = ["describe", "get", "irb6_on_track", "names", "planar2r", "puma560", "puma560_arm"]
+__all__ = ["describe", "get", "irb6_chart", "irb6_on_track", "names", "planar2r", "puma560",
+           "puma560_arm"]
 
 _PUMA_A = (0.0, 0.4318, 0.0203, 0.0, 0.0, 0.0)
 _PUMA_D = (0.0, 0.0, 0.15005, 0.4318, 0.0, 0.0)
@@ -77,6 +79,19 @@ def irb6_on_track() -> Chain:
         limits=JointLimits(lower, upper, names, (coupled,)),
         name="irb6",
     )
+
+
+def irb6_chart() -> Task:
+    """The IRb-6's own task chart (3): ``y = (p, −q2, π − q5, π − q6)``.
+
+    Position plus YZY Euler angles ``R = Ry(y4) Rz(y5) Ry(y6)`` in the robot's chart, which
+    prescribes ``q2`` and ``q6`` separately and so stays regular at the YZY gimbal lock
+    (``y5 = π``) and at the wrist singularity ``q5 = 0`` of the geometric Jacobian. Its Jacobian
+    determinant is ``−a2 a3 cos q2 sin(q3 − q4)`` (4): singular at ``q2 = ±90°``.
+    """
+    rows = np.zeros((3, 6))
+    rows[0, 1] = rows[1, 4] = rows[2, 5] = -1.0
+    return Task.chart("xyz", rows, np.array([0.0, np.pi, np.pi]), name="irb6 chart (3)")
 
 
 def planar2r(l1: float = 1.0, l2: float = 0.7) -> Chain:

@@ -73,6 +73,8 @@ def track(
     integrator: Integrator = "euler",
     start_tolerance: float = 1e-6,
     allow_start_error: bool = False,
+    passage: bool = False,
+    passage_window: float | None = None,
 ) -> JointTrajectory:
     """Solve a task trajectory into a joint trajectory by closed-loop inverse kinematics.
 
@@ -101,6 +103,14 @@ def track(
         Largest accepted ``||x_d(t_start) − f(q0)||``.
     allow_start_error : bool
         Continue (and record a ``start-error`` event) when the start is off by more.
+    passage : bool
+        Drive through corank-1 singular crossings with the generic singular passage of SPEC
+        section 4.1 (square task Jacobian; laws ``resolved-rate``, ``inverse`` or
+        ``resolved-acceleration`` with the exact inverse). Each crossing becomes a
+        ``singular-crossing`` event with the branch taken and the other root.
+    passage_window : float, optional
+        Half-width of the passage band in steps, ``eps = window · dt · |dsigma/dt|``; 1 for RK4
+        and 8 for Euler by default (an Euler band narrower than a step can pick the wrong branch).
 
     Returns
     -------
@@ -166,14 +176,22 @@ def track(
     MAN = np.empty(N)
     DETT = np.empty(N)
     FLAGS = np.zeros(N, dtype=np.int64)
+    SIGNED = np.empty(N)
+    ALPHA = np.empty((N, 2))
+    window = _passage_window(scheme, task, dof, integrator, passage, passage_window)
+    K_band = np.zeros(task.m)
+    if window > 0 and scheme.law == "inverse":
+        K_band = S.K
+    elif window > 0 and scheme.law == "resolved-acceleration":
+        K_band = S.Kp / S.Kd  # the first-order gain with the same error time constant
     tic = time.perf_counter()
     n = _clik.integrate(P.fixed, P.axis, P.kind, P.coupling, P.offset,
                         T.pos_rows, T.orient, T.iseq, T.rev, T.A, T.b,
                         S.law, S.inv, S.K, S.Kp, S.Kd, S.Kv, S.lam_max, S.eps, S.null_gain,
                         S.q_rest, S.vmax, _INTEGRATORS[integrator], t,
                         np.ascontiguousarray(ref.x), np.ascontiguousarray(ref.xd),
-                        np.ascontiguousarray(ref.xdd), q_start, qd_start,
-                        Q, QD, QDD, X, E, ED, SIG, MAN, DETT, FLAGS)
+                        np.ascontiguousarray(ref.xdd), q_start, qd_start, float(window), K_band,
+                        Q, QD, QDD, X, E, ED, SIG, MAN, DETT, FLAGS, SIGNED, ALPHA)
     loop_s = time.perf_counter() - tic
     status = "ok"
     if n < N:
@@ -191,11 +209,17 @@ def track(
         sl = slice(0, n)
         t, Q, QD, QDD, X, E, ED = t[sl], Q[sl], QD[sl], QDD[sl], X[sl], E[sl], ED[sl]
         SIG, MAN, DETT, FLAGS = SIG[sl], MAN[sl], DETT[sl], FLAGS[sl]
-    if not scheme.is_second_order and not np.all(np.isfinite(QDD)):
-        # The transpose law has no closed form for qdd: differentiate the commanded velocity.
-        QDD = (np.asarray(np.gradient(QD, t, axis=0)) if len(t) > 1 else np.zeros_like(QD))
+        SIGNED, ALPHA = SIGNED[sl], ALPHA[sl]
+    missing = ~np.all(np.isfinite(QDD), axis=1)
+    if missing.any():
+        # The transpose law and the passage band have no closed form for qdd there:
+        # differentiate the velocity (central differences).
+        fd = np.asarray(np.gradient(QD, t, axis=0)) if len(t) > 1 else np.zeros_like(QD)
+        QDD = np.where(missing[:, None], fd, QDD)
     slack = chain.limits.slack(Q)
     events += _flag_events(t, FLAGS, SIG, scheme)
+    if window > 0:
+        events += _crossing_events(t, FLAGS, SIGNED, ALPHA)
     events += _limit_events(t, slack, chain.limits.limit_names, QD, chain.limits.velocity,
                             chain.coordinates or ())
     if status == "ok" and events:
@@ -208,6 +232,7 @@ def track(
         "integrator": integrator,
         "dt": dt,
         "start_error": start_err,
+        "passage_window": window,
         "timings": {"loop_s": loop_s, "us_per_step": 1e6 * loop_s / max(N, 1)},
     }
     return JointTrajectory(
@@ -217,6 +242,58 @@ def track(
         task_coordinates=task.coordinate_names, limit_names=chain.limits.limit_names,
         status=status, events=tuple(events), info=info,
     )
+
+
+def _passage_window(scheme: Scheme, task: Task, dof: int, integrator: str, passage: bool,
+                    window: float | None) -> float:
+    if not passage:
+        if window is not None:
+            raise InvalidScheme("run.passage_window", "given without passage=True", got=window)
+        return 0.0
+    if task.m != dof:
+        raise InvalidScheme("run.passage", f"the generic passage needs a square task Jacobian "
+                            f"(task {task.m} x {dof} joints)",
+                            expected="a non-redundant task, or passage off")
+    if scheme.law not in ("resolved-rate", "inverse", "resolved-acceleration") or (
+        scheme.inverse != "exact"
+    ):
+        raise InvalidScheme("run.passage", "the generic passage works with the exact inverse "
+                            "of the laws resolved-rate, inverse and resolved-acceleration",
+                            got=f"{scheme.law} / {scheme.inverse}")
+    if window is None:
+        return 1.0 if integrator == "rk4" else 8.0
+    if not np.isfinite(window) or window <= 0:
+        raise InvalidScheme("run.passage_window", "must be a positive number of steps",
+                            got=window)
+    return float(window)
+
+
+def _crossing_events(t: NDArray[np.float64], flags: NDArray[np.int64],
+                     signed: NDArray[np.float64], alpha: NDArray[np.float64]) -> list[Event]:
+    out: list[Event] = []
+    for a, b in runs((flags & _clik.FLAG_BAND) != 0):
+        seg = signed[max(a - 1, 0):b + 2]
+        ts = t[max(a - 1, 0):b + 2]
+        k = np.flatnonzero(np.sign(seg[:-1]) * np.sign(seg[1:]) <= 0)
+        if k.size:
+            i = int(k[0])
+            s0, s1 = seg[i], seg[i + 1]
+            t_cross = float(ts[i] if s0 == s1 else ts[i] + (ts[i + 1] - ts[i]) * s0 / (s0 - s1))
+            where = f"crossed sigma = 0 at t = {t_cross:.6g} s"
+        else:
+            t_cross = float("nan")
+            where = "entered the band without crossing (turned back)"
+        mid = (a + b) // 2
+        other = alpha[mid, 1]
+        branch = (f"null velocity alpha = {alpha[mid, 0]:.4g}"
+                  + (f", other root {other:.4g} (velocity-reversing branch not taken)"
+                     if np.isfinite(other) else ", no second finite root (kernel-tangent)"))
+        no_root = bool(np.any(flags[a:b + 1] & _clik.FLAG_NO_ROOT))
+        if no_root:
+            branch += "; no real root at some samples: the vertex was taken (inexact)"
+        out.append(Event("singular-crossing", f"{where}; {branch}", float(t[a]), float(t[b]),
+                         a, b, t_cross))
+    return out
 
 
 def _check_reference(ref: TaskReference) -> None:

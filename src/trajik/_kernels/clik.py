@@ -21,7 +21,14 @@ import numpy as np
 from numba import njit
 
 from trajik._kernels.chain import evaluate_into
-from trajik._kernels.linalg import DLS_ADAPTIVE, apply_inverse, gram_into, smallest_singular
+from trajik._kernels.linalg import (
+    DLS_ADAPTIVE,
+    apply_inverse,
+    gram_into,
+    lu_factor,
+    smallest_singular,
+)
+from trajik._kernels.passage import NO_REAL_ROOT, passage_velocity
 from trajik._kernels.tasks import task_dims, task_eval
 
 RESOLVED_RATE = 0
@@ -38,6 +45,8 @@ FLAG_SINGULAR = 1  # the generalised inverse failed (exactly singular)
 FLAG_NEAR_SINGULAR = 2  # smallest singular value below the scheme's threshold
 FLAG_GIMBAL = 4  # Euler-angle representation singular
 FLAG_VELOCITY_LIMIT = 8  # joint velocity scaled to honour its limit
+FLAG_BAND = 16  # integrated with the singular-passage velocity
+FLAG_NO_ROOT = 32  # singular passage: no real root, the vertex was taken
 
 DIVERGE_RATE = 1e6  # |qd| (rad/s or m/s) beyond which the run is declared diverged
 
@@ -176,12 +185,18 @@ def _eval(chain_fixed, chain_axis, chain_kind, coupling, offset,
 def integrate(chain_fixed, chain_axis, chain_kind, coupling, offset,
               pos_rows, orient, iseq, rev, A, b,
               law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
-              integrator, t, xref, vref, aref, q0, qd0,
-              Q, QD, QDD, X, E, ED, SIG, MAN, DETT, FLAGS):
+              integrator, t, xref, vref, aref, q0, qd0, passage_m, K_band,
+              Q, QD, QDD, X, E, ED, SIG, MAN, DETT, FLAGS, SIGNED, ALPHA):
     """Integrate the scheme over the time grid ``t`` (N,).
 
     The reference arrays have one row per sample (Euler) or per half step (RK4: rows ``2k`` at
     ``t[k]``, ``2k + 1`` at ``t[k] + h/2``). Outputs (N, ...) are written in place.
+
+    With ``passage_m > 0`` (square task Jacobians, inverse laws) a step whose start lies within
+    ``passage_m`` steps of a predicted zero of the signed smallest singular value is integrated
+    with the singular-passage velocity of :mod:`trajik._kernels.passage` (gain ``K_band``); a
+    second-order scheme then has its velocity state overwritten with it. ``SIGNED`` receives the
+    signed smallest singular value, ``ALPHA`` (N, 2) the chosen and the other root in the band.
 
     Returns
     -------
@@ -219,7 +234,6 @@ def integrate(chain_fixed, chain_axis, chain_kind, coupling, offset,
     y = np.empty(kk)
     sv = np.zeros(kk)
     qdd_aux = np.empty(dof)
-    # RK4 stage scratch
     xs = np.empty(nx)
     es = np.empty(m)
     eds = np.empty(m)
@@ -227,13 +241,15 @@ def integrate(chain_fixed, chain_axis, chain_kind, coupling, offset,
     qd = qd0.copy()
     qs = np.empty(dof)
     qds = np.empty(dof)
-    k1q = np.empty(dof)
-    k1v = np.empty(dof)
-    k2q = np.empty(dof)
-    k2v = np.empty(dof)
-    k3q = np.empty(dof)
-    k3v = np.empty(dof)
-    k4v = np.empty(dof)
+    kq = np.empty((4, dof))
+    kv = np.empty((4, dof))
+    # singular passage state
+    u_prev = np.zeros(dof)
+    v_prev = np.zeros(dof)
+    have_prev = np.zeros(1, dtype=np.int64)
+    qd_last = qd0.copy()
+    info = np.empty(4)
+    prev_signed = 0.0
     step = 2 if integrator == RK4 else 1
     for n in range(N):
         r = step * n
@@ -244,9 +260,49 @@ def integrate(chain_fixed, chain_axis, chain_kind, coupling, offset,
                                  W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd,
                                  W_drift, x, e, edot, Jt, dr, rhs, out, G, LU, piv, y, sv,
                                  qdd_aux)
+        band = False
+        signed = sig
+        if passage_m > 0.0:
+            for a in range(m):
+                for c in range(dof):
+                    LU[a, c] = Jt[a, c]
+            detJ = lu_factor(LU, m, piv)
+            signed = sig if detJ > 0.0 else (-sig if detJ < 0.0 else 0.0)
+            if n > 0:
+                # Predicted steps to the zero of the signed sigma (negative once crossed): the
+                # band covers the steps within passage_m of it and any step that contains it.
+                change = signed - prev_signed
+                if signed == 0.0 or (fl & FLAG_SINGULAR) != 0:
+                    band = True
+                elif change != 0.0:
+                    ahead = -signed / change
+                    band = -passage_m <= ahead <= passage_m + 1.0
+            prev_signed = signed
+        ALPHA[n, 0] = np.nan
+        ALPHA[n, 1] = np.nan
+        if band:
+            passage_velocity(chain_fixed, chain_axis, chain_kind, coupling, offset,
+                             pos_rows, orient, iseq, rev, A, b, K_band, q,
+                             xref[r], vref[r], aref[r], u_prev, v_prev, have_prev, qd_last,
+                             out, info, W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J,
+                             W_Jdt, W_Jd, W_drift, x, e, Jt, dr)
+            fl = (fl & ~FLAG_SINGULAR) | FLAG_BAND
+            if int(info[3]) & NO_REAL_ROOT:
+                fl |= FLAG_NO_ROOT
+            ALPHA[n, 0] = info[0]
+            ALPHA[n, 1] = info[1]
+            for a in range(m):
+                s = 0.0
+                for j in range(dof):
+                    s += Jt[a, j] * out[j]
+                edot[a] = vref[r, a] - s
+            for j in range(dof):
+                qdd_aux[j] = np.nan
+        else:
+            have_prev[0] = 0
         for j in range(dof):
             Q[n, j] = q[j]
-            if second:
+            if second and not band:
                 QD[n, j] = qd[j]
                 QDD[n, j] = out[j]
             else:
@@ -257,14 +313,14 @@ def integrate(chain_fixed, chain_axis, chain_kind, coupling, offset,
         for a in range(m):
             E[n, a] = e[a]
             ED[n, a] = edot[a]
-        if not second:
-            # edot of a first-order scheme: along the commanded velocity
+        if not second and not band:
             for a in range(m):
                 s = 0.0
                 for j in range(dof):
                     s += Jt[a, j] * out[j]
                 ED[n, a] = vref[r, a] - s
         SIG[n] = sig
+        SIGNED[n] = signed
         MAN[n] = man
         DETT[n] = dT
         FLAGS[n] = fl
@@ -274,64 +330,62 @@ def integrate(chain_fixed, chain_axis, chain_kind, coupling, offset,
                 bad = True
         if bad:
             return n
+        for j in range(dof):
+            qd_last[j] = QD[n, j]
         if n == N - 1:
             break
         h = t[n + 1] - t[n]
+        # first order: the state is q; second order: (q, qd); a band step is first order.
+        order2 = second and not band
         if integrator != RK4:
             for j in range(dof):
-                if second:
+                if order2:
                     q[j] += h * qd[j]
                     qd[j] += h * out[j]
                 else:
                     q[j] += h * out[j]
-            continue
-        # RK4: stage 1 is the evaluation above.
-        for j in range(dof):
-            if second:
-                k1q[j] = qd[j]
-                k1v[j] = out[j]
-            else:
-                k1q[j] = out[j]
-        for stage in range(3):
-            c = 0.5 if stage < 2 else 1.0
-            rr = r + (1 if stage < 2 else 2)
+        else:
             for j in range(dof):
-                if stage == 0:
-                    qs[j] = q[j] + c * h * k1q[j]
-                    qds[j] = qd[j] + c * h * k1v[j] if second else qd[j]
-                elif stage == 1:
-                    qs[j] = q[j] + c * h * k2q[j]
-                    qds[j] = qd[j] + c * h * k2v[j] if second else qd[j]
+                kq[0, j] = qd[j] if order2 else out[j]
+                kv[0, j] = out[j]
+            for stage in range(1, 4):
+                c = 0.5 if stage < 3 else 1.0
+                rr = r + (1 if stage < 3 else 2)
+                for j in range(dof):
+                    qs[j] = q[j] + c * h * kq[stage - 1, j]
+                    qds[j] = qd[j] + c * h * kv[stage - 1, j] if order2 else qd[j]
+                if band:
+                    passage_velocity(chain_fixed, chain_axis, chain_kind, coupling, offset,
+                                     pos_rows, orient, iseq, rev, A, b, K_band, qs,
+                                     xref[rr], vref[rr], aref[rr], u_prev, v_prev, have_prev,
+                                     qd_last, out, info, W_theta, W_thetad, W_z, W_o, W_R,
+                                     W_p, W_Jt, W_J, W_Jdt, W_Jd, W_drift, xs, es, Jt, dr)
+                    fl2 = 0
                 else:
-                    qs[j] = q[j] + h * k3q[j]
-                    qds[j] = qd[j] + h * k3v[j] if second else qd[j]
-            fl2, _s, _m, _d = _eval(chain_fixed, chain_axis, chain_kind, coupling, offset,
-                                    pos_rows, orient, iseq, rev, A, b,
-                                    law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest,
-                                    vmax, qs, qds, xref[rr], vref[rr], aref[rr],
-                                    W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt,
-                                    W_Jd, W_drift, xs, es, eds, Jt, dr, rhs, out, G, LU, piv,
-                                    y, sv, qdd_aux)
+                    fl2, _s, _m, _d = _eval(chain_fixed, chain_axis, chain_kind, coupling,
+                                            offset, pos_rows, orient, iseq, rev, A, b,
+                                            law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain,
+                                            q_rest, vmax, qs, qds, xref[rr], vref[rr],
+                                            aref[rr], W_theta, W_thetad, W_z, W_o, W_R, W_p,
+                                            W_Jt, W_J, W_Jdt, W_Jd, W_drift, xs, es, eds, Jt,
+                                            dr, rhs, out, G, LU, piv, y, sv, qdd_aux)
+                if (fl2 & FLAG_SINGULAR) != 0 and passage_m <= 0.0:
+                    return n + 1
+                for j in range(dof):
+                    kq[stage, j] = qds[j] if order2 else out[j]
+                    kv[stage, j] = out[j]
             for j in range(dof):
-                if stage == 0:
-                    k2q[j] = qds[j] if second else out[j]
-                    k2v[j] = out[j]
-                elif stage == 1:
-                    k3q[j] = qds[j] if second else out[j]
-                    k3v[j] = out[j]
-                else:
-                    k4v[j] = out[j]
-                    if not second:
-                        k4v[j] = out[j]
-            if (fl2 & FLAG_SINGULAR) != 0:
-                return n + 1
-        for j in range(dof):
-            if second:
-                k4q = qds[j]
-                q[j] += h / 6.0 * (k1q[j] + 2.0 * k2q[j] + 2.0 * k3q[j] + k4q)
-                qd[j] += h / 6.0 * (k1v[j] + 2.0 * k2v[j] + 2.0 * k3v[j] + k4v[j])
-            else:
-                q[j] += h / 6.0 * (k1q[j] + 2.0 * k2q[j] + 2.0 * k3q[j] + k4v[j])
+                q[j] += h / 6.0 * (kq[0, j] + 2.0 * kq[1, j] + 2.0 * kq[2, j] + kq[3, j])
+                if order2:
+                    qd[j] += h / 6.0 * (kv[0, j] + 2.0 * kv[1, j] + 2.0 * kv[2, j] + kv[3, j])
+        if second and band:
+            # hybrid: overwrite the velocity state with the passage velocity at the new state
+            rr = step * (n + 1)
+            passage_velocity(chain_fixed, chain_axis, chain_kind, coupling, offset,
+                             pos_rows, orient, iseq, rev, A, b, K_band, q,
+                             xref[rr], vref[rr], aref[rr], u_prev, v_prev, have_prev, qd_last,
+                             qd, info, W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J,
+                             W_Jdt, W_Jd, W_drift, xs, es, Jt, dr)
     return N
 
 

@@ -118,9 +118,12 @@ def smallest_singular(G, k, v, LU, piv, y):
     nv = 0.0
     for a in range(k):
         nv += v[a] * v[a]
-    if nv < 0.5:  # not initialised: any unit vector will do
+    if nv < 0.5:
+        # Not initialised: start from the exact eigenvector, so the first estimates are already
+        # right (a rate of sigma is taken from them).
+        vecs = np.linalg.eigh(G[:k, :k].copy())[1]
         for a in range(k):
-            v[a] = 1.0 / np.sqrt(k)
+            v[a] = vecs[a, 0]
     for _ in range(2):
         for a in range(k):
             y[a] = v[a]

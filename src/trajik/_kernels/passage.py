@@ -1,0 +1,148 @@
+"""Generic singular passage for a non-redundant chain at a corank-1 crossing (SPEC section 4.1).
+
+Inside a band around the crossing the first-order CLIK velocity is split along the signed,
+sign-continuous singular pair ``J v = sigma u``: the regular part
+``qd_p = sum_{i<n} (u_i . r / s_i) v_i`` (``r = xd_d + K e``) and a null component ``alpha v``
+fixed by the second-order solvability condition at the singular set,
+``A alpha^2 + 2 B alpha + (C - u . xdd_d) = 0`` with ``A = u.H(v, v)``, ``B = u.H(v, qd_p)``,
+``C = u.H(qd_p, qd_p)`` and ``H`` the symmetrised second derivative of the task map. ``H`` comes
+exactly from the task drift by polarisation: ``H(a, b) = (d(a + b) − d(a) − d(b)) / 2`` where
+``d(a) = Jdot(q, a) a`` is the drift at velocity ``a``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from trajik._kernels.chain import evaluate_into
+from trajik._kernels.tasks import task_dims, task_eval
+
+NO_REAL_ROOT = 1  # the quadratic had no real root: the vertex -B/A was taken
+OTHER_ROOT_FINITE = 2  # a fold: the other root (the "bounce" branch) is finite
+
+
+@njit(cache=True)
+def _task_drift(chain_fixed, chain_axis, chain_kind, coupling, offset,
+                pos_rows, orient, iseq, rev, A, b, q, a, xref,
+                W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd, W_drift,
+                x, e, Jt, dr, u):
+    # u . d(a) with d(a) the task drift at velocity a
+    evaluate_into(chain_fixed, chain_axis, chain_kind, coupling, offset, q, a, True,
+                  W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd, W_drift)
+    task_eval(pos_rows, orient, iseq, rev, A, b, W_R, W_p, W_J, W_drift, q, a, xref, True,
+              x, e, Jt, dr)
+    s = 0.0
+    for i in range(u.shape[0]):
+        s += u[i] * dr[i]
+    return s
+
+
+@njit(cache=True)
+def solve_null_quadratic(A, B, c, alpha_prev):
+    """Roots of ``A a^2 + 2 B a + c = 0`` without cancellation; the one nearest ``alpha_prev``.
+
+    Returns ``(alpha, other, flags)``. With ``A ≈ 0`` (kernel-tangent singularities) the finite
+    root is ``c / qq``; the textbook formula would divide by ``A``.
+    """
+    disc = B * B - A * c
+    flags = 0
+    if disc < 0.0:
+        if A != 0.0:
+            return -B / A, np.nan, NO_REAL_ROOT
+        return np.nan, np.nan, NO_REAL_ROOT
+    sq = np.sqrt(disc)
+    qq = -(B + (sq if B >= 0.0 else -sq))
+    r1 = c / qq if qq != 0.0 else (0.0 if c == 0.0 else np.nan)
+    r2 = qq / A if A != 0.0 else np.inf
+    if not np.isfinite(r1):
+        return r2, np.nan, flags
+    if np.isfinite(r2):
+        flags |= OTHER_ROOT_FINITE
+        if abs(r2 - alpha_prev) < abs(r1 - alpha_prev):
+            return r2, r1, flags
+    return r1, r2, flags
+
+
+@njit(cache=True)
+def passage_velocity(chain_fixed, chain_axis, chain_kind, coupling, offset,
+                     pos_rows, orient, iseq, rev, A, b, K, q, xref, vref, aref,
+                     u_prev, v_prev, have_prev, qd_prev, out, info,
+                     W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd, W_drift,
+                     x, e, Jt, dr):
+    """Joint velocity ``out = qd_p + alpha v`` inside a singular band.
+
+    ``u_prev, v_prev`` (n,) and ``have_prev[0]`` carry the singular pair between calls for sign
+    continuity; ``qd_prev`` is the previous joint velocity (its null component picks the root).
+    ``info`` receives ``(alpha, other root, signed sigma, flags)``.
+    """
+    n = q.shape[0]
+    m = task_dims(pos_rows, orient, A)[0]
+    zero = np.zeros(n)
+    evaluate_into(chain_fixed, chain_axis, chain_kind, coupling, offset, q, zero, False,
+                  W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd, W_drift)
+    task_eval(pos_rows, orient, iseq, rev, A, b, W_R, W_p, W_J, W_drift, q, zero, xref, False,
+              x, e, Jt, dr)
+    r = np.empty(m)
+    for i in range(m):
+        r[i] = vref[i] + K[i] * e[i]
+    U, S, Vt = np.linalg.svd(Jt.copy())
+    u = U[:, m - 1].copy()
+    v = Vt[n - 1, :].copy()
+    sigma = S[n - 1]
+    if have_prev[0]:
+        if np.dot(v, v_prev) < 0.0:
+            v = -v
+            u = -u
+        if np.dot(u, u_prev) < 0.0:
+            u = -u
+            sigma = -sigma
+    elif np.dot(v, qd_prev) < 0.0:
+        v = -v
+        u = -u
+    qd_p = np.zeros(n)
+    for i in range(n - 1):
+        coef = 0.0
+        for k in range(m):
+            coef += U[k, i] * r[k]
+        coef /= S[i]
+        for j in range(n):
+            qd_p[j] += coef * Vt[i, j]
+    args_a = _task_drift(chain_fixed, chain_axis, chain_kind, coupling, offset,
+                         pos_rows, orient, iseq, rev, A, b, q, v, xref,
+                         W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd, W_drift,
+                         x, e, Jt, dr, u)
+    args_c = _task_drift(chain_fixed, chain_axis, chain_kind, coupling, offset,
+                         pos_rows, orient, iseq, rev, A, b, q, qd_p, xref,
+                         W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd, W_drift,
+                         x, e, Jt, dr, u)
+    both = v + qd_p
+    args_s = _task_drift(chain_fixed, chain_axis, chain_kind, coupling, offset,
+                         pos_rows, orient, iseq, rev, A, b, q, both, xref,
+                         W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd, W_drift,
+                         x, e, Jt, dr, u)
+    qa = args_a
+    qb = 0.5 * (args_s - args_a - args_c)
+    uxdd = 0.0
+    for i in range(m):
+        uxdd += u[i] * aref[i]
+    c = args_c - uxdd
+    alpha_prev = np.dot(v, qd_prev)
+    alpha, other, flags = solve_null_quadratic(qa, qb, c, alpha_prev)
+    if not np.isfinite(alpha):
+        alpha = alpha_prev
+        flags |= NO_REAL_ROOT
+    for j in range(n):
+        out[j] = qd_p[j] + alpha * v[j]
+        u_prev[j] = u[j]
+        v_prev[j] = v[j]
+    have_prev[0] = 1
+    info[0] = alpha
+    info[1] = other
+    info[2] = sigma
+    info[3] = flags
+    # leave e and Jt describing the state (the drift calls overwrote them)
+    evaluate_into(chain_fixed, chain_axis, chain_kind, coupling, offset, q, zero, False,
+                  W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd, W_drift)
+    task_eval(pos_rows, orient, iseq, rev, A, b, W_R, W_p, W_J, W_drift, q, zero, xref, False,
+              x, e, Jt, dr)

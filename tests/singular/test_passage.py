@@ -1,0 +1,100 @@
+"""Generic singular passage (SPEC 4.1) against known answers: x_d = f(q*(t)) through a crossing."""
+
+import numpy as np
+import pytest
+import scipy.optimize as so
+
+from trajik import presets
+from trajik.kinematics import Task
+from trajik.schemes import Scheme
+from trajik.singular.generated import JointPathReference, polynomial_path
+from trajik.tracking import track
+
+
+def _puma_elbow_q3():
+    arm = presets.puma560_arm()
+    return so.brentq(lambda q3: np.linalg.det(arm.jacobian([0.2, -0.3, q3])[:3]), -1.7, -1.2)
+
+
+def _cases():
+    # Joint paths with a quadratic term (Euler would integrate a linear one exactly), each
+    # crossing its singular set transversally at t = 0.5 s.
+    q3s = _puma_elbow_q3()
+    return {
+        "2R fold": (presets.planar2r(), Task.position_only("xy"),
+                    [[0.3, 0.7], [0.2, -1.0], [0.4, -0.8]]),
+        "PUMA elbow fold": (presets.puma560_arm(), Task.position_only(),
+                            [[0.2, -0.3, q3s - 0.2], [0.3, 0.2, 0.2], [-0.3, 0.5, 0.4]]),
+        "PUMA wrist": (presets.puma560(), Task.euler("ZYX"),
+                       [[0.1, -0.5, 0.4, 0.3, -0.25, 0.2], [0.2, 0.3, -0.2, 0.4, 0.2, -0.3],
+                        [0.3, -0.2, 0.3, -0.5, 0.6, 0.4]]),
+    }
+
+
+CASES = _cases()
+
+
+def _solve(name, scheme, dt, offset, integrator="rk4", **kw):
+    chain, task, coef = CASES[name]
+    ref = JointPathReference(chain, task, polynomial_path(coef), 1.0)
+    ts = offset * dt
+    q0, qd0, _ = (a[0] for a in ref.joints([ts]))
+    te = 1.0 - dt + ts if offset else 1.0
+    traj = track(chain, ref, scheme, q0=q0, qd0=qd0, dt=dt, task=task, integrator=integrator,
+                 t_start=ts, t_end=te, **kw)
+    return traj, ref.joints(traj.t)[0]
+
+
+def test_the_generated_paths_do_cross_a_singularity():
+    for chain, task, coef in CASES.values():
+        q = polynomial_path(coef)(np.array([0.4, 0.6]))[0]
+        dets = [np.linalg.det(task.jacobian(chain, qk)) for qk in q]
+        assert dets[0] * dets[1] < 0
+
+
+@pytest.mark.parametrize("name", list(CASES))
+@pytest.mark.parametrize("offset", [0.0, 0.5], ids=["grid-hits", "grid-straddles"])
+@pytest.mark.parametrize("scheme", [Scheme("inverse", K=50.0),
+                                    Scheme("resolved-acceleration", Kp=100.0, Kd=20.0)],
+                         ids=["first-order", "second-order"])
+def test_passage_reproduces_known_answer_rk4(name, offset, scheme):
+    traj, q_star = _solve(name, scheme, 0.001, offset, passage=True)
+    assert np.abs(traj.q - q_star).max() < 5e-6
+    (crossing,) = traj.events_of("singular-crossing")
+    assert crossing.value == pytest.approx(0.5, abs=2e-3)
+    assert "crossed sigma = 0" in crossing.message
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_passage_first_order_euler(name):
+    traj, q_star = _solve(name, Scheme("inverse", K=50.0), 0.001, 0.5, integrator="euler",
+                          passage=True)
+    assert np.abs(traj.q - q_star).max() < 1e-3
+
+
+def _dls_and_passage(name):
+    dls, q_star = _solve(name, Scheme("inverse", inverse="dls-adaptive", K=50.0, damping=0.05,
+                                      threshold=0.05), 0.001, 0.5)
+    passage, _ = _solve(name, Scheme("inverse", K=50.0), 0.001, 0.5, passage=True)
+    return dls, passage, q_star
+
+
+def test_dls_bounces_at_the_2r_fold_where_the_passage_crosses():
+    dls, passage, q_star = _dls_and_passage("2R fold")
+    chain, task, _ = CASES["2R fold"]
+    det_star = np.linalg.det(task.jacobian(chain, q_star[-1]))
+    assert np.sign(np.linalg.det(task.jacobian(chain, passage.q[-1]))) == np.sign(det_star)
+    assert np.sign(np.linalg.det(task.jacobian(chain, dls.q[-1]))) != np.sign(det_star)
+    assert np.abs(dls.q - q_star).max() > 1e-1
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_passage_beats_dls_by_orders_of_magnitude(name):
+    dls, passage, q_star = _dls_and_passage(name)
+    assert np.abs(passage.q - q_star).max() * 1e3 < np.abs(dls.q - q_star).max()
+
+
+def test_fold_reports_the_other_root():
+    traj, _ = _solve("2R fold", Scheme("inverse", K=50.0), 0.001, 0.5, passage=True)
+    (crossing,) = traj.events_of("singular-crossing")
+    assert "other root" in crossing.message and "velocity-reversing" in crossing.message
