@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 from trajik import presets
+from trajik._version import __version__
 from trajik.exceptions import TrajikError
+from trajik.kinematics import Task
 from trajik.models import Chain, Joint, JointLimits, LinearLimit, dh_chain
+from trajik.results import JointTrajectory
+from trajik.schemes import Scheme, solve_ik
+from trajik.tracking import track
 
-__version__ = "0.1.0"
-
-__all__ = ["Chain", "Joint", "JointLimits", "LinearLimit", "TrajikError", "__version__",
-           "dh_chain", "presets"]
+__all__ = ["Chain", "Joint", "JointLimits", "JointTrajectory", "LinearLimit", "Scheme", "Task",
+           "TrajikError", "__version__", "dh_chain", "presets", "solve_ik", "track"]

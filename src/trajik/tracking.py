@@ -1,62 +1,29 @@
-"""The one verb: :func:`track` turns a task reference into a joint trajectory."""
+"""The one verb: :func:`track` turns a task reference into a joint trajectory.
+
+It runs one CLIK scheme (:func:`trajik.integration.run_clik`); with ``passage=True`` it first
+analyses the reference's singular crossings (:func:`trajik.singular.analysis.analyze`), drives
+through the admissible ones with the generic singular passage, and never forces an inadmissible
+one: it falls back to damped least squares sized for the violation and says so.
+"""
 
 from __future__ import annotations
 
-import time
-from typing import Any, Literal
+import dataclasses
+from typing import Any
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
-from trajik import __version__
-from trajik._kernels import clik as _clik
-from trajik.exceptions import InvalidReference, InvalidScheme, SingularityError, StartMismatch
-from trajik.kinematics.tasks import Task, TaskReference
+from trajik.exceptions import InvalidScheme
+from trajik.integration import Integrator, default_task, run_clik, time_grid
+from trajik.kinematics.tasks import Task
 from trajik.models import Chain
-from trajik.results.events import Event, runs
+from trajik.results.events import Event
 from trajik.results.trajectory import JointTrajectory
 from trajik.schemes.scheme import Scheme
+from trajik.singular.analysis import analyze
 
 __all__ = ["time_grid", "track"]
-
-Integrator = Literal["euler", "rk4"]
-_INTEGRATORS = {"euler": _clik.EULER, "rk4": _clik.RK4}
-
-
-def time_grid(t_start: float, t_end: float, dt: float) -> NDArray[np.float64]:
-    """Samples ``t_start + k dt`` up to ``t_end``; ``dt`` must divide the horizon.
-
-    Raises
-    ------
-    InvalidScheme
-        Naming ``run.dt`` when ``dt`` is not positive or does not divide ``t_end − t_start``.
-    """
-    if not np.isfinite(dt) or dt <= 0:
-        raise InvalidScheme("run.dt", "must be a positive time step (s)", got=dt,
-                            expected="e.g. 0.002")
-    if not (np.isfinite(t_start) and np.isfinite(t_end)) or t_end <= t_start:
-        raise InvalidScheme("run.t_end", "must be after t_start", got=(t_start, t_end))
-    horizon = t_end - t_start
-    n = round(horizon / dt)
-    if n < 1 or abs(n * dt - horizon) > 1e-9 * max(1.0, horizon):
-        raise InvalidScheme("run.dt", f"does not divide the horizon {horizon:g} s", got=dt,
-                            expected=f"a step such as {horizon / max(n, 1):.6g} s")
-    return np.asarray(t_start + dt * np.arange(n + 1), dtype=np.float64)
-
-
-def _span(reference: Any, name: str, default: float | None) -> float | None:
-    value = getattr(reference, name, None)
-    return default if value is None else float(value)
-
-
-def _default_task(samples: Any) -> Task:
-    if hasattr(samples, "R"):
-        return Task.pose()
-    width = np.asarray(samples.x).shape[1]
-    if width == 3:
-        return Task.position_only()
-    raise InvalidReference("task", f"cannot be inferred from a {width}-component reference",
-                           expected="pass task=Task(...) (position, pose, euler or a chart)")
 
 
 def track(
@@ -75,267 +42,92 @@ def track(
     allow_start_error: bool = False,
     passage: bool = False,
     passage_window: float | None = None,
+    admissibility_tolerance: float = 1e-6,
+    fallback_speed: float = 1.0,
 ) -> JointTrajectory:
     """Solve a task trajectory into a joint trajectory by closed-loop inverse kinematics.
 
     Parameters
     ----------
-    chain : Chain
-    reference : object with ``sample(t)``
-        A :mod:`trajik.references` reference (vector or pose samples), on ``[t_start, t_end]``.
-    scheme : Scheme, optional
-        The CLIK law; the paper's scheme (11) with ``Kp = 100``, ``Kd = 20`` when omitted.
-    q0 : array_like, shape (dof,)
-        Start configuration (rad, m); ``f(q0)`` must match ``x_d(t_start)``.
-    dt : float
-        Sampling time (s); must divide the horizon.
-    qd0 : array_like, shape (dof,), optional
-        Start joint velocity of second-order schemes (zero when omitted).
-    task : Task, optional
-        Inferred from the reference when omitted (3 components: position; a pose: pose).
-    t_start, t_end : float, optional
-        The reference's own span by default.
-    integrator : {"euler", "rk4"}
-        ``"euler"`` is the paper's discrete implementation (law evaluated at ``t[k]``,
-        ``q[k+1] = q[k] + dt qd[k]``); ``"rk4"`` the classical Runge–Kutta scheme (the reference
-        is sampled at half steps).
-    start_tolerance : float
-        Largest accepted ``||x_d(t_start) − f(q0)||``.
-    allow_start_error : bool
-        Continue (and record a ``start-error`` event) when the start is off by more.
+    chain, reference, scheme, q0, dt, qd0, task, t_start, t_end, integrator,
+    start_tolerance, allow_start_error, passage_window
+        See :func:`trajik.integration.run_clik`.
     passage : bool
-        Drive through corank-1 singular crossings with the generic singular passage of SPEC
-        section 4.1 (square task Jacobian; laws ``resolved-rate``, ``inverse`` or
-        ``resolved-acceleration`` with the exact inverse). Each crossing becomes a
-        ``singular-crossing`` event with the branch taken and the other root.
-    passage_window : float, optional
-        Half-width of the passage band in steps, ``eps = window · dt · |dsigma/dt|``; 1 for RK4
-        and 8 for Euler by default (an Euler band narrower than a step can pick the wrong branch).
+        Analyse the reference's singular crossings first, then drive through the admissible
+        ones with the generic singular passage (SPEC 4.1). When a crossing is inadmissible the
+        passage is not forced: the run falls back to adaptive damped least squares with a
+        damping sized for the violation, and the result carries an ``inadmissible-crossing``
+        event with the crossing time and the residual.
+    admissibility_tolerance : float
+        Largest residual ``|rho_p|`` (task units) or ``|rho_v|`` (per second) deemed admissible.
+    fallback_speed : float
+        Joint speed (rad/s or m/s) the fallback damping is sized for:
+        ``lambda = K |rho| / (2 fallback_speed)`` bounds the null-direction speed
+        ``sigma |u . r| / (sigma^2 + lambda^2) <= |u . r| / (2 lambda)``.
 
     Returns
     -------
     JointTrajectory
+        ``info["singularities"]`` holds the analysis when ``passage`` is on.
 
-    Raises
-    ------
-    StartMismatch
-        ``f(q0)`` is farther than ``start_tolerance`` from the start of the reference.
-    SingularityError
-        The task Jacobian is singular at ``q0`` for an inverse-based law.
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from trajik import presets, track
+    >>> from trajik.references import Hold, Line, PathReference, Sinusoidal
+    >>> arm = presets.puma560_arm()
+    >>> p0 = arm.fk(np.zeros(3))[:3, 3]
+    >>> line = Line(p0, p0 + 0.5 * np.array([0.0, 1.0, -1.0]) / np.sqrt(2.0))
+    >>> ref = Hold(PathReference(line, Sinusoidal(), duration=0.5), until=1.0)
+    >>> traj = track(arm, ref, q0=np.zeros(3), dt=0.002)
+    >>> traj.status, bool(traj.error_norm.max() < 5e-3)
+    ('ok', True)
     """
     scheme = Scheme() if scheme is None else scheme
-    if integrator not in _INTEGRATORS:
-        raise InvalidScheme("run.integrator", "unknown integrator", got=integrator,
-                            expected="'euler' or 'rk4'")
-    t0 = _span(reference, "t_start", 0.0)
-    t1 = _span(reference, "t_end", None) if t_end is None else t_end
-    t0 = t0 if t_start is None else t_start
-    if t1 is None:
-        raise InvalidReference("t_end", "the reference has no end time", expected="t_end=...")
-    assert t0 is not None
-    t = time_grid(t0, t1, dt)
-    t_ref = t if integrator == "euler" else t0 + 0.5 * dt * np.arange(2 * len(t) - 1)
-    samples = reference.sample(t_ref)
-    task = _default_task(samples) if task is None else task
-    ref = task.adapt(samples)
-    _check_reference(ref)
-    dof = chain.dof
-    q_start = chain._q(q0, "q0")[0][0].copy()
-    qd_start = np.zeros(dof) if qd0 is None else chain._q(qd0, "qd0")[0][0].copy()
-
-    start = task.evaluate(chain, q_start, x_ref=ref.x[0])
-    start_err = float(np.linalg.norm(start.e))
-    events: list[Event] = []
-    if start_err > start_tolerance:
-        msg = (f"f(q0) is {start_err:.3g} from x_d({t0:g} s) (tolerance {start_tolerance:g})")
-        if not allow_start_error:
-            raise StartMismatch(f"q0: {msg}; fix q0 (trajik.schemes.solve_ik finds one), or "
-                                "pass allow_start_error=True to let the loop close the gap")
-        events.append(Event("start-error", msg, float(t[0]), float(t[0]), 0, 0, start_err))
-
-    uses_inverse = scheme.law not in ("transpose", "second-order-transpose")
-    if uses_inverse and scheme.inverse in ("exact", "pinv"):
-        sv = np.linalg.svd(start.J, compute_uv=False)
-        if sv[-1] <= 1e-10 * max(sv[0], 1e-300):
-            raise SingularityError(
-                f"q0: the task Jacobian is singular at the start configuration (smallest "
-                f"singular value {sv[-1]:.3g}); start away from the singularity, or use "
-                "inverse='dls-adaptive' or a transpose law")
-    assert chain.limits is not None
-    P = chain.packed
-    T = task.packed(dof)
-    S = scheme.packed(task.m, dof, chain.limits.velocity)
-    N = len(t)
-    Q = np.empty((N, dof))
-    QD = np.empty((N, dof))
-    QDD = np.empty((N, dof))
-    X = np.empty((N, task.nx))
-    E = np.empty((N, task.m))
-    ED = np.empty((N, task.m))
-    SIG = np.empty(N)
-    MAN = np.empty(N)
-    DETT = np.empty(N)
-    FLAGS = np.zeros(N, dtype=np.int64)
-    SIGNED = np.empty(N)
-    ALPHA = np.empty((N, 2))
-    window = _passage_window(scheme, task, dof, integrator, passage, passage_window)
-    K_band = np.zeros(task.m)
-    if window > 0 and scheme.law == "inverse":
-        K_band = S.K
-    elif window > 0 and scheme.law == "resolved-acceleration":
-        K_band = S.Kp / S.Kd  # the first-order gain with the same error time constant
-    tic = time.perf_counter()
-    n = _clik.integrate(P.fixed, P.axis, P.kind, P.coupling, P.offset,
-                        T.pos_rows, T.orient, T.iseq, T.rev, T.A, T.b,
-                        S.law, S.inv, S.K, S.Kp, S.Kd, S.Kv, S.lam_max, S.eps, S.null_gain,
-                        S.q_rest, S.vmax, _INTEGRATORS[integrator], t,
-                        np.ascontiguousarray(ref.x), np.ascontiguousarray(ref.xd),
-                        np.ascontiguousarray(ref.xdd), q_start, qd_start, float(window), K_band,
-                        Q, QD, QDD, X, E, ED, SIG, MAN, DETT, FLAGS, SIGNED, ALPHA)
-    loop_s = time.perf_counter() - tic
-    status = "ok"
-    if n < N:
-        if n == 0:
-            raise SingularityError(
-                f"q0: the task Jacobian is singular (or the law diverges) at the start "
-                f"configuration (smallest singular value {SIG[0]:.3g}); start away from the "
-                "singularity, or use inverse='dls-adaptive' or a transpose law")
-        status = "diverged"
-        reason = ("the generalised inverse failed (singular task Jacobian)"
-                  if FLAGS[n] & _clik.FLAG_SINGULAR else
-                  f"joint speeds exceeded {_clik.DIVERGE_RATE:g} or became non-finite")
-        events.append(Event("diverged", f"{reason}; the trajectory stops at the sample before",
-                            float(t[n]), float(t[n]), n, n, float(SIG[n])))
-        sl = slice(0, n)
-        t, Q, QD, QDD, X, E, ED = t[sl], Q[sl], QD[sl], QDD[sl], X[sl], E[sl], ED[sl]
-        SIG, MAN, DETT, FLAGS = SIG[sl], MAN[sl], DETT[sl], FLAGS[sl]
-        SIGNED, ALPHA = SIGNED[sl], ALPHA[sl]
-    missing = ~np.all(np.isfinite(QDD), axis=1)
-    if missing.any():
-        # The transpose law and the passage band have no closed form for qdd there:
-        # differentiate the velocity (central differences).
-        fd = np.asarray(np.gradient(QD, t, axis=0)) if len(t) > 1 else np.zeros_like(QD)
-        QDD = np.where(missing[:, None], fd, QDD)
-    slack = chain.limits.slack(Q)
-    events += _flag_events(t, FLAGS, SIG, scheme)
-    if window > 0:
-        events += _crossing_events(t, FLAGS, SIGNED, ALPHA)
-    events += _limit_events(t, slack, chain.limits.limit_names, QD, chain.limits.velocity,
-                            chain.coordinates or ())
-    if status == "ok" and events:
-        status = "events"
-    info: dict[str, Any] = {
-        "trajik_version": __version__,
-        "chain": chain.name,
-        "task": task.describe(),
-        "scheme": scheme.describe(),
-        "integrator": integrator,
-        "dt": dt,
-        "start_error": start_err,
-        "passage_window": window,
-        "timings": {"loop_s": loop_s, "us_per_step": 1e6 * loop_s / max(N, 1)},
-    }
-    return JointTrajectory(
-        t=t, q=Q, qd=QD, qdd=QDD, x=X, e=E, edot=ED, sigma=SIG, manipulability=MAN,
-        limit_slack=slack, flags=FLAGS, coordinates=tuple(chain.coordinates or ()),
-        prismatic=tuple(bool(b) for b in chain.is_prismatic),
-        task_coordinates=task.coordinate_names, limit_names=chain.limits.limit_names,
-        status=status, events=tuple(events), info=info,
-    )
-
-
-def _passage_window(scheme: Scheme, task: Task, dof: int, integrator: str, passage: bool,
-                    window: float | None) -> float:
+    common: dict[str, Any] = dict(q0=q0, dt=dt, qd0=qd0, t_start=t_start, t_end=t_end,
+                                  integrator=integrator, start_tolerance=start_tolerance,
+                                  allow_start_error=allow_start_error)
     if not passage:
-        if window is not None:
-            raise InvalidScheme("run.passage_window", "given without passage=True", got=window)
-        return 0.0
-    if task.m != dof:
-        raise InvalidScheme("run.passage", f"the generic passage needs a square task Jacobian "
-                            f"(task {task.m} x {dof} joints)",
-                            expected="a non-redundant task, or passage off")
-    if scheme.law not in ("resolved-rate", "inverse", "resolved-acceleration") or (
-        scheme.inverse != "exact"
-    ):
-        raise InvalidScheme("run.passage", "the generic passage works with the exact inverse "
-                            "of the laws resolved-rate, inverse and resolved-acceleration",
-                            got=f"{scheme.law} / {scheme.inverse}")
-    if window is None:
-        return 1.0 if integrator == "rk4" else 8.0
-    if not np.isfinite(window) or window <= 0:
-        raise InvalidScheme("run.passage_window", "must be a positive number of steps",
-                            got=window)
-    return float(window)
+        return run_clik(chain, reference, scheme, task=task, passage_window=passage_window,
+                        **common)
+    if task is None:
+        t0 = getattr(reference, "t_start", 0.0) if t_start is None else t_start
+        task = default_task(reference.sample(np.array([float(t0)])))
+    if not np.isfinite(fallback_speed) or fallback_speed <= 0:
+        raise InvalidScheme("run.fallback_speed", "must be a positive speed", got=fallback_speed)
+    report = analyze(chain, reference, task, q0=q0, dt=max(dt, 0.005), t_start=t_start,
+                     t_end=t_end, tolerance=admissibility_tolerance)
+    bad = [c for c in report.crossings if not c.admissible]
+    extra_events: list[Event] = []
+    if not bad:
+        traj = run_clik(chain, reference, scheme, task=task, passage=True,
+                        passage_window=passage_window, **common)
+    else:
+        gain = _first_order_gain(scheme)
+        worst = max(abs(c.rho_p if c.kind == "kernel-tangent" else c.rho_v) for c in bad)
+        damping = max(gain * worst / (2.0 * fallback_speed), 1e-3)
+        fallback = dataclasses.replace(scheme, inverse="dls-adaptive", damping=damping,
+                                       threshold=max(scheme.threshold, 2.0 * damping))
+        traj = run_clik(chain, reference, fallback, task=task, **common)
+        for c in bad:
+            k = int(np.argmin(np.abs(traj.t - c.t)))
+            extra_events.append(Event(
+                "inadmissible-crossing",
+                f"{c}; fell back to damped least squares (damping {damping:.3g}): bounded "
+                "joints, inexact task near the crossing", c.t, c.t, k, k,
+                abs(c.rho_p if c.kind == "kernel-tangent" else c.rho_v)))
+    info = {**traj.info, "singularities": report.as_dict()}
+    if bad:
+        info["fallback"] = {"inverse": "dls-adaptive", "damping": damping}
+    status = traj.status if not extra_events or traj.status == "diverged" else "events"
+    return dataclasses.replace(traj, events=traj.events + tuple(extra_events), info=info,
+                               status=status)
 
 
-def _crossing_events(t: NDArray[np.float64], flags: NDArray[np.int64],
-                     signed: NDArray[np.float64], alpha: NDArray[np.float64]) -> list[Event]:
-    out: list[Event] = []
-    for a, b in runs((flags & _clik.FLAG_BAND) != 0):
-        seg = signed[max(a - 1, 0):b + 2]
-        ts = t[max(a - 1, 0):b + 2]
-        k = np.flatnonzero(np.sign(seg[:-1]) * np.sign(seg[1:]) <= 0)
-        if k.size:
-            i = int(k[0])
-            s0, s1 = seg[i], seg[i + 1]
-            t_cross = float(ts[i] if s0 == s1 else ts[i] + (ts[i + 1] - ts[i]) * s0 / (s0 - s1))
-            where = f"crossed sigma = 0 at t = {t_cross:.6g} s"
-        else:
-            t_cross = float("nan")
-            where = "entered the band without crossing (turned back)"
-        mid = (a + b) // 2
-        other = alpha[mid, 1]
-        branch = (f"null velocity alpha = {alpha[mid, 0]:.4g}"
-                  + (f", other root {other:.4g} (velocity-reversing branch not taken)"
-                     if np.isfinite(other) else ", no second finite root (kernel-tangent)"))
-        no_root = bool(np.any(flags[a:b + 1] & _clik.FLAG_NO_ROOT))
-        if no_root:
-            branch += "; no real root at some samples: the vertex was taken (inexact)"
-        out.append(Event("singular-crossing", f"{where}; {branch}", float(t[a]), float(t[b]),
-                         a, b, t_cross))
-    return out
-
-
-def _check_reference(ref: TaskReference) -> None:
-    for name, arr in (("x", ref.x), ("xd", ref.xd), ("xdd", ref.xdd)):
-        if not np.all(np.isfinite(arr)):
-            k = int(np.argmax(~np.isfinite(arr).all(axis=1)))
-            raise InvalidReference(f"reference.{name}", f"is not finite at sample {k}",
-                                   expected="a reference defined over the whole horizon")
-
-
-def _flag_events(t: NDArray[np.float64], flags: NDArray[np.int64], sigma: NDArray[np.float64],
-                 scheme: Scheme) -> list[Event]:
-    out: list[Event] = []
-    table = (
-        (_clik.FLAG_SINGULAR, "singular", "the generalised inverse failed"),
-        (_clik.FLAG_NEAR_SINGULAR, "near-singular",
-         f"smallest singular value below threshold {scheme.threshold:g}"),
-        (_clik.FLAG_GIMBAL, "gimbal-lock", "Euler-angle representation singular"),
-        (_clik.FLAG_VELOCITY_LIMIT, "velocity-limit",
-         "joint velocity scaled down to honour its limit"),
-    )
-    for bit, kind, text in table:
-        for a, b in runs((flags & bit) != 0):
-            smin = float(sigma[a:b + 1].min())
-            out.append(Event(kind, f"{text} (min sigma {smin:.3g})", float(t[a]), float(t[b]),
-                             a, b, smin))
-    return out
-
-
-def _limit_events(t: NDArray[np.float64], slack: NDArray[np.float64], names: tuple[str, ...],
-                  qd: NDArray[np.float64], vmax: NDArray[np.float64] | None,
-                  coords: tuple[str, ...]) -> list[Event]:
-    out: list[Event] = []
-    for i, name in enumerate(names):
-        for a, b in runs(slack[:, i] < 0):
-            worst = float(-slack[a:b + 1, i].min())
-            out.append(Event("limit", f"{name} outside its bounds by up to {worst:.4g}",
-                             float(t[a]), float(t[b]), a, b, worst))
-    if vmax is not None:
-        for i, c in enumerate(coords):
-            for a, b in runs(np.abs(qd[:, i]) > vmax[i]):
-                worst = float(np.abs(qd[a:b + 1, i]).max())
-                out.append(Event("velocity-limit", f"|{c}'| reaches {worst:.4g} > {vmax[i]:g}",
-                                 float(t[a]), float(t[b]), a, b, worst))
-    return out
+def _first_order_gain(scheme: Scheme) -> float:
+    if scheme.law == "resolved-acceleration" or scheme.law == "second-order":
+        return float(np.max(np.asarray(scheme.Kp, dtype=float) /
+                            np.asarray(scheme.Kd, dtype=float)))
+    if scheme.law == "resolved-rate":
+        return 1.0
+    return float(np.max(np.asarray(scheme.K, dtype=float)))

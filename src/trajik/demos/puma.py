@@ -1,4 +1,4 @@
-"""The papers' worked examples as ready-made runs (``trajik demo``).
+"""Seed 001's worked example: the PUMA 560 arm along a line (``trajik demo puma``).
 
 * ``puma`` — seed 001: the PUMA 560 arm's wrist centre along a 0.5 m line in 0.5 s with a
   sinusoidal velocity profile, scheme (11), ``Kp = 100``, ``Kd = 20``, forward Euler at 2 ms, the

@@ -1,0 +1,107 @@
+"""Singular crossings: detection, type, admissibility; inadmissible crossings are never forced."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from trajik import Scheme, presets, solve_ik, track
+from trajik.kinematics import Task
+from trajik.references import Samples
+from trajik.singular import JointPathReference, irb6, polynomial_path
+from trajik.singular.analysis import analyze
+
+
+class Ellipse27:
+    """The paper's reference (27), optionally shifted in y1 (m)."""
+
+    t_start, t_end = 0.0, 6.0
+
+    def __init__(self, shift=0.0):
+        self.shift = shift
+
+    def sample(self, t):
+        y, yd, ydd, yddd = irb6.example27_reference(np.atleast_1d(t))
+        y = y.copy()
+        y[:, 0] += self.shift
+        return Samples(np.atleast_1d(t), y, yd, ydd, yddd)
+
+
+CHAIN = presets.irb6_on_track()
+CHART = presets.irb6_chart()
+
+
+def _start(ref):
+    t = np.array([0.0, 0.001])
+    q_nf = irb6.solve_normal_form(t, *irb6.example27_reference(t)).q[0]
+    return solve_ik(CHAIN, CHART, ref.sample(np.array([0.0])).x[0], q_nf).q
+
+
+def test_irb6_ellipse_crossing_is_kernel_tangent_and_admissible():
+    ref = Ellipse27()
+    report = analyze(CHAIN, ref, CHART, q0=_start(ref), dt=0.01)
+    (c,) = report.crossings
+    assert c.kind == "kernel-tangent" and c.admissible and c.converged
+    assert c.t == pytest.approx(3.0, abs=1e-9)
+    assert c.q[1] == pytest.approx(np.pi / 2, abs=1e-9)  # q2 = 90 deg
+    assert abs(c.rho_p) < 1e-12
+    assert c.corank == 1
+    J = CHART.jacobian(CHAIN, c.q)
+    np.testing.assert_allclose(J @ c.v, 0.0, atol=1e-12)
+    np.testing.assert_allclose(c.u @ J, 0.0, atol=1e-12)
+
+
+def test_shifted_ellipse_is_inadmissible_position_level():
+    # The 1 cm shift leaves the reference velocity unchanged: only a position-level test sees it.
+    ref = Ellipse27(0.01)
+    report = analyze(CHAIN, ref, CHART, q0=_start(ref), dt=0.01)
+    (c,) = report.crossings
+    assert c.kind == "kernel-tangent" and not c.admissible
+    assert c.t == pytest.approx(3.0, abs=0.05)
+    assert 0.005 < abs(c.rho_p) <= 0.0101  # the 1 cm seen through u
+    assert not report.admissible
+
+
+def test_inadmissible_crossing_is_not_forced():
+    ref = Ellipse27(0.01)
+    traj = track(CHAIN, ref, Scheme("inverse", K=50.0), q0=_start(ref), dt=0.001, task=CHART,
+                 integrator="rk4", passage=True)
+    (ev,) = traj.events_of("inadmissible-crossing")
+    assert ev.t_start == pytest.approx(3.0, abs=0.05)
+    assert "fell back to damped least squares" in ev.message
+    assert not traj.events_of("singular-crossing")
+    # bounded joints (no winding through hundreds of degrees) and an honest task error
+    assert np.abs(traj.qd).max() < 2.0
+    assert 1e-3 < traj.error_norm.max() < 0.05
+    assert traj.status == "events"
+    assert traj.info["singularities"]["admissible"] is False
+
+
+def test_fold_crossing_of_a_known_path_is_admissible():
+    chain = presets.planar2r()
+    task = Task.position_only("xy")
+    ref = JointPathReference(chain, task, polynomial_path([[0.3, 0.7], [0.2, -1.0], [0.4, -0.8]]),
+                             1.0)
+    report = analyze(chain, ref, task, q0=ref.joints([0.0])[0][0], dt=0.005)
+    (c,) = report.crossings
+    assert c.kind == "fold" and c.admissible
+    assert c.t == pytest.approx(0.5, abs=1e-3)
+
+
+def test_fold_reference_inside_the_image_turns_back():
+    # q2* = 0.7 - 1.4 t + t^2 stays above 0.21: near the fold, never on it.
+    chain = presets.planar2r()
+    task = Task.position_only("xy")
+    ref = JointPathReference(chain, task, polynomial_path([[0.3, 0.7], [0.2, -1.4], [0.0, 1.0]]),
+                             1.0)
+    report = analyze(chain, ref, task, q0=ref.joints([0.0])[0][0], dt=0.005,
+                     sigma_threshold=0.5)
+    assert report.admissible
+    assert all(not c.converged or c.admissible for c in report.crossings)
+
+
+def test_analysis_needs_a_square_task():
+    chain = presets.puma560()
+    ref = SimpleNamespace(t_start=0.0, t_end=1.0)
+    with pytest.raises(Exception, match="square task Jacobian"):
+        analyze(chain, ref, Task.position_only(), q0=np.zeros(6))
