@@ -105,3 +105,19 @@ def test_analysis_needs_a_square_task():
     ref = SimpleNamespace(t_start=0.0, t_end=1.0)
     with pytest.raises(Exception, match="square task Jacobian"):
         analyze(chain, ref, Task.position_only(), q0=np.zeros(6))
+
+
+def test_irb6_pose_task_reports_the_wrist_singularity():
+    # Tracking the SE(3) pose instead of the chart (3): at q5 = 0 the geometric Jacobian loses
+    # rank (only q6 - q2 is fixed) and trajik says so instead of inverting it.
+    from trajik.exceptions import SingularityError
+    from trajik.references import ConstantOrientation, ConstantVector, PoseFromParts
+
+    q = np.array([0.5, 0.3, np.deg2rad(80), np.deg2rad(-10), 0.0, 0.0])
+    T = CHAIN.fk(q)
+    ref = PoseFromParts(ConstantVector(T[:3, 3], t_end=1.0), ConstantOrientation(T[:3, :3]))
+    assert np.linalg.matrix_rank(CHAIN.jacobian(q), tol=1e-9) == 5
+    with pytest.raises(SingularityError, match="q0: the task Jacobian is singular"):
+        track(CHAIN, ref, Scheme("inverse"), q0=q, dt=0.01, task=Task.pose())
+    # the chart is regular there
+    assert abs(np.linalg.det(CHART.jacobian(CHAIN, q))) > 1e-3
