@@ -2,7 +2,8 @@
 
 Truth used here: a DH product written in this file, central finite differences, sympy
 derivatives of a joint path chosen in advance, the closed forms (2)-(4) and the worked
-example (27) with the numbers of the paper.
+example (27) with the numbers of the paper. The joint limits are the chain preset's
+(``presets.irb6_on_track().limits``), checked here against the paper's table (1).
 """
 
 from __future__ import annotations
@@ -13,7 +14,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from trajik import presets
 from trajik.exceptions import InadmissibleCrossing, InvalidReference, SingularityError
+from trajik.models import JointLimits, LinearLimit
 from trajik.singular import _jets as jets
 from trajik.singular import irb6
 
@@ -97,9 +100,15 @@ def test_chart_position_and_rotation_match_the_dh_product() -> None:
         np.testing.assert_allclose(euler, m[:3, :3], atol=1e-12)
 
 
-def test_chart_jacobian_against_central_differences_and_determinant() -> None:
+def test_chain_preset_and_chart_task_are_the_closed_forms() -> None:
+    """The model layer (chain preset + chart task) against (2)-(4): one geometry, one Jacobian."""
+    chain, task = presets.irb6_on_track(), presets.irb6_chart()
+    g = irb6.IRB6
+    assert (g.d1, g.a2, g.a3, g.d6) == (presets.IRB6_D1, presets.IRB6_A2, presets.IRB6_A3,
+                                        presets.IRB6_D6) == (0.7, 0.45, 0.67, 0.095)
     q = random_configurations(200, seed=3)
-    jac = irb6.chart_jacobian(q)
+    np.testing.assert_allclose(task.value(chain, q), irb6.chart(q), atol=1e-12)
+    jac = task.jacobian(chain, q)
     h = 1e-6
     for j in range(6):
         dq = np.zeros(6)
@@ -107,8 +116,19 @@ def test_chart_jacobian_against_central_differences_and_determinant() -> None:
         fd = (irb6.chart(q + dq) - irb6.chart(q - dq)) / (2 * h)
         np.testing.assert_allclose(jac[:, :, j], fd, atol=1e-9)
     closed = -0.45 * 0.67 * np.cos(q[:, 1]) * np.sin(q[:, 2] - q[:, 3])  # (4)
-    np.testing.assert_allclose(irb6.jacobian_determinant(q), closed, atol=1e-15)
     np.testing.assert_allclose(np.linalg.det(jac), closed, atol=1e-13)
+
+
+def test_default_limits_are_the_chain_presets_and_the_paper_table() -> None:
+    limits = irb6.default_limits()
+    assert limits.limit_names == ("q1", "q2", "q3", "q4", "q5", "q6", "q3-q4")
+    scale = np.array([1.0, DEG, DEG, DEG, DEG, DEG])
+    for i, name in enumerate(limits.names):
+        lo, hi = LIMITS_DEG[name]
+        assert (limits.lower[i], limits.upper[i]) == pytest.approx((lo * scale[i], hi * scale[i]))
+    (coupled,) = limits.linear
+    np.testing.assert_array_equal(coupled.coefficients, [0, 0, 1, -1, 0, 0])
+    assert (coupled.lower, coupled.upper) == pytest.approx((65 * DEG, 130 * DEG))
 
 
 # --- equivalence transformations ---------------------------------------------------------------
@@ -226,22 +246,28 @@ def test_example27_reproduces_the_reference_within_limits(example) -> None:
     assert within_limits(sol.q)
     assert sol.violations == ()
     np.testing.assert_array_equal(sol.q[:, 4:], 0.0)  # q5 = q6 = 0 throughout
-    jqd = np.einsum("nij,nj->ni", irb6.chart_jacobian(sol.q), sol.qd)
+    jac = presets.irb6_chart().jacobian(presets.irb6_on_track(), sol.q)
+    jqd = np.einsum("nij,nj->ni", jac, sol.qd)
     np.testing.assert_allclose(jqd, yd, atol=1e-10)
     np.testing.assert_allclose(sol.singular_times, [3.0], atol=1e-12)
     np.testing.assert_allclose(sol.admissibility, [0.0], atol=1e-12)
 
 
 def test_example27_branch_choice_and_rejection(example) -> None:
-    _, _, sol = example
+    t, _, sol = example
     assert sol.branch == 1
     rejected = sol.rejected
     assert rejected.branch == -1 and rejected.defined and not rejected.feasible
     worst = rejected.violations[0]
-    assert worst.limit == "q3 - q4" and worst.side == "lower"
-    assert worst.amount / DEG == pytest.approx(163.66, abs=0.01)
-    names = {v.limit for v in rejected.violations}
-    assert names == {"q3 - q4", "q3", "q4"}
+    assert worst.violation.name == "q3-q4" and worst.side == "lower" and not worst.metres
+    assert worst.violation.amount / DEG == pytest.approx(163.66, abs=0.01)
+    names = {v.violation.name for v in rejected.violations}
+    assert names == {"q3-q4", "q3", "q4"}
+    # the chain's own check agrees at the worst sample
+    i = int(np.argmin(np.abs(t - worst.time)))
+    assert worst.violation in presets.irb6_on_track().limits.check(
+        irb6.solve_normal_form(t[i:i + 1], *(a[i:i + 1] for a in irb6.example27_reference(t)),
+                               branch=-1).q[0])
 
 
 def test_example27_passes_q2_90_at_t0(example) -> None:
@@ -335,18 +361,29 @@ def test_forced_branch_and_errors() -> None:
         irb6.solve_normal_form(t, y, *ref[1:])
 
 
-def test_branch_choice_when_both_or_neither_branch_is_feasible(monkeypatch) -> None:
+def _track_only_limits(q1_max: float) -> JointLimits:
+    """Only the track and q2 limited (the other joints free)."""
+    inf = np.inf
+    names = tuple(f"q{i + 1}" for i in range(6))
+    return JointLimits(np.array([0.0, -170 * DEG, -inf, -inf, -inf, -inf]),
+                       np.array([q1_max, 170 * DEG, inf, inf, inf, inf]), names)
+
+
+def test_branch_choice_when_both_or_neither_branch_is_feasible() -> None:
     t = grid(0.05)
     ref = irb6.example27_reference(t)
-    track_only = tuple(lim for lim in irb6.JOINT_LIMITS if lim.name in ("q1", "q2"))
-    monkeypatch.setattr(irb6, "JOINT_LIMITS", track_only)
-    both = irb6.solve_normal_form(t, *ref)
+    both = irb6.solve_normal_form(t, *ref, limits=_track_only_limits(1.5))
     assert both.rejected.feasible and "also inside" in both.rejected.reason
-    assert irb6.solve_normal_form(t, *ref, branch=-both.branch).rejected.feasible
-    short_track = (irb6.JointLimit("q1", (1, 0, 0, 0, 0, 0), 0.0, 1.0), *track_only[1:])
-    monkeypatch.setattr(irb6, "JOINT_LIMITS", short_track)
-    with pytest.raises(SingularityError, match=r"q1 = 1\.28461m beyond its upper limit"):
-        irb6.solve_normal_form(t, *ref)
+    assert irb6.solve_normal_form(t, *ref, limits=_track_only_limits(1.5),
+                                  branch=-both.branch).rejected.feasible
+    with pytest.raises(SingularityError, match=r"q1 = 1\.28461m beyond its upper limit 1m"):
+        irb6.solve_normal_form(t, *ref, limits=_track_only_limits(1.0))
+    # a coupled limit involving the track is reported in metres
+    coupled = JointLimits(*(getattr(_track_only_limits(1.5), k) for k in ("lower", "upper",
+                                                                          "names")),
+                          linear=(LinearLimit("q1+q3", np.array([1.0, 0, 1, 0, 0, 0]), 0, 1),))
+    with pytest.raises(SingularityError, match=r"q1\+q3 = [\d.]+m beyond its upper limit 1m"):
+        irb6.solve_normal_form(t, *ref, limits=coupled)
 
 
 def test_unreachable_reference_is_reported() -> None:
@@ -363,13 +400,13 @@ def test_unreachable_reference_is_reported() -> None:
 def test_singular_times_refinement() -> None:
     t = np.linspace(0, 6, 13)
     eta2 = irb6.example27_reference(t)[0][:, 3] + np.pi / 2
-    assert irb6.singular_times(t, eta2)[0] == pytest.approx(3.0, abs=1e-12)
+    assert jets.sampled_roots(t, eta2)[0] == pytest.approx(3.0, abs=1e-12)
     t = np.linspace(0, 4, 9)
     f = np.sin(t - 2.3)
-    assert irb6.singular_times(t, f)[0] == pytest.approx(2.3, abs=0.05)
-    assert irb6.singular_times(t, f, np.cos(t - 2.3))[0] == pytest.approx(2.3, abs=1e-3)
+    assert jets.sampled_roots(t, f)[0] == pytest.approx(2.3, abs=0.05)
+    assert jets.sampled_roots(t, f, np.cos(t - 2.3))[0] == pytest.approx(2.3, abs=1e-3)
     fn = lambda tt: float(np.sin(tt - 2.3))  # noqa: E731
-    assert irb6.singular_times(t, f, eta2_fn=fn)[0] == pytest.approx(2.3, abs=1e-14)
+    assert jets.sampled_roots(t, f, f_fn=fn)[0] == pytest.approx(2.3, abs=1e-14)
 
 
 # --- a known answer off the grid: a joint path chosen in advance, derivatives by sympy ---------

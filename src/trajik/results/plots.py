@@ -17,10 +17,11 @@ import numpy as np
 
 from trajik.results.trajectory import JointTrajectory, guard_path
 
-__all__ = ["plot_errors", "plot_joints", "plot_sigma"]
+__all__ = ["plot_errors", "plot_joints", "plot_sigma", "pyplot", "save_figure"]
 
 
-def _pyplot() -> Any:
+def pyplot() -> Any:
+    """``matplotlib.pyplot`` on the non-interactive Agg backend (imported on first use)."""
     import matplotlib
 
     matplotlib.use("Agg", force=False)
@@ -29,17 +30,18 @@ def _pyplot() -> Any:
     return plt
 
 
-def _save(fig: Any, path: str | Path, overwrite: bool) -> Path:
+def save_figure(fig: Any, path: str | Path, overwrite: bool) -> Path:
+    """Save ``fig`` to ``path`` (refusing to replace a file unless ``overwrite``) and close it."""
     p = guard_path(path, overwrite)
     fig.savefig(p, dpi=110, bbox_inches="tight")
-    _pyplot().close(fig)
+    pyplot().close(fig)
     return p
 
 
 def plot_errors(traj: JointTrajectory, path: str | Path, overwrite: bool = False,
                 title: str | None = None) -> Path:
     """Task error norms ``||e||`` and ``||edot||`` against time, to ``path``."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
     for ax, values, label in ((axes[0], traj.error_norm, "||e||"),
                               (axes[1], traj.error_rate_norm, "||edot||")):
@@ -49,13 +51,13 @@ def plot_errors(traj: JointTrajectory, path: str | Path, overwrite: bool = False
         ax.grid(True, which="both", alpha=0.3)
     axes[0].set_title(title or "Task errors: a) position, b) velocity")
     axes[1].set_xlabel("t [s]")
-    return _save(fig, path, overwrite)
+    return save_figure(fig, path, overwrite)
 
 
 def plot_joints(traj: JointTrajectory, path: str | Path, joints: Sequence[int] | None = None,
                 overwrite: bool = False, title: str | None = None) -> Path:
     """Positions, velocities and accelerations of ``joints`` (indices; all by default)."""
-    plt = _pyplot()
+    plt = pyplot()
     idx = list(range(traj.dof)) if joints is None else list(joints)
     fig, axes = plt.subplots(3, len(idx), figsize=(2.6 * len(idx) + 1, 6.5), squeeze=False,
                              sharex=True)
@@ -74,15 +76,15 @@ def plot_joints(traj: JointTrajectory, path: str | Path, joints: Sequence[int] |
                 ax.set_xlabel("t [s]")
     fig.suptitle(title or "Joint a) positions, b) velocities, c) accelerations")
     fig.tight_layout()
-    return _save(fig, path, overwrite)
+    return save_figure(fig, path, overwrite)
 
 
 def plot_sigma(traj: JointTrajectory, path: str | Path, overwrite: bool = False) -> Path:
     """Smallest singular value of the task Jacobian against time."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(7, 3))
     ax.plot(traj.t, traj.sigma, lw=1.2)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("sigma_min(J)")
     ax.grid(True, alpha=0.3)
-    return _save(fig, path, overwrite)
+    return save_figure(fig, path, overwrite)

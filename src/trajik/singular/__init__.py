@@ -1,6 +1,8 @@
 """Singularities: detection and admissibility along a reference, the IRb-6 normal form, passage.
 
 * :mod:`trajik.singular.irb6` — the explicit normal-form solution of Muszyński & Tchoń;
+* :mod:`trajik.singular.inversion` — the paper's inversion algorithm (steps 1–7), glued;
+* :mod:`trajik.singular.analysis` — crossings, their type and admissibility;
 * :mod:`trajik.singular.generated` — references with a known joint answer, for testing passages;
 * the generic passage itself runs inside :func:`trajik.track` (``passage=True``).
 """
@@ -8,5 +10,7 @@
 from __future__ import annotations
 
 from trajik.singular.generated import JointPathReference, polynomial_path
+from trajik.singular.inversion import Inversion, invert_irb6, normal_form_trajectory
 
-__all__ = ["JointPathReference", "polynomial_path"]
+__all__ = ["Inversion", "JointPathReference", "invert_irb6", "normal_form_trajectory",
+           "polynomial_path"]

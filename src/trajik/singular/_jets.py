@@ -9,18 +9,21 @@ need no finite differences.
 
 The functions :func:`sin`, :func:`cos`, :func:`sqrt`, :func:`arcsin`, :func:`arctan2` and
 :func:`x_over_sin` accept plain arrays as well, so one formula serves values and derivatives.
-:func:`extend_by_differences` and :func:`series_root` work on jets sampled along a time grid.
+:func:`extend_by_differences`, :func:`series_root`, :func:`sampled_roots` and
+:func:`values_at_roots` work on functions sampled along a time grid.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from math import factorial
 from typing import Any, TypeVar, Union, overload
 
 import numpy as np
 import numpy.polynomial.polynomial as P
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
+from scipy.interpolate import CubicHermiteSpline
+from scipy.optimize import brentq
 
 __all__ = [
     "Jet",
@@ -30,10 +33,12 @@ __all__ = [
     "cos",
     "extend_by_differences",
     "quotient_through_zero",
+    "sampled_roots",
     "series_root",
     "sin",
     "sqrt",
     "stack",
+    "values_at_roots",
     "x_over_sin",
 ]
 
@@ -345,6 +350,61 @@ def extend_by_differences(f: Jet, t: FloatArray) -> Jet:
         return f
     nxt = np.gradient(f.c[-1], t, axis=0, edge_order=2) / (f.order + 1)
     return Jet(np.concatenate([f.c, nxt[None]]))
+
+
+def sampled_roots(
+    t: ArrayLike,
+    f: ArrayLike,
+    f_dot: ArrayLike | None = None,
+    f_fn: Callable[[float], float] | None = None,
+) -> FloatArray:
+    """Instants where a function sampled at times ``t`` vanishes (e.g. ``η_d2`` of the IRb-6).
+
+    Zeros are the samples where ``f == 0`` and one root per sign change between samples,
+    refined by Brent's method on ``f_fn`` if given, else on the cubic Hermite interpolant of
+    ``(f, f_dot)`` if rates are given, else linearly. Touching zeros between samples (no sign
+    change) are not seen.
+
+    Returns
+    -------
+    ndarray, shape (n_roots,)
+        Sorted roots [s].
+    """
+    t, e = np.asarray(t, dtype=float), np.asarray(f, dtype=float)
+    roots = list(t[e == 0.0])
+    fn = f_fn
+    if fn is None and f_dot is not None and t.size > 1:
+        fn = CubicHermiteSpline(t, e, np.asarray(f_dot, dtype=float))
+    for i in np.flatnonzero(e[:-1] * e[1:] < 0.0):
+        ta, tb = float(t[i]), float(t[i + 1])
+        if fn is None:
+            roots.append(ta - e[i] * (tb - ta) / (e[i + 1] - e[i]))
+        else:
+            roots.append(float(brentq(fn, ta, tb, xtol=1e-15, rtol=4 * np.finfo(float).eps)))
+    return np.sort(np.asarray(roots, dtype=float))
+
+
+def values_at_roots(t: FloatArray, a: Jet, b: Jet) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Roots ``t0`` of the jet ``b`` sampled along ``t``, and the value of ``a`` there.
+
+    Each root of :func:`sampled_roots` is refined on the series of ``b`` at the two samples
+    nearest to it, and ``a`` is evaluated there on their own series; the spread of the two
+    estimates of ``a(t0)`` is the sampling uncertainty (for the IRb-6: ``a = η_d1``, ``b = η_d2``
+    and ``a(t0)`` is the residual (26)).
+
+    Returns
+    -------
+    t0, value, spread : ndarray, shape (n_roots,)
+    """
+    t0s = sampled_roots(t, b.value, b.derivative(1))
+    values, spreads = np.zeros_like(t0s), np.zeros_like(t0s)
+    for k, t0 in enumerate(t0s):
+        est = []
+        for i in np.argsort(np.abs(t - t0))[:2]:
+            tau = series_root(b.c[:, i], t0 - t[i])
+            est.append((t[i] + tau, float(P.polyval(tau, a.c[:, i]))))
+        (t0s[k], values[k]), spreads[k] = est[0], abs(est[0][1] - est[-1][1])
+    return t0s, values, spreads
 
 
 def series_root(p: FloatArray, tau: float, steps: int = 4) -> float:

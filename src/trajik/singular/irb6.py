@@ -8,7 +8,10 @@ form, provided it satisfies the admissibility condition (26).
 
 Only the branch ``X1 = {-90° < x2 < 170°}`` of the paper is implemented. Every map takes
 arrays of shape ``(..., 6)`` (SI: m, rad); the inverse maps also take :class:`~._jets.Jet`
-series, which is how :func:`solve_normal_form` obtains exact ``qd`` and ``qdd``.
+series, which is how :func:`solve_normal_form` obtains exact ``qd`` and ``qdd``. Geometry and
+joint limits are those of the chain :func:`trajik.presets.irb6_on_track`; its chart task
+:func:`trajik.presets.irb6_chart` gives the Jacobian. The paper's whole inversion algorithm
+(steps 1-7) is :func:`trajik.singular.inversion.invert_irb6`.
 
 References
 ----------
@@ -18,16 +21,14 @@ References
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, replace
+from functools import lru_cache
 from typing import Literal, NamedTuple, TypeVar
 
 import numpy as np
-import numpy.polynomial.polynomial as P
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import CubicHermiteSpline
-from scipy.optimize import brentq
 
+from trajik import presets
 from trajik.exceptions import (
     InadmissibleCrossing,
     InvalidInput,
@@ -35,14 +36,14 @@ from trajik.exceptions import (
     InvalidReference,
     SingularityError,
 )
+from trajik.models import JointLimits, LimitViolation
 from trajik.singular import _jets as jets
 from trajik.singular._jets import Jet
 
 __all__ = [
-    "A2", "A3", "D1", "D6", "IRB6", "JOINT_LIMITS", "BranchReport", "IRb6Geometry",
-    "JointLimit", "LimitViolation", "NormalFormSolution", "admissibility_residual", "chart",
-    "chart_jacobian", "eta_from_ytilde", "example27_reference", "jacobian_determinant",
-    "normal_form", "q_from_x", "r_of_xi", "singular_times", "solve_normal_form", "u_of_xi",
+    "IRB6", "BranchReport", "IRb6Geometry", "LimitExcursion", "NormalFormSolution",
+    "admissibility_residual", "chart", "crossings", "default_limits", "eta_from_ytilde",
+    "example27_reference", "normal_form", "q_from_x", "r_of_xi", "solve_normal_form", "u_of_xi",
     "w", "x_from_q", "x_from_xi", "xi_from_x", "xi_from_zeta", "y_from_ytilde",
     "ytilde_from_eta", "ytilde_from_y", "zeta_from_eta", "zeta_from_xi",
 ]  # fmt: skip
@@ -52,12 +53,10 @@ S = TypeVar("S", FloatArray, Jet)
 _DEG = np.pi / 180.0
 _HALF_PI = 0.5 * np.pi
 
-D1, A2, A3, D6 = 0.7, 0.45, 0.67, 0.095  # [m] Table 1 of [1]
-
 
 @dataclass(frozen=True)
 class IRb6Geometry:
-    """Offsets of the IRb-6 structure, in metres (Table 1 of [1]).
+    """Offsets of the IRb-6 structure [m]: Table 1 of [1], the numbers of :mod:`trajik.presets`.
 
     Parameters
     ----------
@@ -69,10 +68,10 @@ class IRb6Geometry:
         Wrist-to-flange offset along ``z6`` [m].
     """
 
-    d1: float = D1
-    a2: float = A2
-    a3: float = A3
-    d6: float = D6
+    d1: float = presets.IRB6_D1
+    a2: float = presets.IRB6_A2
+    a3: float = presets.IRB6_A3
+    d6: float = presets.IRB6_D6
 
     def __post_init__(self) -> None:
         for name in ("d1", "a2", "a3", "d6"):
@@ -84,25 +83,12 @@ class IRb6Geometry:
 IRB6 = IRb6Geometry()
 
 
-class JointLimit(NamedTuple):
-    """Open interval ``lower < row · q < upper`` (SI units of the combination)."""
-
-    name: str
-    row: tuple[float, ...]
-    lower: float
-    upper: float
-
-
-# Limits (1) of [1]; q1 in m, the rest in rad. The last one couples the parallelogram's angles.
-JOINT_LIMITS: tuple[JointLimit, ...] = (
-    JointLimit("q1", (1, 0, 0, 0, 0, 0), 0.0, 1.5),
-    JointLimit("q2", (0, 1, 0, 0, 0, 0), -170 * _DEG, 170 * _DEG),
-    JointLimit("q3", (0, 0, 1, 0, 0, 0), 50 * _DEG, 130 * _DEG),
-    JointLimit("q4", (0, 0, 0, 1, 0, 0), -40 * _DEG, 25 * _DEG),
-    JointLimit("q5", (0, 0, 0, 0, 1, 0), -90 * _DEG, 90 * _DEG),
-    JointLimit("q6", (0, 0, 0, 0, 0, 1), -180 * _DEG, 180 * _DEG),
-    JointLimit("q3 - q4", (0, 0, 1, -1, 0, 0), 65 * _DEG, 130 * _DEG),
-)
+@lru_cache(maxsize=1)
+def default_limits() -> JointLimits:
+    """The joint limits (1) of [1], as carried by :func:`trajik.presets.irb6_on_track`."""
+    limits = presets.irb6_on_track().limits
+    assert limits is not None
+    return limits
 
 
 def _arm(q: FloatArray, g: IRb6Geometry) -> tuple[FloatArray, ...]:
@@ -133,31 +119,6 @@ def chart(q: ArrayLike, geometry: IRb6Geometry = IRB6) -> FloatArray:
         [c[..., 1] * reach, p2, q[..., 0] + s[..., 1] * reach,
          -q[..., 1], np.pi - q[..., 4], np.pi - q[..., 5]], axis=-1,
     )  # fmt: skip
-
-
-def chart_jacobian(q: ArrayLike, geometry: IRb6Geometry = IRB6) -> FloatArray:
-    """Analytic Jacobian ``∂k/∂q`` of :func:`chart`, shape (..., 6, 6)."""
-    q = np.asarray(q, dtype=float)
-    g = geometry
-    s, c, reach = _arm(q, g)
-    jac = np.zeros((*q.shape, 6))
-    dreach = np.stack([-g.a2 * s[..., 2], -g.a3 * s[..., 3], g.d6 * c[..., 4]], axis=-1)  # q3..q5
-    jac[..., 0, 1] = -s[..., 1] * reach
-    jac[..., 0, 2:5] = c[..., 1, None] * dreach
-    jac[..., 1, 2] = -g.a2 * c[..., 2]
-    jac[..., 1, 3] = -g.a3 * c[..., 3]
-    jac[..., 1, 4] = -g.d6 * s[..., 4]
-    jac[..., 2, 0] = 1.0
-    jac[..., 2, 1] = c[..., 1] * reach
-    jac[..., 2, 2:5] = s[..., 1, None] * dreach
-    jac[..., 3, 1] = jac[..., 4, 4] = jac[..., 5, 5] = -1.0
-    return jac
-
-
-def jacobian_determinant(q: ArrayLike, geometry: IRb6Geometry = IRB6) -> FloatArray:
-    """``det ∂k/∂q = -a2 a3 cos q2 sin(q3 - q4)`` (4), shape (...,)."""
-    q = np.asarray(q, dtype=float)
-    return -geometry.a2 * geometry.a3 * np.cos(q[..., 1]) * np.sin(q[..., 2] - q[..., 3])
 
 
 # --- equivalence transformations (6)-(25) -----------------------------------------------------
@@ -302,67 +263,30 @@ def admissibility_residual(y_d_at_t0: ArrayLike, geometry: IRb6Geometry = IRB6) 
     return y[..., 0] - geometry.d6 * np.sin(y[..., 3] + _HALF_PI) * np.sin(y[..., 4])
 
 
-def singular_times(
-    t: ArrayLike,
-    eta2: ArrayLike,
-    eta2_dot: ArrayLike | None = None,
-    eta2_fn: Callable[[float], float] | None = None,
-) -> FloatArray:
-    """Instants where the sampled ``η_d2(t) = y_d4(t) + π/2`` vanishes (``q2 = 90°``).
-
-    Zeros are the samples where ``η2 == 0`` and one root per sign change between samples,
-    refined by Brent's method on ``eta2_fn`` if given, else on the cubic Hermite interpolant of
-    ``(eta2, eta2_dot)`` if rates are given, else linearly. Touching zeros between samples
-    (no sign change) are not seen.
-
-    Returns
-    -------
-    ndarray, shape (n_roots,)
-        Sorted singular instants [s].
-    """
-    t, e = np.asarray(t, dtype=float), np.asarray(eta2, dtype=float)
-    roots = list(t[e == 0.0])
-    fn = eta2_fn
-    if fn is None and eta2_dot is not None and t.size > 1:
-        fn = CubicHermiteSpline(t, e, np.asarray(eta2_dot, dtype=float))
-    for i in np.flatnonzero(e[:-1] * e[1:] < 0.0):
-        ta, tb = float(t[i]), float(t[i + 1])
-        if fn is None:
-            roots.append(ta - e[i] * (tb - ta) / (e[i + 1] - e[i]))
-        else:
-            roots.append(float(brentq(fn, ta, tb, xtol=1e-15, rtol=4 * np.finfo(float).eps)))
-    return np.sort(np.asarray(roots, dtype=float))
-
-
 # --- the solver -------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class LimitViolation:
-    """The worst excursion of one joint limit (1) along a branch.
+class LimitExcursion(NamedTuple):
+    """The worst sample of one joint limit a branch leaves: ``violation`` there, at ``time`` [s].
 
-    Attributes
-    ----------
-    limit : str
-        The limited quantity, e.g. ``"q3"`` or ``"q3 - q4"``.
-    side : {"lower", "upper"}
-    amount : float
-        How far beyond the bound, in SI units (m for q1, rad otherwise).
-    time : float
-        When the excursion is worst [s].
-    value : float
-        The quantity's value then (SI).
+    ``violation`` is the chain's :class:`trajik.models.LimitViolation` (name, value, bounds; m
+    for limits involving the track ``q1``, rad otherwise); ``metres`` says which, for display.
     """
 
-    limit: str
-    side: Literal["lower", "upper"]
-    amount: float
+    violation: LimitViolation
     time: float
-    value: float
+    metres: bool = False
+
+    @property
+    def side(self) -> Literal["lower", "upper"]:
+        """The bound crossed."""
+        return "lower" if self.violation.value < self.violation.lower else "upper"
 
     def __str__(self) -> str:
-        unit, scale = ("m", 1.0) if self.limit == "q1" else ("°", 1.0 / _DEG)
+        unit, scale = ("m", 1.0) if self.metres else ("°", 1.0 / _DEG)
+        v = self.violation
+        bound = v.lower if self.side == "lower" else v.upper
         return (
-            f"{self.limit} = {self.value * scale:.6g}{unit} beyond its {self.side} limit by "
-            f"{self.amount * scale:.6g}{unit} at t = {self.time:.6g} s"
+            f"{v.name} = {v.value * scale:.6g}{unit} beyond its {self.side} limit "
+            f"{bound * scale:.6g}{unit} by {v.amount * scale:.6g}{unit} at t = {self.time:.6g} s"
         )
 
 
@@ -378,22 +302,22 @@ class BranchReport:
         False if the branch is not real (unreachable) or does not reproduce the reference.
     reason : str
         Human-readable summary; empty if the branch is feasible and unique.
-    violations : tuple of LimitViolation
-        Limits (1) it leaves, worst first.
+    violations : tuple of LimitExcursion
+        Joint limits it leaves, worst first.
     margin : float
-        Smallest distance to any limit (1) over the trajectory, negative when one is left
+        Smallest slack of any joint limit over the trajectory, negative when one is left
         (m for q1, rad otherwise); NaN if not defined.
     """
 
     branch: int
     defined: bool
     reason: str
-    violations: tuple[LimitViolation, ...]
+    violations: tuple[LimitExcursion, ...]
     margin: float = np.nan
 
     @property
     def feasible(self) -> bool:
-        """Defined and inside every joint limit (1) throughout."""
+        """Defined and inside every joint limit throughout."""
         return self.defined and not self.violations
 
 
@@ -409,7 +333,7 @@ class NormalFormSolution:
         Joint positions, velocities, accelerations (m, m/s, m/s² for q1; rad, rad/s, rad/s²).
     branch : int
         The branch ``±1`` of (20) returned.
-    violations : tuple of LimitViolation
+    violations : tuple of LimitExcursion
         Limits the returned branch leaves (empty unless a branch was forced).
     rejected : BranchReport
         The other branch and why it was not returned.
@@ -428,7 +352,7 @@ class NormalFormSolution:
     qd: FloatArray
     qdd: FloatArray
     branch: int
-    violations: tuple[LimitViolation, ...]
+    violations: tuple[LimitExcursion, ...]
     rejected: BranchReport
     singular_times: FloatArray
     admissibility: FloatArray
@@ -436,24 +360,22 @@ class NormalFormSolution:
     task_error_max: float
 
 
-def _limits(t: FloatArray, q: FloatArray) -> tuple[tuple[LimitViolation, ...], float]:
-    found, margin = [], np.inf
-    for lim in JOINT_LIMITS:
-        v = q @ np.asarray(lim.row, dtype=float)
-        margin = min(margin, float(np.min(np.minimum(v - lim.lower, lim.upper - v))))
-        sides: tuple[tuple[Literal["lower", "upper"], FloatArray], ...] = (
-            ("lower", lim.lower - v), ("upper", v - lim.upper))  # fmt: skip
-        for side, excess in sides:
-            i = int(np.argmax(excess))
-            if excess[i] >= 0.0:  # the limits (1) are open intervals
-                found.append(
-                    LimitViolation(lim.name, side, float(excess[i]), float(t[i]), float(v[i]))
-                )
-    return tuple(sorted(found, key=lambda f: -f.amount)), margin
+def _limits(
+    t: FloatArray, q: FloatArray, limits: JointLimits
+) -> tuple[tuple[LimitExcursion, ...], float]:
+    """Worst excursion of every violated limit, and the smallest slack (the branch's margin)."""
+    slack = np.where(np.isfinite(limits.slack(q)), limits.slack(q), np.inf)
+    rows = [*np.eye(limits.dof), *(lim.coefficients for lim in limits.linear)]
+    found = []
+    for j, i in enumerate(np.argmin(slack, axis=0)):
+        if slack[i, j] < 0.0:
+            (v,) = (v for v in limits.check(q[i]) if v.name == limits.limit_names[j])
+            found.append(LimitExcursion(v, float(t[i]), bool(rows[j][0] != 0.0)))  # q1: track
+    return tuple(sorted(found, key=lambda f: -f.violation.amount)), float(slack.min())
 
 
 def _branch(
-    t: FloatArray, y: FloatArray, zeta: Jet, sign: int, g: IRb6Geometry
+    t: FloatArray, y: FloatArray, zeta: Jet, sign: int, g: IRb6Geometry, limits: JointLimits
 ) -> tuple[Jet, BranchReport]:
     qj = q_from_x(x_from_xi(xi_from_zeta(zeta, sign, g), g))
     bad = ~np.all(np.isfinite(qj.c), axis=(0, 2))
@@ -467,33 +389,35 @@ def _branch(
         i = int(np.argmax(err))
         why = f"does not reproduce the reference (task error {err[i]:.3g} at t = {t[i]:.6g} s)"
         return qj, BranchReport(sign, False, why, ())
-    found, margin = _limits(t, qj.value)
+    found, margin = _limits(t, qj.value, limits)
     why = "leaves the joint limits: " + "; ".join(map(str, found)) if found else ""
     return qj, BranchReport(sign, True, why, found, margin)
 
 
-def _checked(name: str, a: ArrayLike, shape: tuple[int, ...]) -> FloatArray:
-    arr = np.asarray(a, dtype=float)
-    if arr.shape != shape or not np.all(np.isfinite(arr)):
-        raise InvalidReference(name, "must be a finite array", arr.shape, f"shape {shape}")
-    return arr
+def crossings(
+    t: ArrayLike, y: ArrayLike, yd: ArrayLike, ydd: ArrayLike, yddd: ArrayLike,
+    geometry: IRb6Geometry = IRB6, tol: float = 1e-9,
+) -> tuple[FloatArray, FloatArray]:
+    """Instants where a sampled reference crosses ``q2 = 90°`` and their residuals (26) [s, m].
 
+    Checkable before solving; the arguments are those of :func:`solve_normal_form`. Each
+    residual comes from the series of the two samples nearest the crossing; their spread is the
+    sampling uncertainty.
 
-def _crossings(t: FloatArray, eta1: Jet, eta2: Jet, tol: float) -> tuple[FloatArray, FloatArray]:
-    """Singular instants and their residuals (26); raise if one is inadmissible."""
-    t0s = singular_times(t, eta2.value, eta2.derivative(1))
-    residuals = np.zeros_like(t0s)
-    for k, t0 in enumerate(t0s):
-        # (26) from the two nearest samples' own series; their spread is the sampling error
-        est = []
-        for i in np.argsort(np.abs(t - t0))[:2]:
-            tau = jets.series_root(eta2.c[:, i], t0 - t[i])
-            est.append((t[i] + tau, float(P.polyval(tau, eta1.c[:, i]))))
-        (t0s[k], residuals[k]), spread = est[0], abs(est[0][1] - est[-1][1])
-        if not abs(residuals[k]) <= tol + spread:
+    Raises
+    ------
+    InadmissibleCrossing
+        A residual beyond ``tol`` plus the sampling uncertainty: no bounded solution exists.
+    """
+    t = np.asarray(t, dtype=float)
+    eta = eta_from_ytilde(ytilde_from_y(Jet.from_derivatives(y, yd, ydd, yddd)), geometry)
+    eta1, eta2 = (jets.extend_by_differences(eta[..., k], t) for k in (0, 1))
+    t0s, residuals, spreads = jets.values_at_roots(t, eta1, eta2)
+    for t0, res, spread in zip(t0s, residuals, spreads, strict=True):
+        if not abs(res) <= tol + spread:
             raise InadmissibleCrossing(
-                f"reference crosses q2 = 90° at t = {t0s[k]:.6g} s with admissibility residual "
-                f"η_d1(t0) = {residuals[k]:.6g} m (26) (tolerance {tol:g} m, sampling "
+                f"reference crosses q2 = 90° at t = {t0:.6g} s with admissibility residual "
+                f"η_d1(t0) = {res:.6g} m (26) (tolerance {tol:g} m, sampling "
                 f"uncertainty {spread:.2g} m): no bounded joint trajectory exists through it"
             )
     return t0s, residuals
@@ -506,6 +430,7 @@ def solve_normal_form(
     ydd: ArrayLike,
     yddd: ArrayLike,
     geometry: IRb6Geometry = IRB6,
+    limits: JointLimits | None = None,
     branch: Literal["auto"] | int = "auto",
     admissibility_tol: float = 1e-9,
     quotient_window: float = 1e-3,
@@ -526,8 +451,11 @@ def solve_normal_form(
     y, yd, ydd, yddd : array_like, shape (N, 6)
         Task reference in the chart (3) and its first three time derivatives (SI).
     geometry : IRb6Geometry
+    limits : trajik.models.JointLimits, optional
+        Joint limits deciding the branch; those of the chain :func:`trajik.presets.irb6_on_track`
+        (the limits (1) of [1], including ``65° < q3 - q4 < 130°``) by default.
     branch : {"auto", 1, -1}
-        Branch of (20). ``"auto"`` keeps the one inside the joint limits (1) throughout.
+        Branch of (20). ``"auto"`` keeps the one inside the joint limits throughout.
     admissibility_tol : float
         Largest acceptable ``|η_d1(t0)|`` (26) at a singular instant [m], beyond the sampling
         uncertainty (spread of the estimates from the two samples nearest ``t0``).
@@ -557,13 +485,16 @@ def solve_normal_form(
     >>> sol.branch, bool(sol.task_error_max < 1e-12), sol.singular_times.round(9).tolist()
     (1, True, [3.0])
     >>> print(sol.rejected.violations[0])
-    q3 - q4 = -98.6627° beyond its lower limit by 163.663° at t = 0 s
+    q3-q4 = -98.6627° beyond its lower limit 65° by 163.663° at t = 0 s
     """
     t = np.array(t, dtype=float)  # a copy: it is frozen into the result
     if t.ndim != 1 or t.size < 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
         raise InvalidReference("t", "must be finite and strictly increasing", t.shape, "shape (N,)")
     n = (t.size, 6)
-    samples = [_checked(k, a, n) for k, a in (("y", y), ("yd", yd), ("ydd", ydd), ("yddd", yddd))]
+    samples = [np.asarray(a, dtype=float) for a in (y, yd, ydd, yddd)]
+    for name, arr in zip(("y", "yd", "ydd", "yddd"), samples, strict=True):
+        if arr.shape != n or not np.all(np.isfinite(arr)):
+            raise InvalidReference(name, "must be a finite array", arr.shape, f"shape {n}")
     if branch not in ("auto", 1, -1):
         raise InvalidInput("branch", "unknown branch", branch, "'auto', +1 or -1")
     for name, val in (
@@ -586,15 +517,19 @@ def solve_normal_form(
     # the jerk gives ζ1'' only at t0 itself; a 4th coefficient from its differences makes the
     # shifted quotient accurate across the window, 1e-4 -> 1e-7 in qdd (measured)
     eta1x, eta2x = jets.extend_by_differences(eta1, t), jets.extend_by_differences(eta2, t)
-    t0s, residuals = _crossings(t, eta1x, eta2x, admissibility_tol)
+    y_, yd_, ydd_, yddd_ = samples
+    t0s, residuals = crossings(t, y_, yd_, ydd_, yddd_, geometry=g, tol=admissibility_tol)
     zeta1, _ = jets.quotient_through_zero(eta1x, eta2x, quotient_window)
     zeta = jets.stack([zeta1, *jets.columns(eta)[1:]])
-    reports = {s: _branch(t, samples[0], zeta, s, g) for s in (1, -1)}
+    lims = default_limits() if limits is None else limits
+    if lims.dof != 6:
+        raise InvalidInput("limits", "must cover the six IRb-6 coordinates", lims.dof, "6")
+    reports = {s: _branch(t, samples[0], zeta, s, g, lims) for s in (1, -1)}
     if branch == "auto":
         ok = [s for s in (1, -1) if reports[s][1].feasible]
         if not ok:
             raise SingularityError(
-                "no branch of (20) stays inside the joint limits (1): "
+                "no branch of (20) stays inside the joint limits: "
                 + "; ".join(f"branch {s:+d} {reports[s][1].reason}" for s in (1, -1))
             )
         # both feasible: keep the larger limit margin and say the other was feasible too
@@ -618,7 +553,7 @@ def solve_normal_form(
     )  # fmt: skip
 
 
-_BOTH = "also inside the joint limits (1), with a smaller margin"
+_BOTH = "also inside the joint limits, with a smaller margin"
 
 
 def example27_reference(t: ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:

@@ -1,0 +1,218 @@
+"""Seed 000's worked example (27): the IRb-6 on a track through ``q2 = 90°`` (``trajik demo irb6``).
+
+The reference (27) is an ellipse segment in the ``y1 y3`` plane, ``t ∈ [0, 6]`` s, crossing the
+singular set ``q2 = 90°`` at ``t0 = 3`` s where the admissibility condition (26) holds. Sampled at
+1 ms and solved by one of four methods:
+
+* ``normal-form`` (default) — the normal form through the global transformations (4)-(6): exact,
+  with bounded velocities. The paper's glued algorithm (steps 1-7) is run as well and its seams
+  are reported in the summary;
+* ``generic`` — :func:`trajik.track` with the generic singular passage of SPEC section 4.1,
+  first-order CLIK (6) with ``K = 50``, RK4;
+* ``dls`` — CLIK (6) with adaptive damped least squares (damping 0.05 below ``sigma = 0.05``),
+  RK4: bounded, not exact;
+* ``resolved-rate`` — plain ``qd = J^-1 yd_d``, RK4: cannot cross ``t0``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from trajik import presets
+from trajik.exceptions import InvalidInput
+from trajik.references import Samples, VectorReference
+from trajik.results.plots import plot_joints
+from trajik.results.postures import plot_postures
+from trajik.results.trajectory import JointTrajectory, guard_path
+from trajik.schemes.scheme import Scheme
+from trajik.singular import irb6
+from trajik.singular.inversion import invert_irb6, normal_form_trajectory
+from trajik.tracking import time_grid, track
+
+__all__ = ["IRB6_METHODS", "Example27", "run_irb6", "solve_example27"]
+
+#: Method name -> (scheme, generic passage) of the CLIK runs; ``normal-form`` has no scheme.
+IRB6_METHODS: dict[str, tuple[Scheme | None, bool]] = {
+    "normal-form": (None, False),
+    "generic": (Scheme("inverse", K=50.0), True),
+    "dls": (Scheme("inverse", inverse="dls-adaptive", damping=0.05, threshold=0.05, K=50.0),
+            False),
+    "resolved-rate": (Scheme("resolved-rate"), False),
+}
+_FILES = ("trajectory.csv", "summary.json", "joints.png", "postures.png")
+
+
+@dataclass(frozen=True, eq=False)
+class Example27(VectorReference):
+    """The reference (27) in the chart (3), exact to the third derivative.
+
+    Parameters
+    ----------
+    t_start, t_end : float
+        Span [s]; the formula holds at any time.
+    shift_y1 : float
+        Offset added to ``y1`` [m]: 0.01 gives the issue's inadmissible ellipse (its velocity
+        unchanged, (26) violated by 1 cm).
+    """
+
+    t_start: float = 0.0
+    t_end: float = 6.0
+    shift_y1: float = 0.0
+
+    @property
+    def dim(self) -> int:  # type: ignore[override]
+        """Six chart coordinates."""
+        return 6
+
+    @property
+    def duration(self) -> float:  # type: ignore[override]
+        """Span length [s]."""
+        return self.t_end - self.t_start
+
+    def sample(self, t: ArrayLike) -> Samples:
+        """``y_d``, ``yd_d``, ``ydd_d``, ``yddd_d`` at the times ``t`` (shape (N,))."""
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        y, yd, ydd, yddd = irb6.example27_reference(tt)
+        y[:, 0] += self.shift_y1
+        return Samples(tt, y, yd, ydd, yddd)
+
+
+def solve_example27(method: str = "normal-form", *, t_start: float = 0.0,
+                    t_end: float | None = None, dt: float = 1e-3) -> JointTrajectory:
+    """Solve the example (27) on the grid ``t_start + k dt`` by one of :data:`IRB6_METHODS`.
+
+    Parameters
+    ----------
+    method : str
+    t_start : float
+        First sample [s]; e.g. ``dt / 2`` for a grid that straddles ``t0 = 3`` s.
+    t_end : float, optional
+        Last sample [s]; the last grid point up to 6 s by default.
+    dt : float
+        Sampling (and RK4 integration) step [s].
+
+    Returns
+    -------
+    JointTrajectory
+        ``info["demo_method"]`` names the method.
+    """
+    if method not in IRB6_METHODS:
+        raise InvalidInput("method", "unknown IRb-6 demo method", got=method,
+                           expected="one of " + ", ".join(IRB6_METHODS))
+    if t_end is None:
+        t_end = t_start + dt * np.floor((6.0 - t_start) / dt + 1e-9)
+    t = time_grid(t_start, t_end, dt)
+    chain = presets.irb6_on_track()
+    ref = Example27(t_start, t_end)
+    scheme, passage = IRB6_METHODS[method]
+    tic = time.perf_counter()
+    if scheme is None:
+        traj = normal_form_trajectory(ref, t, chain=chain)
+    else:
+        q0 = irb6.solve_normal_form(t[:1], *irb6.example27_reference(t[:1])).q[0]
+        traj = track(chain, ref, scheme, q0=q0, dt=dt, task=presets.irb6_chart(),
+                     integrator="rk4", t_start=t_start, t_end=t_end, passage=passage)
+    traj.info["demo_method"] = method
+    traj.info["runtime_s"] = time.perf_counter() - tic
+    return traj
+
+
+def _row(method: str, traj: JointTrajectory, exact: JointTrajectory) -> dict[str, Any]:
+    n = len(traj.t)
+    steps = np.abs(np.diff(traj.q, axis=0)) / np.diff(traj.t)[:, None] if n > 1 else np.zeros(1)
+    return {
+        "method": method,
+        "status": traj.status,
+        "t_end_reached_s": float(traj.t[-1]),
+        "max_task_error": float(np.abs(traj.e).max()),  # m and rad mixed, per component
+        "max_joint_speed": float(np.abs(traj.qd).max()),  # m/s for q1, rad/s otherwise
+        # |q[k+1] - q[k]| / dt: shows a jump between samples that the sampled qd can miss
+        "max_step_speed": float(steps.max()),
+        "max_deviation_from_normal_form": float(np.abs(traj.q - exact.q[:n]).max()),
+        "max_velocity_deviation_from_normal_form": float(np.abs(traj.qd - exact.qd[:n]).max()),
+        "min_limit_slack": float(np.nanmin(traj.limit_slack)),
+        "events": [f"{ev.kind} at t = {ev.t_start:.6g}..{ev.t_end:.6g} s" for ev in traj.events],
+        "runtime_s": traj.info["runtime_s"],
+    }
+
+
+def _events(traj: JointTrajectory) -> list[dict[str, Any]]:
+    kinds = ("singular-crossing", "near-singular", "singular", "diverged", "inadmissible-crossing")
+    return [ev.as_dict() for ev in traj.events if ev.kind in kinds]
+
+
+def run_irb6(out: Path, method: str = "normal-form",
+             overwrite: bool = False) -> tuple[JointTrajectory, list[dict[str, Any]]]:
+    """Run seed 000's example into ``out``: trajectory.csv, summary.json, joints.png, postures.png.
+
+    All four methods are run and compared; the chosen one is written.
+
+    Parameters
+    ----------
+    out : Path
+        Output directory (created if needed).
+    method : {"normal-form", "generic", "dls", "resolved-rate"}
+    overwrite : bool
+        Replace existing files; otherwise an existing one is refused before anything is solved.
+
+    Returns
+    -------
+    trajectory : JointTrajectory
+        The chosen method's run.
+    comparison : list of dict
+        One row per method: status, max task error, max joint speed, max step speed
+        ``|Δq|/dt``, max deviation of ``q`` and ``qd`` from the normal-form solution, min limit
+        slack, events.
+    """
+    if method not in IRB6_METHODS:
+        raise InvalidInput("method", "unknown IRb-6 demo method", got=method,
+                           expected="one of " + ", ".join(IRB6_METHODS))
+    out = Path(out)
+    paths = [guard_path(out / name, overwrite) for name in _FILES]
+    runs = {m: solve_example27(m) for m in IRB6_METHODS}
+    exact = runs["normal-form"]
+    rows = [_row(m, runs[m], exact) for m in IRB6_METHODS]
+    inv = invert_irb6(Example27(), exact.t)
+    nf = exact.info["normal_form"]
+    main = runs[method]
+    y_t0 = irb6.example27_reference([3.0])[0][0]
+    extra = {
+        "demo": "irb6",
+        "method": method,
+        "singular_events": _events(main),
+        "admissibility": {
+            "condition": "(26) eta_d1(t0) = y_d1(t0) - d6 sin(y_d4(t0) + 90 deg) sin(y_d5(t0))",
+            "checked_in_advance_at_3s_m": float(irb6.admissibility_residual(y_t0)),
+            "singular_times_s": nf["singular_times_s"],
+            "residual_m": nf["admissibility_residual_m"],
+        },
+        "branch": nf["branch"],
+        "rejected_branch": nf["rejected_branch"],
+        "max_abs_task_error": float(np.abs(main.e).max()),
+        "comparison": rows,
+        "inversion_algorithm": {
+            "steps": "1-7: resolved rate (RK4) while sigma >= "
+                     f"{inv.trajectory.info['sigma_threshold']:g}, normal form inside",
+            "pieces": [p._asdict() for p in inv.pieces],
+            "seams": [s._asdict() for s in inv.seams],
+            "max_deviation_from_global_normal_form": float(
+                np.abs(inv.trajectory.q - exact.q).max()),
+            "max_abs_task_error": float(np.abs(inv.trajectory.e).max()),
+        },
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    main.to_csv(paths[0], overwrite)
+    main.write_summary(paths[1], overwrite, extra=extra)
+    label = f"IRb-6, example (27), {method}"
+    plot_joints(main, paths[2], joints=[0, 1, 2, 3], overwrite=overwrite,
+                title=f"{label}: joint a) positions, b) velocities, c) accelerations")
+    plot_postures(presets.irb6_on_track(), main, paths[3], every=250, plane=(0, 2),
+                  target=Example27().sample(main.t).x[:, :3], overwrite=overwrite,
+                  title=f"{label}: postures every 0.25 s over the track (y1-y3 plane)")
+    return main, rows

@@ -1,0 +1,136 @@
+"""Postures of a chain along a joint trajectory, projected on a plane (seed 000's Fig. 4).
+
+Each drawn posture is the polyline through the chain's joint-frame origins and its tool point,
+from :meth:`trajik.models.Chain.frames`; prismatic joints are drawn as the guide they slide along
+(the track of the IRb-6), over their limits where those are finite. Lengths in metres.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from trajik.exceptions import InvalidInput
+from trajik.models import Chain
+from trajik.results.plots import pyplot, save_figure
+from trajik.results.trajectory import JointTrajectory
+
+__all__ = ["plot_postures", "posture_points"]
+
+_AXIS_NAMES = "xyz"
+
+
+def posture_points(chain: Chain, q: ArrayLike) -> NDArray[np.float64]:
+    """World positions of the joint-frame origins and the tool point [m].
+
+    Parameters
+    ----------
+    chain : Chain
+    q : array_like, shape (dof,) or (N, dof)
+
+    Returns
+    -------
+    ndarray, shape (n_joints + 1, 3) or (N, n_joints + 1, 3)
+        Base-to-tool polyline of each configuration.
+
+    Examples
+    --------
+    >>> from trajik import presets
+    >>> posture_points(presets.planar2r(), [0.0, 0.0]).round(3).tolist()
+    [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.7, 0.0, 0.0]]
+    """
+    return np.asarray(chain.frames(q))[..., :3, 3]
+
+
+def _guides(chain: Chain, q: NDArray[np.float64]) -> list[tuple[str, NDArray[np.float64]]]:
+    """Segment (2, 3) along which each prismatic joint slides, in the first configuration."""
+    assert chain.coupling is not None and chain.offset is not None and chain.limits is not None
+    frames = chain.frames(q[0])
+    theta = q @ chain.coupling.T + chain.offset
+    out = []
+    for j, joint in enumerate(chain.joints):
+        if joint.kind != "prismatic":
+            continue
+        lo, hi = float(theta[:, j].min()), float(theta[:, j].max())
+        (cols,) = np.nonzero(chain.coupling[j])
+        if cols.size == 1:  # one coordinate drives it: extend the guide to that one's limits
+            c = int(cols[0])
+            ends = chain.coupling[j, c] * np.array([chain.limits.lower[c], chain.limits.upper[c]])
+            ends = ends[np.isfinite(ends)] + chain.offset[j]
+            lo, hi = min(lo, *ends), max(hi, *ends)
+        origin, axis = frames[j, :3, 3], frames[j, :3, :3] @ joint.axis
+        out.append((joint.name, origin + np.outer([lo, hi], axis)))
+    return out
+
+
+def plot_postures(
+    chain: Chain,
+    traj: JointTrajectory,
+    path: str | Path,
+    *,
+    every: int | None = None,
+    plane: tuple[int, int] = (0, 2),
+    target: ArrayLike | None = None,
+    overwrite: bool = False,
+    title: str | None = None,
+) -> Path:
+    """Draw the chain's postures along ``traj`` projected on a world plane, to ``path``.
+
+    Parameters
+    ----------
+    chain : Chain
+        The chain that ``traj`` moves.
+    traj : JointTrajectory
+    path : str or Path
+        Image file; an existing one is refused unless ``overwrite``.
+    every : int, optional
+        Draw every ``every``-th sample (and the last); about 12 postures by default.
+    plane : (int, int)
+        World axes of the drawing, ``(0, 2)`` = the x–z plane (for the IRb-6 the ``y1 y3`` plane
+        of the task, with the track along z).
+    target : array_like, shape (M, 3), optional
+        The desired tool path (world positions, m), drawn dashed.
+    overwrite : bool
+    title : str, optional
+
+    Returns
+    -------
+    Path
+    """
+    if len(plane) != 2 or plane[0] == plane[1] or not set(plane) <= {0, 1, 2}:
+        raise InvalidInput("plane", "must be two distinct world axes", got=plane,
+                           expected="e.g. (0, 2) for x-z")
+    n = len(traj.t)
+    step = max(1, n // 12) if every is None else int(every)
+    if step < 1:
+        raise InvalidInput("every", "must be a positive number of samples", got=every)
+    idx = np.unique(np.append(np.arange(0, n, step), n - 1))
+    a, b = plane
+    pts = posture_points(chain, traj.q[idx])
+    tool = np.asarray(chain.fk(traj.q))[:, :3, 3]
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 6))
+    for name, seg in _guides(chain, traj.q):
+        ax.plot(seg[:, a], seg[:, b], color="0.6", lw=6, solid_capstyle="butt", zorder=0,
+                label=f"guide of {name} (prismatic)")
+    cmap = plt.get_cmap("viridis")
+    span = max(float(traj.t[-1] - traj.t[0]), 1e-300)
+    for k, i in enumerate(idx):
+        colour = cmap(float(traj.t[i] - traj.t[0]) / span)
+        ax.plot(pts[k, :, a], pts[k, :, b], "-o", color=colour, lw=1.4, ms=3.0, zorder=2)
+    ax.plot(tool[:, a], tool[:, b], color="k", lw=1.0, zorder=3, label="tool path")
+    if target is not None:
+        tgt = np.asarray(target, dtype=float)
+        ax.plot(tgt[:, a], tgt[:, b], "--", color="tab:red", lw=1.2, zorder=4,
+                label="task path")
+    mappable = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(traj.t[0], traj.t[-1]))
+    fig.colorbar(mappable, ax=ax, label="t [s]")
+    ax.set_xlabel(f"{_AXIS_NAMES[a]} [m]")
+    ax.set_ylabel(f"{_AXIS_NAMES[b]} [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax.set_title(title or f"{chain.name}: postures every {step} samples")
+    return save_figure(fig, path, overwrite)
