@@ -188,6 +188,7 @@ def run_clik(
         K_band = S.K
     elif window > 0 and scheme.law == "resolved-acceleration":
         K_band = S.Kp / S.Kd  # the first-order gain with the same error time constant
+    warm = bool(_clik.integrate.signatures)  # False: this call compiles or loads the kernel
     tic = time.perf_counter()
     n = _clik.integrate(P.fixed, P.axis, P.kind, P.coupling, P.offset,
                         T.pos_rows, T.orient, T.iseq, T.rev, T.A, T.b,
@@ -237,7 +238,8 @@ def run_clik(
         "dt": dt,
         "start_error": start_err,
         "passage_window": window,
-        "timings": {"loop_s": loop_s, "us_per_step": 1e6 * loop_s / max(N, 1)},
+        "timings": {"loop_s": loop_s, "us_per_step": 1e6 * loop_s / max(N, 1),
+                    "includes_jit_compile_or_cache_load": not warm},
     }
     return JointTrajectory(
         t=t, q=Q, qd=QD, qdd=QDD, x=X, e=E, edot=ED, sigma=SIG, manipulability=MAN,

@@ -77,6 +77,7 @@ def run_puma(out: Path, overwrite: bool = False) -> tuple[JointTrajectory, list[
     out.mkdir(parents=True, exist_ok=True)
     rows: list[dict[str, Any]] = []
     main: JointTrajectory | None = None
+    solve(puma_line())  # load (or compile) the kernel first, so the timings below are the loop's
     for label, integrator, scheme in PUMA_COMPARISON:
         traj = solve(puma_line(integrator, scheme))
         main = main or traj
