@@ -54,13 +54,14 @@ def test_normal_form_is_exact_within_limits_and_bounded(demo) -> None:
     assert q2[0] > np.pi / 2 > q2[-1] and abs(q2[3000] - np.pi / 2) < 1e-15
     (ev,) = traj.events_of("singular-crossing")
     assert ev.value == pytest.approx(3.0, abs=1e-12)
-    assert rows["normal-form"]["status"] == "events"  # the crossing is an event, not a failure
+    # the exact crossing is reported as information: the run is clean
+    assert ev.severity == "info" and rows["normal-form"]["status"] == "ok"
 
 
 def test_generic_passage_agrees_with_the_normal_form_on_both_grids(demo, straddle) -> None:
     _, _, rows = demo
     hit = rows["generic"]
-    assert hit["status"] == "events" and hit["t_end_reached_s"] == 6.0
+    assert hit["status"] == "ok" and hit["t_end_reached_s"] == 6.0  # exact passage: clean
     assert hit["max_deviation_from_normal_form"] < 1e-6  # measured 1.26e-7
     assert hit["max_velocity_deviation_from_normal_form"] < 1e-3  # 1.3e-4, inside the band
     assert hit["max_task_error"] < 1e-9  # measured 1.2e-11

@@ -8,7 +8,6 @@ on stderr, without a traceback unless ``--debug``.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import threading
@@ -178,7 +177,8 @@ def _execute(scenario: Any, out: Path, force: bool, debug: bool = False) -> dict
     except TrajikError as exc:
         if debug:
             raise
-        return {"name": scenario.name, "error": str(exc), "code": EXIT_BAD_INPUT}
+        where = scenario.source if scenario.source is not None else scenario.name
+        return {"name": scenario.name, "error": f"{where}: {exc}", "code": EXIT_BAD_INPUT}
     traj = outcome.trajectory
     return {
         "name": scenario.name, "status": traj.status, "code": _status_code(traj.status),
@@ -282,14 +282,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 # -- check ----------------------------------------------------------------------------------------
 def _cmd_check(args: argparse.Namespace) -> int:
-    from trajik.scenarios import check_scenario
+    from trajik.scenarios import check_scenario, load_scenario
 
-    scenarios = _load_all(args.scenarios, args.debug)
-    if scenarios is None:
-        return EXIT_BAD_INPUT
     code = EXIT_OK
-    for path, s in zip(args.scenarios, scenarios, strict=True):
-        findings = check_scenario(s)
+    for path in args.scenarios:
+        try:
+            scenario = load_scenario(Path(path))
+        except TrajikError as exc:
+            if args.debug:
+                raise
+            _error(f"{path}: {exc}")
+            code = EXIT_BAD_INPUT
+            continue
+        findings = check_scenario(scenario)
         levels = {f.level for f in findings}
         verdict = ("has errors" if "error" in levels else
                    "valid, with warnings" if "warning" in levels else "valid")
@@ -303,40 +308,13 @@ def _cmd_check(args: argparse.Namespace) -> int:
 
 # -- plot -----------------------------------------------------------------------------------------
 def _cmd_plot(args: argparse.Namespace) -> int:
-    from trajik.results.report import write_report
-    from trajik.results.trajectory import JointTrajectory
-    from trajik.scenarios.core import draw_figures
-    from trajik.scenarios.settings import FIGURES
+    from trajik.scenarios import redraw
+    from trajik.scenarios.settings import DEFAULT_FIGURES
 
-    run_dir = Path(args.directory)
-    npz = run_dir / "trajectory.npz"
-    if not npz.is_file():
-        raise InvalidInput("DIR", "has no trajectory.npz", got=str(run_dir),
-                           expected="a directory written by 'trajik run' (output.formats with "
-                           "'npz')")
-    names = tuple(args.figures.split(",")) if args.figures else tuple(FIGURES)
-    unknown = [n for n in names if n not in FIGURES]
-    if unknown:
-        raise InvalidInput("--figures", "unknown figure", got=unknown[0],
-                           expected="comma-separated names among " + ", ".join(FIGURES))
-    out = Path(args.out) if args.out else run_dir
-    out.mkdir(parents=True, exist_ok=True)
-    try:
-        traj = JointTrajectory.from_npz(npz)
-    except (OSError, ValueError, KeyError) as exc:
-        raise InvalidInput("DIR", f"trajectory.npz cannot be read ({exc})",
-                           got=str(npz)) from None
-    summary_file = run_dir / "summary.json"
-    summary = json.loads(summary_file.read_text()) if summary_file.is_file() else {}
-    title = str(summary.get("scenario_name", run_dir.name))
-    figures = draw_figures(traj, out, names, overwrite=True, title=title)
-    written = [p.name for p in figures.values()]
-    if (out / "report.html").exists() or args.report:
-        write_report(out / "report.html", traj, title=title, figures=figures,
-                     summary={**traj.summary(), **summary} if summary else None,
-                     scenario=summary.get("scenario"), overwrite=True)
-        written.append("report.html")
-    print(f"{out}/: redrew {', '.join(written)}")
+    names = tuple(args.figures.split(",")) if args.figures else DEFAULT_FIGURES
+    files = redraw(args.directory, names, out=args.out, report=args.report)
+    where = args.out or args.directory
+    print(f"{where}/: redrew {', '.join(p.name for p in files)}")
     return EXIT_OK
 
 
@@ -351,7 +329,6 @@ def build_parser() -> argparse.ArgumentParser:
         description="Turn end-effector trajectories into joint trajectories (CLIK, singular "
         "passage). Exit codes: 0 solved cleanly, 1 solved with events, 2 bad input.",
         epilog="example: trajik demo; trajik run examples/scenarios/puma_line.toml --out runs",
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"trajik {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")

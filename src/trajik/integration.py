@@ -16,7 +16,7 @@ from trajik._version import __version__
 from trajik.exceptions import InvalidReference, InvalidScheme, SingularityError, StartMismatch
 from trajik.kinematics.tasks import Task, TaskReference
 from trajik.models import Chain
-from trajik.results.events import Event, runs
+from trajik.results.events import Event, limit_events, runs, status_of
 from trajik.results.trajectory import JointTrajectory
 from trajik.schemes.scheme import Scheme
 
@@ -222,13 +222,12 @@ def run_clik(
         fd = np.asarray(np.gradient(QD, t, axis=0)) if len(t) > 1 else np.zeros_like(QD)
         QDD = np.where(missing[:, None], fd, QDD)
     slack = chain.limits.slack(Q)
-    events += _flag_events(t, FLAGS, SIG, scheme)
+    events += _flag_events(t, FLAGS, SIG, scheme, passage_on=window > 0)
     if window > 0:
         events += _crossing_events(t, FLAGS, SIGNED, ALPHA)
-    events += _limit_events(t, slack, chain.limits.limit_names, QD, chain.limits.velocity,
+    events += limit_events(t, slack, chain.limits.limit_names, QD, chain.limits.velocity,
                             chain.coordinates or ())
-    if status == "ok" and events:
-        status = "events"
+    status = status_of(events, diverged=status == "diverged")
     info: dict[str, Any] = {
         "trajik_version": __version__,
         "chain": chain.name,
@@ -298,7 +297,7 @@ def _crossing_events(t: NDArray[np.float64], flags: NDArray[np.int64],
         if no_root:
             branch += "; no real root at some samples: the vertex was taken (inexact)"
         out.append(Event("singular-crossing", f"{where}; {branch}", float(t[a]), float(t[b]),
-                         a, b, t_cross))
+                         a, b, t_cross, "warning" if no_root else "info"))
     return out
 
 
@@ -311,7 +310,7 @@ def _check_reference(ref: TaskReference) -> None:
 
 
 def _flag_events(t: NDArray[np.float64], flags: NDArray[np.int64], sigma: NDArray[np.float64],
-                 scheme: Scheme) -> list[Event]:
+                 scheme: Scheme, passage_on: bool) -> list[Event]:
     out: list[Event] = []
     table = (
         (_clik.FLAG_SINGULAR, "singular", "the generalised inverse failed"),
@@ -324,24 +323,9 @@ def _flag_events(t: NDArray[np.float64], flags: NDArray[np.int64], sigma: NDArra
     for bit, kind, text in table:
         for a, b in runs((flags & bit) != 0):
             smin = float(sigma[a:b + 1].min())
+            # With the passage on, near-singular stretches are the passage's business: the
+            # crossing event says whether it was exact.
+            severity = "info" if passage_on and kind == "near-singular" else "warning"
             out.append(Event(kind, f"{text} (min sigma {smin:.3g})", float(t[a]), float(t[b]),
-                             a, b, smin))
-    return out
-
-
-def _limit_events(t: NDArray[np.float64], slack: NDArray[np.float64], names: tuple[str, ...],
-                  qd: NDArray[np.float64], vmax: NDArray[np.float64] | None,
-                  coords: tuple[str, ...]) -> list[Event]:
-    out: list[Event] = []
-    for i, name in enumerate(names):
-        for a, b in runs(slack[:, i] < 0):
-            worst = float(-slack[a:b + 1, i].min())
-            out.append(Event("limit", f"{name} outside its bounds by up to {worst:.4g}",
-                             float(t[a]), float(t[b]), a, b, worst))
-    if vmax is not None:
-        for i, c in enumerate(coords):
-            for a, b in runs(np.abs(qd[:, i]) > vmax[i]):
-                worst = float(np.abs(qd[a:b + 1, i]).max())
-                out.append(Event("velocity-limit", f"|{c}'| reaches {worst:.4g} > {vmax[i]:g}",
-                                 float(t[a]), float(t[b]), a, b, worst))
+                             a, b, smin, severity))
     return out

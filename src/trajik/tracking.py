@@ -18,7 +18,7 @@ from trajik.exceptions import InvalidScheme
 from trajik.integration import Integrator, default_task, run_clik, time_grid
 from trajik.kinematics.tasks import Task
 from trajik.models import Chain
-from trajik.results.events import Event
+from trajik.results.events import Event, status_of
 from trajik.results.trajectory import JointTrajectory
 from trajik.schemes.scheme import Scheme
 from trajik.singular.analysis import analyze
@@ -119,9 +119,9 @@ def track(
     info = {**traj.info, "singularities": report.as_dict()}
     if bad:
         info["fallback"] = {"inverse": "dls-adaptive", "damping": damping}
-    status = traj.status if not extra_events or traj.status == "diverged" else "events"
-    return dataclasses.replace(traj, events=traj.events + tuple(extra_events), info=info,
-                               status=status)
+    events = traj.events + tuple(extra_events)
+    status = status_of(events, diverged=traj.status == "diverged")
+    return dataclasses.replace(traj, events=events, info=info, status=status)
 
 
 def _first_order_gain(scheme: Scheme) -> float:

@@ -87,7 +87,9 @@ def test_events_report_the_crossing_its_admissibility_and_branch(glued) -> None:
     assert (ev.index_start, ev.index_end) == (inv.pieces[1].index_start, inv.pieces[1].index_end)
     assert "admissibility residual" in ev.message and "branch +1" in ev.message
     assert "branch -1 rejected" in ev.message and "q3-q4" in ev.message
-    assert inv.trajectory.status == "events"
+    # an exact passage is information, not a warning: the run is clean
+    assert ev.severity == "info"
+    assert inv.trajectory.status == "ok"
     assert inv.trajectory.info["singular_times_s"] == pytest.approx([3.0], abs=1e-12)
     (ev_global,) = exact.events_of("singular-crossing")
     assert ev_global.value == pytest.approx(3.0, abs=1e-12)

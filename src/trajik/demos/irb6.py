@@ -26,7 +26,7 @@ from numpy.typing import ArrayLike
 
 from trajik import presets
 from trajik.exceptions import InvalidInput
-from trajik.references import Samples, VectorReference
+from trajik.references import FormulaReference, Samples, VectorReference
 from trajik.results.plots import plot_joints
 from trajik.results.postures import plot_postures
 from trajik.results.trajectory import JointTrajectory, guard_path
@@ -35,7 +35,8 @@ from trajik.singular import irb6
 from trajik.singular.inversion import invert_irb6, normal_form_trajectory
 from trajik.tracking import time_grid, track
 
-__all__ = ["IRB6_METHODS", "Example27", "run_irb6", "solve_example27"]
+__all__ = ["IRB6_METHODS", "PAPER_FORMULAS", "Example27", "paper_reference", "run_irb6",
+           "solve_example27"]
 
 #: Method name -> (scheme, generic passage) of the CLIK runs; ``normal-form`` has no scheme.
 IRB6_METHODS: dict[str, tuple[Scheme | None, bool]] = {
@@ -45,7 +46,7 @@ IRB6_METHODS: dict[str, tuple[Scheme | None, bool]] = {
             False),
     "resolved-rate": (Scheme("resolved-rate"), False),
 }
-_FILES = ("trajectory.csv", "summary.json", "joints.png", "postures.png")
+_FILES = ("trajectory.csv", "summary.json", "joints.png", "postures.png", "trajectory.npz")
 
 
 @dataclass(frozen=True, eq=False)
@@ -83,6 +84,26 @@ class Example27(VectorReference):
         return Samples(tt, y, yd, ydd, yddd)
 
 
+# (27) exactly as the paper (and examples/scenarios/irb6_ellipse.toml) states it: y4..y6 in degrees.
+PAPER_FORMULAS = ("0.7*sin(0.5*t - 1.5)", "-0.8", "1.5 - 0.4*cos(0.5*t - 1.5)", "-165 + 25*t",
+                  "180", "180")
+PAPER_DEGREES = (False, False, False, True, True, True)
+
+
+def paper_reference(t_start: float = 0.0, t_end: float = 6.0,
+                    shift_y1: float = 0.0) -> FormulaReference:
+    """The reference (27) parsed from the paper's formulas, as a user's scenario states it.
+
+    The demo solves this one (not the closed form of :class:`Example27`), so that the scenario
+    ``examples/scenarios/irb6_ellipse.toml`` reproduces ``trajik demo irb6`` to the byte.
+    ``shift_y1`` (m) is added to ``y1``.
+    """
+    exprs = list(PAPER_FORMULAS)
+    if shift_y1:
+        exprs[0] = f"{exprs[0]} + {shift_y1!r}"
+    return FormulaReference(exprs, t_end=t_end, t_start=t_start, degrees=PAPER_DEGREES)
+
+
 def solve_example27(method: str = "normal-form", *, t_start: float = 0.0,
                     t_end: float | None = None, dt: float = 1e-3) -> JointTrajectory:
     """Solve the example (27) on the grid ``t_start + k dt`` by one of :data:`IRB6_METHODS`.
@@ -109,13 +130,15 @@ def solve_example27(method: str = "normal-form", *, t_start: float = 0.0,
         t_end = t_start + dt * np.floor((6.0 - t_start) / dt + 1e-9)
     t = time_grid(t_start, t_end, dt)
     chain = presets.irb6_on_track()
-    ref = Example27(t_start, t_end)
+    ref = paper_reference(t_start, t_end)
     scheme, passage = IRB6_METHODS[method]
     tic = time.perf_counter()
     if scheme is None:
         traj = normal_form_trajectory(ref, t, chain=chain)
     else:
-        q0 = irb6.solve_normal_form(t[:1], *irb6.example27_reference(t[:1])).q[0]
+        s0 = ref.sample(t[:1])
+        assert s0.xddd is not None  # formulas give the jerk exactly
+        q0 = irb6.solve_normal_form(t[:1], s0.x, s0.xd, s0.xdd, s0.xddd).q[0]
         traj = track(chain, ref, scheme, q0=q0, dt=dt, task=presets.irb6_chart(),
                      integrator="rk4", t_start=t_start, t_end=t_end, passage=passage)
     traj.info["demo_method"] = method
@@ -178,10 +201,10 @@ def run_irb6(out: Path, method: str = "normal-form",
     runs = {m: solve_example27(m) for m in IRB6_METHODS}
     exact = runs["normal-form"]
     rows = [_row(m, runs[m], exact) for m in IRB6_METHODS]
-    inv = invert_irb6(Example27(), exact.t)
+    inv = invert_irb6(paper_reference(), exact.t)
     nf = exact.info["normal_form"]
     main = runs[method]
-    y_t0 = irb6.example27_reference([3.0])[0][0]
+    y_t0 = paper_reference().sample([3.0]).x[0]
     extra = {
         "demo": "irb6",
         "method": method,
@@ -209,10 +232,11 @@ def run_irb6(out: Path, method: str = "normal-form",
     out.mkdir(parents=True, exist_ok=True)
     main.to_csv(paths[0], overwrite)
     main.write_summary(paths[1], overwrite, extra=extra)
+    main.to_npz(paths[4], overwrite)
     label = f"IRb-6, example (27), {method}"
     plot_joints(main, paths[2], joints=[0, 1, 2, 3], overwrite=overwrite,
                 title=f"{label}: joint a) positions, b) velocities, c) accelerations")
     plot_postures(presets.irb6_on_track(), main, paths[3], every=250, plane=(0, 2),
-                  target=Example27().sample(main.t).x[:, :3], overwrite=overwrite,
+                  target=paper_reference().sample(main.t).x[:, :3], overwrite=overwrite,
                   title=f"{label}: postures every 0.25 s over the track (y1-y3 plane)")
     return main, rows

@@ -70,7 +70,7 @@ PUMA_COMPARISON = (
 
 
 def run_puma(out: Path, overwrite: bool = False) -> tuple[JointTrajectory, list[dict[str, Any]]]:
-    """Run seed 001's example into ``out``: trajectory.csv, summary.json, errors.png, joints.png.
+    """Run seed 001's example into ``out``: trajectory.csv/.npz, summary.json and figures.
 
     Returns the paper's run and a comparison table (one row per scheme/integrator).
     """
@@ -94,6 +94,7 @@ def run_puma(out: Path, overwrite: bool = False) -> tuple[JointTrajectory, list[
         })
     assert main is not None
     main.to_csv(out / "trajectory.csv", overwrite)
+    main.to_npz(out / "trajectory.npz", overwrite)
     main.write_summary(out / "summary.json", overwrite,
                        extra={"demo": "puma", "comparison": rows})
     plot_errors(main, out / "errors.png", overwrite,

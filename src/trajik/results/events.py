@@ -7,7 +7,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["Event", "runs"]
+__all__ = ["Event", "limit_events", "runs", "status_of"]
 
 
 class Event(NamedTuple):
@@ -16,6 +16,8 @@ class Event(NamedTuple):
     ``kind`` is one of ``"limit"``, ``"velocity-limit"``, ``"near-singular"``, ``"singular"``,
     ``"gimbal-lock"``, ``"diverged"``, ``"singular-crossing"``, ``"inadmissible-crossing"``,
     ``"start-error"``; ``value`` is the worst value of the quantity the message names (SI).
+    ``severity`` is ``"warning"`` (the user must look: limits, inexact or failed stretches) or
+    ``"info"`` (a fact of an exact solution, e.g. a singular crossing passed exactly).
     """
 
     kind: str
@@ -25,6 +27,7 @@ class Event(NamedTuple):
     index_start: int
     index_end: int
     value: float = float("nan")
+    severity: str = "warning"
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-friendly form."""
@@ -39,6 +42,13 @@ class Event(NamedTuple):
                f"{self.message}"
 
 
+def status_of(events: tuple[Event, ...] | list[Event], diverged: bool = False) -> str:
+    """``"diverged"``, ``"events"`` (some warning) or ``"ok"`` (nothing, or information only)."""
+    if diverged:
+        return "diverged"
+    return "events" if any(ev.severity != "info" for ev in events) else "ok"
+
+
 def runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
     """Inclusive index ranges of the True runs of a boolean array."""
     m = np.asarray(mask, dtype=bool)
@@ -48,3 +58,25 @@ def runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
     starts = np.flatnonzero(d == 1)
     ends = np.flatnonzero(d == -1) - 1
     return list(zip(starts.tolist(), ends.tolist(), strict=True))
+
+
+def limit_events(t: NDArray[np.float64], slack: NDArray[np.float64], names: tuple[str, ...],
+                  qd: NDArray[np.float64], vmax: NDArray[np.float64] | None,
+                  coords: tuple[str, ...]) -> list[Event]:
+    """One ``limit`` event per run of samples outside a bound (and ``velocity-limit`` runs).
+
+    ``slack`` (N, n_limits) as :meth:`JointLimits.slack` gives it; ``vmax`` (dof,) or None.
+    """
+    out: list[Event] = []
+    for i, name in enumerate(names):
+        for a, b in runs(slack[:, i] < 0):
+            worst = float(-slack[a:b + 1, i].min())
+            out.append(Event("limit", f"{name} outside its bounds by up to {worst:.4g}",
+                             float(t[a]), float(t[b]), a, b, worst))
+    if vmax is not None:
+        for i, c in enumerate(coords):
+            for a, b in runs(np.abs(qd[:, i]) > vmax[i]):
+                worst = float(np.abs(qd[a:b + 1, i]).max())
+                out.append(Event("velocity-limit", f"|{c}'| reaches {worst:.4g} > {vmax[i]:g}",
+                                 float(t[a]), float(t[b]), a, b, worst))
+    return out

@@ -124,17 +124,19 @@ class JointTrajectory:
             coordinates=np.array(self.coordinates), prismatic=np.array(self.prismatic),
             task_coordinates=np.array(self.task_coordinates),
             limit_names=np.array(self.limit_names), status=np.array(self.status),
-            info=np.array(json.dumps(self.info, default=_json_default)),
+            info=np.array(json.dumps({**self.info, "events": [ev.as_dict() for ev in self.events]},
+                                     default=_json_default)),
         )
         return p
 
     @classmethod
     def from_npz(cls, path: str | Path) -> JointTrajectory:
-        """Read a trajectory written by :meth:`to_npz` (events are kept in ``info``)."""
+        """Read a trajectory written by :meth:`to_npz`."""
         with np.load(Path(path), allow_pickle=False) as z:
             info = json.loads(str(z["info"]))
+            info_events = info.pop("events", [])
             events = tuple(Event(**{**ev, "value": float("nan") if ev["value"] is None
-                                    else ev["value"]}) for ev in info.get("events", []))
+                                    else ev["value"]}) for ev in info_events)
             return cls(
                 t=z["t"], q=z["q"], qd=z["qd"], qdd=z["qdd"], x=z["x"], e=z["e"],
                 edot=z["edot"], sigma=z["sigma"], manipulability=z["manipulability"],

@@ -28,7 +28,7 @@ from trajik.exceptions import InvalidInput, InvalidModel, InvalidReference
 from trajik.integration import run_clik
 from trajik.kinematics import Task, manipulability, smallest_singular_value
 from trajik.models import Chain
-from trajik.results.events import Event, runs
+from trajik.results.events import Event, limit_events, status_of
 from trajik.results.trajectory import JointTrajectory
 from trajik.schemes.scheme import Scheme
 from trajik.singular import irb6
@@ -387,10 +387,11 @@ def _crossing_events(sol: irb6.NormalFormSolution, t: FloatArray,
         msg = (f"normal form (25) through q2 = 90° at t = {t0:.6g} s; admissibility residual "
                f"(26) η_d1(t0) = {res:.3g} m; branch {sol.branch:+d} of (20)"
                + (f"; {other}" if other else ""))
-        out.append(Event("singular-crossing", msg, ta, tb, a, b, float(t0)))
+        out.append(Event("singular-crossing", msg, ta, tb, a, b, float(t0), "info"))
     if span is not None and not out:
         out.append(Event("near-singular", "normal form (25) in the neighbourhood of q2 = 90° "
-                         "(no crossing)", float(t[span[0]]), float(t[span[1]]), *span))
+                         "(no crossing)", float(t[span[0]]), float(t[span[1]]), *span,
+                         severity="info"))
     return out
 
 
@@ -413,11 +414,8 @@ def _trajectory(chain: Chain, task: Task, t: FloatArray, ref: Reference, q: Floa
     assert chain.limits is not None
     st = task.evaluate(chain, q, qd, x_ref=ref[0])
     slack = chain.limits.slack(q)
-    for j, name in enumerate(chain.limits.limit_names):
-        for a, b in runs(slack[:, j] < 0):
-            worst = float(-slack[a:b + 1, j].min())
-            events.append(Event("limit", f"{name} outside its bounds by up to {worst:.4g}",
-                                float(t[a]), float(t[b]), a, b, worst))
+    events += limit_events(t, slack, chain.limits.limit_names, qd, chain.limits.velocity,
+                           tuple(chain.coordinates or ()))
     events.sort(key=lambda ev: (ev.index_start, ev.index_end))
     info = {"trajik_version": __version__, "chain": chain.name, "task": task.describe(), **info}
     return JointTrajectory(
@@ -427,4 +425,4 @@ def _trajectory(chain: Chain, task: Task, t: FloatArray, ref: Reference, q: Floa
         coordinates=tuple(chain.coordinates or ()),
         prismatic=tuple(bool(b) for b in chain.is_prismatic),
         task_coordinates=task.coordinate_names, limit_names=chain.limits.limit_names,
-        status="events" if events else "ok", events=tuple(events), info=info)
+        status=status_of(events), events=tuple(events), info=info)

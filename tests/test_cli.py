@@ -1,0 +1,321 @@
+"""The ``trajik`` command line, in-process (``main([...])``) plus one console-entry smoke test."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from trajik import __version__, demos
+from trajik.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLES = ROOT / "examples" / "scenarios"
+PUMA_LINE = EXAMPLES / "puma_line.toml"
+
+SMALL = """
+[robot]
+preset = "puma560_arm"
+[reference]
+type = "line"
+start = [0.4521, -0.15005, 0.4318]
+direction = [0, 1, -1]
+length = 0.2
+duration = 0.2
+[scheme]
+law = "resolved-acceleration"
+Kp = 100
+Kd = 20
+[run]
+dt = 0.01
+q0 = [0, 0, 0]
+[output]
+figures = ["errors"]
+"""
+
+
+def write(tmp_path, name, text):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def one_error_line(err):
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1, err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+# -- basics ---------------------------------------------------------------------------------------
+def test_version(capsys):
+    assert main(["--version"]) == 0
+    assert capsys.readouterr().out.strip() == f"trajik {__version__}"
+
+
+def test_console_entry_smoke():
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    proc = subprocess.run([sys.executable, "-m", "trajik.cli", "--version"], capture_output=True,
+                          text=True, env=env, timeout=120, check=False)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == f"trajik {__version__}"
+
+
+@pytest.mark.parametrize("command", ["robots", "demo", "run", "check", "plot"])
+def test_help_of_each_command_has_an_example(command, capsys):
+    assert main([command, "--help"]) == 0
+    out = capsys.readouterr().out
+    assert "example: trajik " + command in out
+
+
+def test_no_command_prints_help_and_exits_2(capsys):
+    assert main([]) == 2
+    assert "COMMAND" in capsys.readouterr().out
+
+
+def test_usage_error_is_exit_2(capsys):
+    assert main(["demo", "nonsense"]) == 2
+    assert "invalid choice" in capsys.readouterr().err
+
+
+def test_robots_lists_every_preset(capsys):
+    assert main(["robots"]) == 0
+    out = capsys.readouterr().out
+    for name in ("puma560", "puma560_arm", "irb6", "planar2r"):
+        assert f"{name}:" in out
+    assert "q3-q4" in out
+
+
+# -- demo -----------------------------------------------------------------------------------------
+def test_demo_without_arguments_never_overwrites(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    first = main(["demo"])
+    assert first in (0, 1)
+    assert (tmp_path / "trajik-demo" / "puma" / "trajectory.csv").is_file()
+    assert main(["demo", "puma"]) in (0, 1)
+    assert (tmp_path / "trajik-demo-2" / "trajectory.csv").is_file()
+    if hasattr(demos, "run_irb6"):
+        assert (tmp_path / "trajik-demo" / "irb6" / "trajectory.csv").is_file()
+
+
+def test_demo_existing_out_needs_force(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    assert main(["demo", "puma", "--out", str(out)]) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert "--out: exists and is not empty" in line
+    assert not (out / "trajectory.csv").exists()
+    assert main(["demo", "puma", "--out", str(out), "--force"]) == 0
+    assert (out / "trajectory.csv").is_file() and (out / "keep.txt").read_text() == "mine"
+
+
+def test_demo_irb6_says_when_it_is_not_available(tmp_path, capsys, monkeypatch):
+    monkeypatch.delattr(demos, "run_irb6", raising=False)  # as before the IRb-6 demo existed
+    assert main(["demo", "irb6", "--out", str(tmp_path / "x")]) == 2
+    assert "not available yet" in one_error_line(capsys.readouterr().err)
+    assert not (tmp_path / "x").exists()
+    assert main(["demo", "--out", str(tmp_path / "all")]) == 0  # 'all' still runs puma
+    assert "demo irb6: not available yet" in capsys.readouterr().err
+    assert (tmp_path / "all" / "puma" / "trajectory.csv").is_file()
+
+
+# -- run ------------------------------------------------------------------------------------------
+def test_run_puma_line_reproduces_demo_puma(tmp_path, capsys):
+    assert main(["demo", "puma", "--out", str(tmp_path / "demo")]) == 0
+    assert main(["run", str(PUMA_LINE), "--out", str(tmp_path / "runs")]) == 0
+    run_dir = tmp_path / "runs" / "puma_line"
+    assert (run_dir / "trajectory.csv").read_bytes() == \
+        (tmp_path / "demo" / "trajectory.csv").read_bytes()
+    for name in ("trajectory.npz", "summary.json", "errors.png", "joints.png", "sigma.png",
+                 "report.html"):
+        assert (run_dir / name).is_file(), name
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["scenario"]["reference"]["type"] == "line"
+    assert summary["trajik_version"] == __version__
+    assert {"solve_s", "loop_s"} <= set(summary["timings"])
+    assert "puma_line: ok" in capsys.readouterr().out
+
+
+def test_run_several_in_parallel_with_progress(tmp_path, capsys):
+    a = write(tmp_path, "a.toml", SMALL)
+    b = write(tmp_path, "b.toml", SMALL.replace("length = 0.2", "length = 0.1"))
+    assert main(["run", str(a), str(b), "--out", str(tmp_path / "runs"), "--jobs", "2"]) == 0
+    captured = capsys.readouterr()
+    assert "[1/2]" in captured.err and "[2/2]" in captured.err
+    assert (tmp_path / "runs" / "a" / "trajectory.csv").is_file()
+    assert (tmp_path / "runs" / "b" / "trajectory.csv").is_file()
+    assert captured.out.index("a: ok") < captured.out.index("b: ok")  # in the order given
+
+
+def test_run_never_overwrites_without_force(tmp_path, capsys):
+    s = write(tmp_path, "s.toml", SMALL)
+    out = tmp_path / "runs"
+    assert main(["run", str(s), "--out", str(out)]) == 0
+    before = (out / "s" / "trajectory.csv").stat().st_mtime_ns
+    capsys.readouterr()
+    assert main(["run", str(s), "--out", str(out)]) == 2
+    assert "--out: exists and is not empty" in one_error_line(capsys.readouterr().err)
+    assert (out / "s" / "trajectory.csv").stat().st_mtime_ns == before
+    assert main(["run", str(s), "--out", str(out), "--force"]) == 0
+
+
+def test_run_without_out_uses_output_directory(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    s = write(tmp_path, "s.toml", SMALL + 'directory = "results/here"\n')
+    assert main(["run", str(s)]) == 0
+    assert (tmp_path / "results" / "here" / "report.html").is_file()
+
+
+def test_run_with_events_exits_1(tmp_path, capsys):
+    text = SMALL.replace('preset = "puma560_arm"', 'preset = "puma560_arm"\ndegrees = true\n'
+                         "limits = { q2 = [-5, 5] }")
+    s = write(tmp_path, "limited.toml", text)
+    assert main(["run", str(s), "--out", str(tmp_path / "runs")]) == 1
+    out = capsys.readouterr().out
+    assert "limited: events" in out and "event: limit" in out
+
+
+BAD_RUNS = [
+    (SMALL.replace("Kp = 100", "Kp = -1"),
+     "scheme.Kp: gains must be positive (got -1; expected"),
+    (SMALL.replace("Kp = 100", "kp = 100"), "scheme.kp: unknown key for the scheme; did you "
+     "mean 'Kp'?"),
+    (SMALL.replace("Kd = 20", 'Kd = "20"'), "scheme.Kd: must be a number or a list of numbers"),
+    (SMALL.replace("q0 = [0, 0, 0]", "q0 = [0, 0]"), "run.q0: has the wrong length (got 2;"),
+    (SMALL.replace("q0 = [0, 0, 0]", "q0 = [0.3, 0, 0]"), "run.q0: the start is unreachable"),
+    (SMALL.replace('"puma560_arm"', '"puma_arm"'), "robot.preset: unknown value; did you mean "
+     "'puma560_arm'?"),
+    (SMALL.replace('law = "resolved-acceleration"', 'law = "newton"'), "scheme.law: unknown law"),
+    (SMALL.replace("dt = 0.01", "dt = 0.003"), "run.dt: does not divide the horizon"),
+    (SMALL.replace("length = 0.2", "length = 0.2\nlenght = 0.2"),
+     "reference.lenght: unknown key for a 'line' reference; did you mean 'length'?"),
+    (SMALL.replace("[run]", "[run\n"), ": line 14, column 5: malformed TOML: Expected ']'"),
+    (SMALL.replace('type = "line"', 'type = "formula"\nexpressions = ["0.45", "sin(t", "0"]\n'
+                   "t_end = 1.0").replace("start = [0.4521, -0.15005, 0.4318]\n", "")
+     .replace("direction = [0, 1, -1]\nlength = 0.2\nduration = 0.2\n", ""),
+     "reference.expressions[1]: syntax error"),
+    (SMALL.replace('type = "line"', 'type = "formula"\nexpressions = ["0.45", "u*t", "0"]\n'
+                   "t_end = 1.0").replace("start = [0.4521, -0.15005, 0.4318]\n", "")
+     .replace("direction = [0, 1, -1]\nlength = 0.2\nduration = 0.2\n", ""),
+     "reference.expressions[1]: unknown name 'u'"),
+]
+
+
+@pytest.mark.parametrize("text, expected", BAD_RUNS, ids=[e[1].split(":")[0] + f"-{i}"
+                                                          for i, e in enumerate(BAD_RUNS)])
+def test_bad_scenario_is_one_line_and_exit_2(tmp_path, capsys, text, expected):
+    s = write(tmp_path, "bad.toml", text)
+    assert main(["run", str(s), "--out", str(tmp_path / "runs")]) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert line.startswith(f"trajik: {s}: ")
+    assert expected in line
+    assert not (tmp_path / "runs").exists()
+
+
+@pytest.mark.parametrize("rows, expected", [
+    ("t,x,y\n0,0.4521,-0.15005\n0.1,0.4521,-0.1\n", "reference.columns: data.csv: not in the "
+     "header: ['z']"),
+    ("t,x,y,z\n0,0.4521,-0.15005,0.4318\n0.2,0.4521,-0.1,0.4\n0.1,0.4521,-0.1,0.4\n",
+     "reference.path: data.csv, line 4, column 't': time goes backwards"),
+])
+def test_bad_csv_is_one_line_and_exit_2(tmp_path, capsys, rows, expected):
+    (tmp_path / "data.csv").write_text(rows)
+    text = SMALL.replace('type = "line"', 'type = "csv"\npath = "data.csv"\n'
+                         'columns = ["x", "y", "z"]').replace(
+        "start = [0.4521, -0.15005, 0.4318]\ndirection = [0, 1, -1]\nlength = 0.2\n"
+        "duration = 0.2\n", "")
+    s = write(tmp_path, "csvref.toml", text)
+    assert main(["run", str(s), "--out", str(tmp_path / "runs")]) == 2
+    assert expected in one_error_line(capsys.readouterr().err)
+
+
+def test_singular_start_found_by_the_solver_is_exit_2(tmp_path, capsys):
+    # the elbow stretched out: the wrist-centre Jacobian is singular at q0
+    text = SMALL.replace("start = [0.4521, -0.15005, 0.4318]", 'start = "fk(q0)"').replace(
+        "q0 = [0, 0, 0]", "q0 = [0, 0, -1.5238184104468135]")
+    s = write(tmp_path, "stretched.toml", text)
+    assert main(["run", str(s), "--out", str(tmp_path / "runs")]) == 2
+    line = one_error_line(capsys.readouterr().err)
+    assert line.startswith(f"trajik: {s}: run.q0: the task Jacobian is singular")
+
+
+def test_several_bad_scenarios_each_reported_and_nothing_run(tmp_path, capsys):
+    good = write(tmp_path, "good.toml", SMALL)
+    bad1 = write(tmp_path, "bad1.toml", SMALL.replace("Kp = 100", "Kp = 0"))
+    bad2 = write(tmp_path, "bad2.toml", SMALL.replace("dt = 0.01", "dt = -1"))
+    assert main(["run", str(good), str(bad1), str(bad2), "--out", str(tmp_path / "r")]) == 2
+    err = capsys.readouterr().err
+    assert "bad1.toml: scheme.Kp" in err and "bad2.toml: run.dt: must be positive" in err
+    assert not (tmp_path / "r").exists()
+
+
+def test_debug_shows_the_traceback(tmp_path):
+    from trajik.exceptions import ScenarioError
+
+    s = write(tmp_path, "bad.toml", SMALL.replace("Kp = 100", "Kp = -1"))
+    with pytest.raises(ScenarioError, match="scheme.Kp"):
+        main(["run", str(s), "--out", str(tmp_path / "runs"), "--debug"])
+
+
+def test_missing_scenario_file(tmp_path, capsys):
+    assert main(["run", str(tmp_path / "nope.toml")]) == 2
+    assert "scenario: file not found" in one_error_line(capsys.readouterr().err)
+
+
+# -- check ----------------------------------------------------------------------------------------
+def test_check_valid_scenario(capsys):
+    assert main(["check", str(PUMA_LINE)]) == 0
+    out = capsys.readouterr().out
+    assert f"{PUMA_LINE}: valid" in out and "11/11 reference instants reached" in out
+    assert "no singular crossing" in out
+
+
+def test_check_warns_about_limits_at_the_start(tmp_path, capsys):
+    text = SMALL.replace('preset = "puma560_arm"', 'preset = "puma560_arm"\ndegrees = true\n'
+                         "limits = { q3 = [10, 90] }")
+    assert main(["check", str(write(tmp_path, "lim.toml", text))]) == 1
+    assert "at the start: q3" in capsys.readouterr().out
+
+
+def test_check_unreachable_start_is_exit_2(tmp_path, capsys):
+    s = write(tmp_path, "far.toml", SMALL.replace("q0 = [0, 0, 0]", "q0 = [1, 1, 1]"))
+    assert main(["check", str(s)]) == 2
+    assert "run.q0: the start is unreachable" in one_error_line(capsys.readouterr().err)
+
+
+def test_check_inadmissible_crossing_is_exit_2(tmp_path, capsys):
+    text = (EXAMPLES / "irb6_ellipse.toml").read_text()
+    text = text.replace('method = "normal-form"', 'method = "clik"')
+    ok = write(tmp_path, "ellipse.toml", text)
+    assert main(["check", str(ok)]) in (0, 1)
+    assert "crossing at t = 3 s: admissible" in capsys.readouterr().out
+    shifted = write(tmp_path, "shifted.toml",
+                    text.replace('"0.7*sin(0.5*t - 1.5)"', '"0.01 + 0.7*sin(0.5*t - 1.5)"'))
+    assert main(["check", str(shifted)]) == 2
+    out = capsys.readouterr().out
+    assert "has errors" in out and "INADMISSIBLE" in out
+
+
+# -- plot -----------------------------------------------------------------------------------------
+def test_plot_redraws_from_the_npz(tmp_path, capsys):
+    s = write(tmp_path, "s.toml", SMALL)
+    assert main(["run", str(s), "--out", str(tmp_path / "runs")]) == 0
+    run_dir = tmp_path / "runs" / "s"
+    (run_dir / "errors.png").unlink()
+    assert main(["plot", str(run_dir), "--figures", "errors,sigma"]) == 0
+    assert (run_dir / "errors.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (run_dir / "sigma.png").is_file()
+    assert "report.html" in capsys.readouterr().out  # the report is refreshed too
+
+
+def test_plot_needs_a_run_directory(tmp_path, capsys):
+    assert main(["plot", str(tmp_path)]) == 2
+    assert "DIR: has no trajectory.npz" in one_error_line(capsys.readouterr().err)
+    s = write(tmp_path, "s.toml", SMALL)
+    assert main(["run", str(s), "--out", str(tmp_path / "runs")]) == 0
+    capsys.readouterr()
+    assert main(["plot", str(tmp_path / "runs" / "s"), "--figures", "errors,postcards"]) == 2
+    assert "--figures: unknown figure (got 'postcards'" in one_error_line(capsys.readouterr().err)
