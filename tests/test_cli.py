@@ -29,7 +29,7 @@ law = "resolved-acceleration"
 Kp = 100
 Kd = 20
 [run]
-dt = 0.01
+dt = 0.005
 q0 = [0, 0, 0]
 [output]
 figures = ["errors"]
@@ -189,7 +189,7 @@ BAD_RUNS = [
     (SMALL.replace('"puma560_arm"', '"puma_arm"'), "robot.preset: unknown value; did you mean "
      "'puma560_arm'?"),
     (SMALL.replace('law = "resolved-acceleration"', 'law = "newton"'), "scheme.law: unknown law"),
-    (SMALL.replace("dt = 0.01", "dt = 0.003"), "run.dt: does not divide the horizon"),
+    (SMALL.replace("dt = 0.005", "dt = 0.003"), "run.dt: does not divide the horizon"),
     (SMALL.replace("length = 0.2", "length = 0.2\nlenght = 0.2"),
      "reference.lenght: unknown key for a 'line' reference; did you mean 'length'?"),
     (SMALL.replace("[run]", "[run\n"), ": line 14, column 5: malformed TOML: Expected ']'"),
@@ -245,7 +245,7 @@ def test_singular_start_found_by_the_solver_is_exit_2(tmp_path, capsys):
 def test_several_bad_scenarios_each_reported_and_nothing_run(tmp_path, capsys):
     good = write(tmp_path, "good.toml", SMALL)
     bad1 = write(tmp_path, "bad1.toml", SMALL.replace("Kp = 100", "Kp = 0"))
-    bad2 = write(tmp_path, "bad2.toml", SMALL.replace("dt = 0.01", "dt = -1"))
+    bad2 = write(tmp_path, "bad2.toml", SMALL.replace("dt = 0.005", "dt = -1"))
     assert main(["run", str(good), str(bad1), str(bad2), "--out", str(tmp_path / "r")]) == 2
     err = capsys.readouterr().err
     assert "bad1.toml: scheme.Kp" in err and "bad2.toml: run.dt: must be positive" in err

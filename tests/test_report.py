@@ -26,8 +26,9 @@ def _run(limited):
     p0 = arm.fk(np.zeros(3))[:3, 3]
     ref = Hold(PathReference(Line(p0, p0 + np.array([0.0, 0.1, -0.1])), Sinusoidal(), duration=0.2),
                until=0.3)
+    # 5 ms keeps the Euler tracking error below trajik's 1 cm task-error warning
     return track(arm, ref, Scheme("resolved-acceleration", Kp=100.0, Kd=20.0), q0=np.zeros(3),
-                 dt=0.01)
+                 dt=0.005)
 
 
 @pytest.fixture(scope="module")

@@ -177,3 +177,20 @@ def test_divergence_is_reported_with_time():
     if traj.status == "diverged":
         (ev,) = traj.events_of("diverged")
         assert 0.0 < ev.t_start < 1.0
+
+
+def test_reference_leaving_the_workspace_is_reported():
+    # 1.5 m straight out: the PUMA arm reaches about 0.9 m. Whatever the scheme does, the user
+    # sees it: diverged with the time, or task-error and near-singular stretches.
+    arm = presets.puma560_arm()
+    p0 = arm.fk(np.zeros(3))[:3, 3]
+    ref = Hold(PathReference(Line(p0, p0 + np.array([1.5, 0.0, 0.0])), Sinusoidal(), 1.0), 1.5)
+    exact = track(arm, ref, Scheme(), q0=np.zeros(3), dt=0.002)
+    assert exact.status == "diverged" and exact.events_of("diverged")
+    dls = track(arm, ref, Scheme("inverse", inverse="dls-adaptive", damping=0.05, threshold=0.05),
+                q0=np.zeros(3), dt=0.002)
+    assert dls.status == "events"
+    (err,) = dls.events_of("task-error")
+    assert err.value > 0.3 and 0.2 < err.t_start < 0.6
+    assert np.all(np.isfinite(dls.q))
+    assert len(dls.events) < 30  # flickering conditions are merged, not listed sample by sample

@@ -16,7 +16,7 @@ from trajik._version import __version__
 from trajik.exceptions import InvalidReference, InvalidScheme, SingularityError, StartMismatch
 from trajik.kinematics.tasks import Task, TaskReference
 from trajik.models import Chain
-from trajik.results.events import Event, limit_events, runs, status_of
+from trajik.results.events import EVENT_GAP, Event, limit_events, runs, status_of
 from trajik.results.trajectory import JointTrajectory
 from trajik.schemes.scheme import Scheme
 
@@ -79,6 +79,7 @@ def run_clik(
     allow_start_error: bool = False,
     passage: bool = False,
     passage_window: float | None = None,
+    error_tolerance: float = 1e-2,
 ) -> JointTrajectory:
     """Solve a task trajectory into a joint trajectory by closed-loop inverse kinematics.
 
@@ -112,6 +113,9 @@ def run_clik(
         section 4.1 (square task Jacobian; laws ``resolved-rate``, ``inverse`` or
         ``resolved-acceleration`` with the exact inverse). Each crossing becomes a
         ``singular-crossing`` event with the branch taken and the other root.
+    error_tolerance : float
+        A ``task-error`` event marks the stretches where ``||e||`` exceeds this (task units, m
+        and rad): the reference may leave the workspace, or the scheme cannot keep up.
     passage_window : float, optional
         Half-width of the passage band in steps, ``eps = window · dt · |dsigma/dt|``; 1 for RK4
         and 8 for Euler by default (an Euler band narrower than a step can pick the wrong branch).
@@ -223,6 +227,7 @@ def run_clik(
         QDD = np.where(missing[:, None], fd, QDD)
     slack = chain.limits.slack(Q)
     events += _flag_events(t, FLAGS, SIG, scheme, passage_on=window > 0)
+    events += _error_events(t, E, error_tolerance)
     if window > 0:
         events += _crossing_events(t, FLAGS, SIGNED, ALPHA)
     events += limit_events(t, slack, chain.limits.limit_names, QD, chain.limits.velocity,
@@ -309,6 +314,20 @@ def _check_reference(ref: TaskReference) -> None:
                                    expected="a reference defined over the whole horizon")
 
 
+def _error_events(t: NDArray[np.float64], e: NDArray[np.float64],
+                  tolerance: float) -> list[Event]:
+    if not np.isfinite(tolerance) or tolerance <= 0:
+        raise InvalidScheme("run.error_tolerance", "must be a positive number", got=tolerance)
+    norm = np.linalg.norm(e, axis=1)
+    out = []
+    for a, b in runs(norm > tolerance, EVENT_GAP):
+        worst = float(norm[a:b + 1].max())
+        out.append(Event("task-error", f"||e|| above {tolerance:g} (max {worst:.3g}): the "
+                         "reference may leave the workspace, or the scheme cannot keep up",
+                         float(t[a]), float(t[b]), a, b, worst))
+    return out
+
+
 def _flag_events(t: NDArray[np.float64], flags: NDArray[np.int64], sigma: NDArray[np.float64],
                  scheme: Scheme, passage_on: bool) -> list[Event]:
     out: list[Event] = []
@@ -321,7 +340,7 @@ def _flag_events(t: NDArray[np.float64], flags: NDArray[np.int64], sigma: NDArra
          "joint velocity scaled down to honour its limit"),
     )
     for bit, kind, text in table:
-        for a, b in runs((flags & bit) != 0):
+        for a, b in runs((flags & bit) != 0, EVENT_GAP):
             smin = float(sigma[a:b + 1].min())
             # With the passage on, near-singular stretches are the passage's business: the
             # crossing event says whether it was exact.

@@ -44,13 +44,14 @@ def track(
     passage_window: float | None = None,
     admissibility_tolerance: float = 1e-6,
     fallback_speed: float = 1.0,
+    error_tolerance: float = 1e-2,
 ) -> JointTrajectory:
     """Solve a task trajectory into a joint trajectory by closed-loop inverse kinematics.
 
     Parameters
     ----------
     chain, reference, scheme, q0, dt, qd0, task, t_start, t_end, integrator,
-    start_tolerance, allow_start_error, passage_window
+    start_tolerance, allow_start_error, passage_window, error_tolerance
         See :func:`trajik.integration.run_clik`.
     passage : bool
         Analyse the reference's singular crossings first, then drive through the admissible
@@ -86,7 +87,8 @@ def track(
     scheme = Scheme() if scheme is None else scheme
     common: dict[str, Any] = dict(q0=q0, dt=dt, qd0=qd0, t_start=t_start, t_end=t_end,
                                   integrator=integrator, start_tolerance=start_tolerance,
-                                  allow_start_error=allow_start_error)
+                                  allow_start_error=allow_start_error,
+                                  error_tolerance=error_tolerance)
     if not passage:
         return run_clik(chain, reference, scheme, task=task, passage_window=passage_window,
                         **common)

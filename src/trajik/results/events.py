@@ -15,7 +15,8 @@ class Event(NamedTuple):
 
     ``kind`` is one of ``"limit"``, ``"velocity-limit"``, ``"near-singular"``, ``"singular"``,
     ``"gimbal-lock"``, ``"diverged"``, ``"singular-crossing"``, ``"inadmissible-crossing"``,
-    ``"start-error"``; ``value`` is the worst value of the quantity the message names (SI).
+    ``"start-error"``, ``"task-error"``; ``value`` is the worst value of the quantity the
+    message names (SI).
     ``severity`` is ``"warning"`` (the user must look: limits, inexact or failed stretches) or
     ``"info"`` (a fact of an exact solution, e.g. a singular crossing passed exactly).
     """
@@ -49,15 +50,29 @@ def status_of(events: tuple[Event, ...] | list[Event], diverged: bool = False) -
     return "events" if any(ev.severity != "info" for ev in events) else "ok"
 
 
-def runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
-    """Inclusive index ranges of the True runs of a boolean array."""
+# Runs of an event separated by fewer samples than this are reported as one event: a flickering
+# condition is one thing for the user to look at, not a hundred.
+EVENT_GAP = 25
+
+
+def runs(mask: NDArray[np.bool_], gap: int = 0) -> list[tuple[int, int]]:
+    """Inclusive index ranges of the True runs of a boolean array.
+
+    Runs separated by at most ``gap`` False samples are merged into one.
+    """
     m = np.asarray(mask, dtype=bool)
     if not m.any():
         return []
     d = np.diff(np.concatenate([[0], m.view(np.int8), [0]]))
-    starts = np.flatnonzero(d == 1)
-    ends = np.flatnonzero(d == -1) - 1
-    return list(zip(starts.tolist(), ends.tolist(), strict=True))
+    starts = np.flatnonzero(d == 1).tolist()
+    ends = (np.flatnonzero(d == -1) - 1).tolist()
+    merged: list[tuple[int, int]] = []
+    for a, b in zip(starts, ends, strict=True):
+        if merged and a - merged[-1][1] - 1 <= gap:
+            merged[-1] = (merged[-1][0], b)
+        else:
+            merged.append((a, b))
+    return merged
 
 
 def limit_events(t: NDArray[np.float64], slack: NDArray[np.float64], names: tuple[str, ...],
@@ -69,13 +84,13 @@ def limit_events(t: NDArray[np.float64], slack: NDArray[np.float64], names: tupl
     """
     out: list[Event] = []
     for i, name in enumerate(names):
-        for a, b in runs(slack[:, i] < 0):
+        for a, b in runs(slack[:, i] < 0, EVENT_GAP):
             worst = float(-slack[a:b + 1, i].min())
             out.append(Event("limit", f"{name} outside its bounds by up to {worst:.4g}",
                              float(t[a]), float(t[b]), a, b, worst))
     if vmax is not None:
         for i, c in enumerate(coords):
-            for a, b in runs(np.abs(qd[:, i]) > vmax[i]):
+            for a, b in runs(np.abs(qd[:, i]) > vmax[i], EVENT_GAP):
                 worst = float(np.abs(qd[a:b + 1, i]).max())
                 out.append(Event("velocity-limit", f"|{c}'| reaches {worst:.4g} > {vmax[i]:g}",
                                  float(t[a]), float(t[b]), a, b, worst))
