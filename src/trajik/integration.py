@@ -203,6 +203,16 @@ def run_clik(
                         Q, QD, QDD, X, E, ED, SIG, MAN, DETT, FLAGS, SIGNED, ALPHA)
     loop_s = time.perf_counter() - tic
     status = "ok"
+    jump_reason = ""
+    if n > 1:
+        # An RK4 stage that lands on a singularity can throw q within one step while the
+        # sampled velocities stay moderate: the position increments tell.
+        step_speed = np.abs(np.diff(Q[:n], axis=0)).max(axis=1) / np.diff(t[:n])
+        bad_step = np.flatnonzero(~(step_speed <= _clik.DIVERGE_RATE))
+        if bad_step.size:
+            n = int(bad_step[0]) + 1
+            jump_reason = (f"the joints jumped at {step_speed[n - 1]:.3g} per second within one "
+                           "step (an integration stage hit a singularity)")
     if n < N:
         if n == 0:
             raise SingularityError(
@@ -210,9 +220,10 @@ def run_clik(
                 f"configuration (smallest singular value {SIG[0]:.3g}); start away from the "
                 "singularity, or use inverse='dls-adaptive' or a transpose law")
         status = "diverged"
-        reason = ("the generalised inverse failed (singular task Jacobian)"
-                  if FLAGS[n] & _clik.FLAG_SINGULAR else
-                  f"joint speeds exceeded {_clik.DIVERGE_RATE:g} or became non-finite")
+        reason = jump_reason or (
+            "the generalised inverse failed (singular task Jacobian)"
+            if FLAGS[n] & _clik.FLAG_SINGULAR else
+            f"joint speeds exceeded {_clik.DIVERGE_RATE:g} or became non-finite")
         events.append(Event("diverged", f"{reason}; the trajectory stops at the sample before",
                             float(t[n]), float(t[n]), n, n, float(SIG[n])))
         sl = slice(0, n)

@@ -121,3 +121,16 @@ def test_irb6_pose_task_reports_the_wrist_singularity():
         track(CHAIN, ref, Scheme("inverse"), q0=q, dt=0.01, task=Task.pose())
     # the chart is regular there
     assert abs(np.linalg.det(CHART.jacobian(CHAIN, q))) > 1e-3
+
+
+@pytest.mark.parametrize("t_start", [0.0, 0.0005], ids=["grid-hits-t0", "grid-straddles-t0"])
+def test_plain_resolved_rate_fails_at_the_crossing_and_says_so(t_start):
+    # On the straddling grid an RK4 stage lands on t0 = 3 s and throws q within one step while
+    # the sampled velocities stay moderate: the failure must still be reported, with its time.
+    from trajik.demos import solve_example27
+
+    traj = solve_example27("resolved-rate", t_start=t_start, t_end=t_start + 5.999)
+    assert traj.status == "diverged"
+    (ev,) = traj.events_of("diverged")
+    assert ev.t_start == pytest.approx(3.0, abs=1e-3)
+    assert traj.t[-1] < 3.0 and np.all(np.isfinite(traj.q))
