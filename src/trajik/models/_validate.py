@@ -2,12 +2,16 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from trajik import _checks
 from trajik.exceptions import InvalidInput, InvalidModel
+
+_F64 = np.dtype(np.float64)
 
 
 def as_array(
@@ -16,34 +20,31 @@ def as_array(
     shape: tuple[int | None, ...],
     error: type[InvalidInput] = InvalidModel,
 ) -> NDArray[np.float64]:
-    """Convert ``value`` to a finite float64 array of ``shape`` (``None`` = any length).
+    """:func:`trajik._checks.as_array` raising :class:`InvalidModel` by default.
 
-    Raises
-    ------
-    InvalidInput
-        (or the given subclass) naming ``field`` when the value is not numeric, has the wrong
-        shape, or holds NaN/inf.
+    A float64 ndarray of the right shape that is finite is returned as it is (what
+    ``_checks.as_array`` returns for it) after cheaper checks; anything else, and every error
+    message, goes through ``_checks.as_array``.
     """
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise error(
-            field, "must be numeric", got=value, expected=f"array of shape {_fmt(shape)}"
-        ) from None
-    if arr.ndim != len(shape) or any(
-        want is not None and have != want for have, want in zip(arr.shape, shape, strict=False)
-    ):
-        raise error(
-            field, "has the wrong shape", got=f"shape {arr.shape}", expected=f"shape {_fmt(shape)}"
-        )
-    if not np.all(np.isfinite(arr)):
-        raise error(field, "must be finite (no NaN or inf)", got=value)
-    return arr
+    if type(value) is np.ndarray and value.dtype is _F64 and value.ndim == len(shape):
+        for have, want in zip(value.shape, shape, strict=True):
+            if want is not None and have != want:
+                break
+        else:
+            if all_finite(value):
+                return value
+    return _checks.as_array(value, field, shape, error)
 
 
-def _fmt(shape: tuple[int | None, ...]) -> str:
-    inner = ", ".join("n" if s is None else str(s) for s in shape)
-    return f"({inner},)" if len(shape) == 1 else f"({inner})"
+def all_finite(arr: NDArray[np.float64]) -> bool:
+    """True when the float64 array ``arr`` holds no NaN or inf.
+
+    Small arrays (the coordinate vectors and transforms of most calls) are checked in Python,
+    several times faster than the two NumPy calls ``np.isfinite(arr).all()`` used for the rest.
+    """
+    if arr.size <= 16:
+        return all(map(math.isfinite, arr.ravel().tolist()))
+    return bool(np.isfinite(arr).all())
 
 
 def as_transform(value: Any, field: str) -> NDArray[np.float64]:

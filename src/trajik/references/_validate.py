@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import _checks
 from trajik.exceptions import InvalidReference
 
 #: Tolerance on ``R^T R - I`` and ``det R - 1`` for a matrix to count as a rotation.
@@ -34,22 +35,7 @@ def as_float(value: Any, field: str, *, positive: bool = False) -> float:
 
 def as_array(value: Any, field: str, shape: tuple[int | None, ...]) -> NDArray[np.float64]:
     """Return a finite, read-only float64 copy of ``value`` of ``shape`` (``None``: any)."""
-    try:
-        arr = np.array(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise InvalidReference(
-            field, "must be numeric", got=value, expected=f"an array of shape {_fmt(shape)}"
-        ) from None
-    if arr.ndim != len(shape) or any(
-        want is not None and have != want for have, want in zip(arr.shape, shape, strict=False)
-    ):
-        raise InvalidReference(
-            field, "has the wrong shape", got=f"shape {arr.shape}", expected=f"shape {_fmt(shape)}"
-        )
-    if not np.all(np.isfinite(arr)):
-        raise InvalidReference(field, "must be finite (no NaN or inf)", got=value)
-    arr.setflags(write=False)
-    return arr
+    return _checks.as_array(value, field, shape, InvalidReference, readonly=True)
 
 
 def as_vector3(value: Any, field: str) -> NDArray[np.float64]:
@@ -112,6 +98,4 @@ def check_increasing(t: NDArray[np.float64], field: str) -> None:
         )
 
 
-def _fmt(shape: tuple[int | None, ...]) -> str:
-    dims = ", ".join("n" if s is None else str(s) for s in shape)
-    return f"({dims},)" if len(shape) == 1 else f"({dims})"
+_fmt = _checks.shape_text
