@@ -11,12 +11,21 @@ A chain of ``nj`` joints is packed as
   actuated coordinates ``q``.
 
 The tool pose is ``fixed[0] M_0 fixed[1] M_1 ... M_{nj-1} fixed[nj]`` with ``M_i`` the joint motion.
+
+The ``*_into`` kernels write into caller-owned buffers and allocate nothing; the integration loop
+inlines them (``forceinline``). The ``*_one`` and ``*_batch`` kernels are the entry points from
+Python: they borrow their array arguments (:mod:`trajik._kernels.borrow`) so that the kernels they
+call take them without reference counting. The single-sample ``*_one`` kernels take the chain as
+one flat array (:func:`pack_flat`) plus ``kind``: Numba's dispatcher spends ~0.1 µs per array
+argument, more than the kinematics of a 6-joint arm.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+from trajik._kernels.borrow import borrowed
 
 REVOLUTE = 0
 PRISMATIC = 1
@@ -107,6 +116,24 @@ def _compose_motion(R, p, axis, i, kind, value):
 
 
 @njit(cache=True)
+def _row_times(b0, b1, b2, m00, m01, m02, m10, m11, m12, m20, m21, m22):
+    # the row vector (b0, b1, b2) times the 3x3 matrix m
+    return (b0 * m00 + b1 * m10 + b2 * m20, b0 * m01 + b1 * m11 + b2 * m21,
+            b0 * m02 + b1 * m12 + b2 * m22)
+
+
+@njit(cache=True)
+def _axis_angle(x, y, z, value):
+    # rotation by `value` (rad) about the unit axis (x, y, z), row-major
+    c = np.cos(value)
+    s = np.sin(value)
+    v = 1.0 - c
+    return (c + x * x * v, x * y * v - z * s, x * z * v + y * s,
+            y * x * v + z * s, c + y * y * v, y * z * v - x * s,
+            z * x * v - y * s, z * y * v + x * s, c + z * z * v)
+
+
+@njit(cache=True, forceinline=True)
 def frames_into(fixed, axis, kind, theta, z, o, R, p):
     """Joint axes and origins in the base frame, and the tool pose.
 
@@ -118,16 +145,41 @@ def frames_into(fixed, axis, kind, theta, z, o, R, p):
     R, p : (3, 3), (3,) outputs: tool rotation and position (m).
     """
     nj = axis.shape[0]
-    for r in range(3):
-        for c in range(3):
-            R[r, c] = fixed[0, r, c]
-        p[r] = fixed[0, r, 3]
+    # The running frame (R, p) lives in scalars: the same products as _compose_motion and
+    # _compose_fixed, without a memory round trip per joint.
+    r00, r01, r02, p0 = fixed[0, 0, 0], fixed[0, 0, 1], fixed[0, 0, 2], fixed[0, 0, 3]
+    r10, r11, r12, p1 = fixed[0, 1, 0], fixed[0, 1, 1], fixed[0, 1, 2], fixed[0, 1, 3]
+    r20, r21, r22, p2 = fixed[0, 2, 0], fixed[0, 2, 1], fixed[0, 2, 2], fixed[0, 2, 3]
     for i in range(nj):
-        for r in range(3):
-            o[i, r] = p[r]
-            z[i, r] = R[r, 0] * axis[i, 0] + R[r, 1] * axis[i, 1] + R[r, 2] * axis[i, 2]
-        _compose_motion(R, p, axis, i, kind[i], theta[i])
-        _compose_fixed(R, p, fixed, i + 1)
+        x, y, w = axis[i, 0], axis[i, 1], axis[i, 2]
+        z0 = r00 * x + r01 * y + r02 * w
+        z1 = r10 * x + r11 * y + r12 * w
+        z2 = r20 * x + r21 * y + r22 * w
+        o[i, 0], o[i, 1], o[i, 2] = p0, p1, p2
+        z[i, 0], z[i, 1], z[i, 2] = z0, z1, z2
+        value = theta[i]
+        if kind[i] == PRISMATIC:
+            p0 += value * z0
+            p1 += value * z1
+            p2 += value * z2
+        else:
+            m00, m01, m02, m10, m11, m12, m20, m21, m22 = _axis_angle(x, y, w, value)
+            r00, r01, r02 = _row_times(r00, r01, r02, m00, m01, m02, m10, m11, m12, m20, m21, m22)
+            r10, r11, r12 = _row_times(r10, r11, r12, m00, m01, m02, m10, m11, m12, m20, m21, m22)
+            r20, r21, r22 = _row_times(r20, r21, r22, m00, m01, m02, m10, m11, m12, m20, m21, m22)
+        f = i + 1
+        f00, f01, f02, f03 = fixed[f, 0, 0], fixed[f, 0, 1], fixed[f, 0, 2], fixed[f, 0, 3]
+        f10, f11, f12, f13 = fixed[f, 1, 0], fixed[f, 1, 1], fixed[f, 1, 2], fixed[f, 1, 3]
+        f20, f21, f22, f23 = fixed[f, 2, 0], fixed[f, 2, 1], fixed[f, 2, 2], fixed[f, 2, 3]
+        p0 = p0 + r00 * f03 + r01 * f13 + r02 * f23
+        p1 = p1 + r10 * f03 + r11 * f13 + r12 * f23
+        p2 = p2 + r20 * f03 + r21 * f13 + r22 * f23
+        r00, r01, r02 = _row_times(r00, r01, r02, f00, f01, f02, f10, f11, f12, f20, f21, f22)
+        r10, r11, r12 = _row_times(r10, r11, r12, f00, f01, f02, f10, f11, f12, f20, f21, f22)
+        r20, r21, r22 = _row_times(r20, r21, r22, f00, f01, f02, f10, f11, f12, f20, f21, f22)
+    R[0, 0], R[0, 1], R[0, 2], p[0] = r00, r01, r02, p0
+    R[1, 0], R[1, 1], R[1, 2], p[1] = r10, r11, r12, p1
+    R[2, 0], R[2, 1], R[2, 2], p[2] = r20, r21, r22, p2
 
 
 @njit(cache=True)
@@ -153,7 +205,7 @@ def joint_frames(fixed, axis, kind, theta):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, forceinline=True)
 def jacobian_theta_into(kind, z, o, p, Jt):
     """Geometric Jacobian w.r.t. the joint variables, (6, nj), linear rows first, at point ``p``."""
     nj = kind.shape[0]
@@ -185,6 +237,80 @@ def apply_coupling_into(Jt, coupling, J):
             J[r, j] = s
 
 
+@njit(cache=True, inline="always")
+def _link_velocities(kind, z, o, p, thetad, wv):
+    """Pass 1 of the drift: the link velocities into ``wv``; returns the tool point's velocity.
+
+    ``wv[:3, i]`` is the angular velocity of joint i's frame, ``wv[3:, i]`` the velocity of its
+    origin (both before the joint's own motion).
+    """
+    nj = kind.shape[0]
+    wx = 0.0
+    wy = 0.0
+    wz = 0.0
+    vx = 0.0
+    vy = 0.0
+    vz = 0.0
+    for i in range(nj):
+        if i > 0:
+            dx = o[i, 0] - o[i - 1, 0]
+            dy = o[i, 1] - o[i - 1, 1]
+            dz = o[i, 2] - o[i - 1, 2]
+            vx += wy * dz - wz * dy
+            vy += wz * dx - wx * dz
+            vz += wx * dy - wy * dx
+        wv[0, i] = wx
+        wv[1, i] = wy
+        wv[2, i] = wz
+        wv[3, i] = vx
+        wv[4, i] = vy
+        wv[5, i] = vz
+        td = thetad[i]
+        if kind[i] == PRISMATIC:
+            vx += z[i, 0] * td
+            vy += z[i, 1] * td
+            vz += z[i, 2] * td
+        else:
+            wx += z[i, 0] * td
+            wy += z[i, 1] * td
+            wz += z[i, 2] * td
+    if nj > 0:
+        dx = p[0] - o[nj - 1, 0]
+        dy = p[1] - o[nj - 1, 1]
+        dz = p[2] - o[nj - 1, 2]
+        vx += wy * dz - wz * dy
+        vy += wz * dx - wx * dz
+        vz += wx * dy - wy * dx
+    return vx, vy, vz
+
+
+@njit(cache=True, inline="always")
+def _column_rate(prismatic, z, o, p, wv, i, vx, vy, vz):
+    """Pass 2 of the drift: the six entries of ``dJ_theta[:, i]/dt``.
+
+    From the link velocities ``wv`` and the tool velocity ``(vx, vy, vz)`` of
+    :func:`_link_velocities`.
+    """
+    w0 = wv[0, i]
+    w1 = wv[1, i]
+    w2 = wv[2, i]
+    zd0 = w1 * z[i, 2] - w2 * z[i, 1]
+    zd1 = w2 * z[i, 0] - w0 * z[i, 2]
+    zd2 = w0 * z[i, 1] - w1 * z[i, 0]
+    if prismatic:
+        return zd0, zd1, zd2, 0.0, 0.0, 0.0
+    rx = p[0] - o[i, 0]
+    ry = p[1] - o[i, 1]
+    rz = p[2] - o[i, 2]
+    ux = vx - wv[3, i]
+    uy = vy - wv[4, i]
+    uz = vz - wv[5, i]
+    return (zd1 * rz - zd2 * ry + z[i, 1] * uz - z[i, 2] * uy,
+            zd2 * rx - zd0 * rz + z[i, 2] * ux - z[i, 0] * uz,
+            zd0 * ry - zd1 * rx + z[i, 0] * uy - z[i, 1] * ux,
+            zd0, zd1, zd2)
+
+
 @njit(cache=True)
 def drift_theta_into(kind, z, o, p, thetad, Jdt, drift):
     """Time derivative of the joint-variable Jacobian and the drift ``Jdot thetad``.
@@ -202,78 +328,45 @@ def drift_theta_into(kind, z, o, p, thetad, Jdt, drift):
     Jdt : (6, nj) output, ``dJ_theta/dt``.
     drift : (6,) output, ``Jdot_theta thetad``.
     """
-    nj = kind.shape[0]
-    # Pass 1: angular velocity of each joint frame and the velocity of its origin.
-    wx = 0.0
-    wy = 0.0
-    wz = 0.0
-    vx = 0.0
-    vy = 0.0
-    vz = 0.0
-    wv = np.empty((nj, 6))
-    for i in range(nj):
-        if i > 0:
-            dx = o[i, 0] - o[i - 1, 0]
-            dy = o[i, 1] - o[i - 1, 1]
-            dz = o[i, 2] - o[i - 1, 2]
-            vx += wy * dz - wz * dy
-            vy += wz * dx - wx * dz
-            vz += wx * dy - wy * dx
-        wv[i, 0] = wx
-        wv[i, 1] = wy
-        wv[i, 2] = wz
-        wv[i, 3] = vx
-        wv[i, 4] = vy
-        wv[i, 5] = vz
-        td = thetad[i]
-        if kind[i] == PRISMATIC:
-            vx += z[i, 0] * td
-            vy += z[i, 1] * td
-            vz += z[i, 2] * td
-        else:
-            wx += z[i, 0] * td
-            wy += z[i, 1] * td
-            wz += z[i, 2] * td
-    # Velocity of the tool point.
-    if nj > 0:
-        dx = p[0] - o[nj - 1, 0]
-        dy = p[1] - o[nj - 1, 1]
-        dz = p[2] - o[nj - 1, 2]
-        vx += wy * dz - wz * dy
-        vy += wz * dx - wx * dz
-        vz += wx * dy - wy * dx
+    # Column i of Jdt holds (w_i, v_i) until pass 2 overwrites it with its derivative.
+    vx, vy, vz = _link_velocities(kind, z, o, p, thetad, Jdt)
     for r in range(6):
         drift[r] = 0.0
-    for i in range(nj):
-        w0 = wv[i, 0]
-        w1 = wv[i, 1]
-        w2 = wv[i, 2]
-        zd0 = w1 * z[i, 2] - w2 * z[i, 1]
-        zd1 = w2 * z[i, 0] - w0 * z[i, 2]
-        zd2 = w0 * z[i, 1] - w1 * z[i, 0]
-        if kind[i] == PRISMATIC:
-            Jdt[0, i] = zd0
-            Jdt[1, i] = zd1
-            Jdt[2, i] = zd2
-            Jdt[3, i] = 0.0
-            Jdt[4, i] = 0.0
-            Jdt[5, i] = 0.0
-        else:
-            rx = p[0] - o[i, 0]
-            ry = p[1] - o[i, 1]
-            rz = p[2] - o[i, 2]
-            ux = vx - wv[i, 3]
-            uy = vy - wv[i, 4]
-            uz = vz - wv[i, 5]
-            Jdt[0, i] = zd1 * rz - zd2 * ry + z[i, 1] * uz - z[i, 2] * uy
-            Jdt[1, i] = zd2 * rx - zd0 * rz + z[i, 2] * ux - z[i, 0] * uz
-            Jdt[2, i] = zd0 * ry - zd1 * rx + z[i, 0] * uy - z[i, 1] * ux
-            Jdt[3, i] = zd0
-            Jdt[4, i] = zd1
-            Jdt[5, i] = zd2
+    for i in range(kind.shape[0]):
+        c = _column_rate(kind[i] == PRISMATIC, z, o, p, Jdt, i, vx, vy, vz)
         for r in range(6):
-            drift[r] += Jdt[r, i] * thetad[i]
+            Jdt[r, i] = c[r]
+            drift[r] += c[r] * thetad[i]
 
+
+@njit(cache=True, forceinline=True)
+def drift_only_into(kind, z, o, p, thetad, wv, drift):
+    """The drift ``Jdot_theta thetad`` (6,) alone, equal to :func:`drift_theta_into`'s.
+
+    ``wv`` (6, nj) is scratch. Does not form ``Jdot``.
+    """
+    vx, vy, vz = _link_velocities(kind, z, o, p, thetad, wv)
+    d0 = 0.0
+    d1 = 0.0
+    d2 = 0.0
+    d3 = 0.0
+    d4 = 0.0
+    d5 = 0.0
+    for i in range(kind.shape[0]):
+        c0, c1, c2, c3, c4, c5 = _column_rate(kind[i] == PRISMATIC, z, o, p, wv, i, vx, vy, vz)
+        td = thetad[i]
+        d0 += c0 * td
+        d1 += c1 * td
+        d2 += c2 * td
+        d3 += c3 * td
+        d4 += c4 * td
+        d5 += c5 * td
+    drift[0] = d0
+    drift[1] = d1
+    drift[2] = d2
+    drift[3] = d3
+    drift[4] = d4
+    drift[5] = d5
 
 
 @njit(cache=True)
@@ -295,17 +388,199 @@ def evaluate_into(fixed, axis, kind, coupling, offset, q, qd, want_drift,
 
 
 @njit(cache=True)
-def fk_batch(fixed, axis, kind, coupling, offset, Q):
-    """Tool poses for a batch of configurations: (N, dof) -> (N, 4, 4)."""
-    N = Q.shape[0]
+def is_identity(coupling):
+    """True when the coupling matrix is the identity (``theta = q + theta0``)."""
+    nj, dof = coupling.shape
+    if nj != dof:
+        return False
+    for i in range(nj):
+        for j in range(dof):
+            if coupling[i, j] != (1.0 if i == j else 0.0):
+                return False
+    return True
+
+
+@njit(cache=True, forceinline=True)
+def jacobian_into(fixed, axis, kind, coupling, offset, identity, q, theta, z, o, R, p, Jt, J):
+    """Tool pose ``R, p`` and geometric Jacobian ``J`` (6, dof) at ``q``.
+
+    ``identity`` says that ``coupling`` is the identity (:func:`is_identity`): the joint
+    variables are then ``q + offset`` and ``J`` is written directly, skipping the products with
+    ``C`` (the same values, up to the sign of zeros). Scratch: ``theta`` (nj,), ``z, o``
+    (nj, 3) (left holding the joint axes and origins), ``Jt`` (6, nj).
+    """
+    if identity:
+        for i in range(offset.shape[0]):
+            theta[i] = offset[i] + q[i]
+        frames_into(fixed, axis, kind, theta, z, o, R, p)
+        jacobian_theta_into(kind, z, o, p, J)
+        return
+    joint_values(coupling, offset, q, theta)
+    frames_into(fixed, axis, kind, theta, z, o, R, p)
+    jacobian_theta_into(kind, z, o, p, Jt)
+    apply_coupling_into(Jt, coupling, J)
+
+
+@njit(cache=True, forceinline=True)
+def tool_state_into(fixed, axis, kind, coupling, offset, identity, q, qd, want_drift,
+                    theta, thetad, z, o, wv, R, p, Jt, J, drift):
+    """The integration loop's per-sample kinematics: pose, Jacobian and drift, no ``Jdot``.
+
+    :func:`jacobian_into`, then, when ``want_drift``, ``drift = Jdot qd`` (6,) by
+    :func:`drift_only_into`; the same ``R, p, J, drift`` as :func:`evaluate_into` without
+    forming ``Jd``. Scratch: ``theta, thetad`` (nj,), ``z, o`` (nj, 3), ``wv`` and ``Jt``
+    (6, nj).
+    """
+    jacobian_into(fixed, axis, kind, coupling, offset, identity, q, theta, z, o, R, p, Jt, J)
+    if want_drift:
+        if identity:
+            drift_only_into(kind, z, o, p, qd, wv, drift)
+        else:
+            joint_rates(coupling, qd, thetad)
+            drift_only_into(kind, z, o, p, thetad, wv, drift)
+
+
+# -- entry points called from Python ---------------------------------------------------------
+
+
+def pack_flat(fixed: np.ndarray, axis: np.ndarray, coupling: np.ndarray,
+              offset: np.ndarray) -> np.ndarray:
+    """The float arrays of a packed chain in one flat float64 array, for the ``*_one`` kernels.
+
+    Layout: ``[nj, dof, fixed.ravel(), axis.ravel(), coupling.ravel(), offset]`` (see
+    :func:`unpack_flat`).
+    """
+    nj, dof = coupling.shape
+    return np.concatenate([np.array([nj, dof], dtype=np.float64), fixed.ravel(), axis.ravel(),
+                           coupling.ravel(), offset.ravel()])
+
+
+@njit(cache=True, forceinline=True)
+def unpack_flat(flat):
+    """Views ``fixed, axis, coupling, offset`` of a :func:`pack_flat` array."""
+    nj = int(flat[0])
+    dof = int(flat[1])
+    a = 2
+    b = a + 16 * (nj + 1)
+    c = b + 3 * nj
+    d = c + nj * dof
+    return (flat[a:b].reshape((nj + 1, 4, 4)), flat[b:c].reshape((nj, 3)),
+            flat[c:d].reshape((nj, dof)), flat[d:d + nj])
+
+
+@njit(cache=True)
+def _all_finite(a):
+    for v in a:
+        if not np.isfinite(v):
+            return False
+    return True
+
+
+@njit(cache=True)
+def fk_one(flat, kind, q, T):
+    """Tool pose at one configuration ``q`` (dof,) into ``T`` (4, 4), the chain packed flat.
+
+    Returns False, leaving ``T`` untouched, when ``q`` holds NaN or inf: the caller's cheap
+    check. The same values as :func:`fk_batch`.
+    """
+    if not _all_finite(q):
+        return False
+    fixed, axis, coupling, offset = unpack_flat(borrowed(flat))
     nj = axis.shape[0]
-    out = np.zeros((N, 4, 4))
     theta = np.empty(nj)
     z = np.empty((nj, 3))
     o = np.empty((nj, 3))
     R = np.empty((3, 3))
     p = np.empty(3)
-    for k in range(N):
+    T = borrowed(T)
+    joint_values(coupling, offset, borrowed(q), theta)
+    frames_into(fixed, axis, borrowed(kind), theta, z, o, R, p)
+    for r in range(3):
+        for c in range(3):
+            T[r, c] = R[r, c]
+        T[r, 3] = p[r]
+        T[3, r] = 0.0
+    T[3, 3] = 1.0
+    return True
+
+
+@njit(cache=True)
+def jacobian_one(flat, kind, q, J):
+    """Geometric Jacobian at ``q`` (dof,) into ``J`` (6, dof); False if ``q`` is not finite."""
+    if not _all_finite(q):
+        return False
+    fixed, axis, coupling, offset = unpack_flat(borrowed(flat))
+    nj = axis.shape[0]
+    jacobian_into(fixed, axis, borrowed(kind), coupling, offset, is_identity(coupling),
+                  borrowed(q), np.empty(nj), np.empty((nj, 3)), np.empty((nj, 3)),
+                  np.empty((3, 3)), np.empty(3), np.empty((6, nj)), borrowed(J))
+    return True
+
+
+@njit(cache=True)
+def drift_one(flat, kind, q, qd, drift):
+    """``Jdot(q, qd) qd`` (6,) into ``drift``, without forming ``Jdot``.
+
+    Returns False (``drift`` untouched) if ``q`` or ``qd`` is not finite.
+    """
+    if not (_all_finite(q) and _all_finite(qd)):
+        return False
+    fixed, axis, coupling, offset = unpack_flat(borrowed(flat))
+    kind = borrowed(kind)
+    nj = axis.shape[0]
+    theta = np.empty(nj)
+    thetad = np.empty(nj)
+    z = np.empty((nj, 3))
+    o = np.empty((nj, 3))
+    R = np.empty((3, 3))
+    p = np.empty(3)
+    joint_values(coupling, offset, borrowed(q), theta)
+    joint_rates(coupling, borrowed(qd), thetad)
+    frames_into(fixed, axis, kind, theta, z, o, R, p)
+    drift_only_into(kind, z, o, p, thetad, np.empty((6, nj)), borrowed(drift))
+    return True
+
+
+@njit(cache=True)
+def jdot_one(flat, kind, q, qd, Jd):
+    """``Jdot(q, qd)`` (6, dof) into ``Jd``; False if ``q`` or ``qd`` is not finite."""
+    if not (_all_finite(q) and _all_finite(qd)):
+        return False
+    fixed, axis, coupling, offset = unpack_flat(borrowed(flat))
+    kind = borrowed(kind)
+    nj = axis.shape[0]
+    theta = np.empty(nj)
+    thetad = np.empty(nj)
+    z = np.empty((nj, 3))
+    o = np.empty((nj, 3))
+    R = np.empty((3, 3))
+    p = np.empty(3)
+    Jdt = np.empty((6, nj))
+    joint_values(coupling, offset, borrowed(q), theta)
+    joint_rates(coupling, borrowed(qd), thetad)
+    frames_into(fixed, axis, kind, theta, z, o, R, p)
+    drift_theta_into(kind, z, o, p, thetad, Jdt, np.empty(6))
+    apply_coupling_into(Jdt, coupling, borrowed(Jd))
+    return True
+
+
+@njit(cache=True)
+def fk_batch(fixed, axis, kind, coupling, offset, Q):
+    """Tool poses for a batch of configurations: (N, dof) -> (N, 4, 4)."""
+    nj = axis.shape[0]
+    out = np.zeros((Q.shape[0], 4, 4))
+    _fk_batch((fixed, axis, kind, coupling, offset), Q, out, np.empty(nj), np.empty((nj, 3)),
+              np.empty((nj, 3)), np.empty((3, 3)), np.empty(3))
+    return out
+
+
+@njit(cache=True)
+def _fk_batch(chain, Q, out, theta, z, o, R, p):
+    # the loop of fk_batch, over borrowed arrays (fk_batch and its caller own them)
+    fixed, axis, kind, coupling, offset = borrowed(chain)
+    Q, out, theta, z, o, R, p = (borrowed(Q), borrowed(out), borrowed(theta), borrowed(z),
+                                 borrowed(o), borrowed(R), borrowed(p))
+    for k in range(Q.shape[0]):
         joint_values(coupling, offset, Q[k], theta)
         frames_into(fixed, axis, kind, theta, z, o, R, p)
         for r in range(3):
@@ -313,7 +588,6 @@ def fk_batch(fixed, axis, kind, coupling, offset, Q):
                 out[k, r, c] = R[r, c]
             out[k, r, 3] = p[r]
         out[k, 3, 3] = 1.0
-    return out
 
 
 @njit(cache=True)
@@ -322,18 +596,23 @@ def jacobian_batch(fixed, axis, kind, coupling, offset, Q):
     N, dof = Q.shape
     nj = axis.shape[0]
     out = np.empty((N, 6, dof))
-    theta = np.empty(nj)
-    z = np.empty((nj, 3))
-    o = np.empty((nj, 3))
-    R = np.empty((3, 3))
-    p = np.empty(3)
-    Jt = np.empty((6, nj))
-    for k in range(N):
+    _jacobian_batch((fixed, axis, kind, coupling, offset), Q, out, np.empty(nj),
+                    np.empty((nj, 3)), np.empty((nj, 3)), np.empty((3, 3)), np.empty(3),
+                    np.empty((6, nj)))
+    return out
+
+
+@njit(cache=True)
+def _jacobian_batch(chain, Q, out, theta, z, o, R, p, Jt):
+    # the loop of jacobian_batch, over borrowed arrays (see _fk_batch)
+    fixed, axis, kind, coupling, offset = borrowed(chain)
+    Q, out, theta, z, o, R, p, Jt = (borrowed(Q), borrowed(out), borrowed(theta), borrowed(z),
+                                     borrowed(o), borrowed(R), borrowed(p), borrowed(Jt))
+    for k in range(Q.shape[0]):
         joint_values(coupling, offset, Q[k], theta)
         frames_into(fixed, axis, kind, theta, z, o, R, p)
         jacobian_theta_into(kind, z, o, p, Jt)
         apply_coupling_into(Jt, coupling, out[k])
-    return out
 
 
 @njit(cache=True)
@@ -343,17 +622,22 @@ def drift_batch(fixed, axis, kind, coupling, offset, Q, QD):
     nj = axis.shape[0]
     drifts = np.empty((N, 6))
     jdots = np.empty((N, 6, dof))
-    theta = np.empty(nj)
-    thetad = np.empty(nj)
-    z = np.empty((nj, 3))
-    o = np.empty((nj, 3))
-    R = np.empty((3, 3))
-    p = np.empty(3)
-    Jdt = np.empty((6, nj))
-    for k in range(N):
+    _drift_batch((fixed, axis, kind, coupling, offset), Q, QD, drifts, jdots, np.empty(nj),
+                 np.empty(nj), np.empty((nj, 3)), np.empty((nj, 3)), np.empty((3, 3)),
+                 np.empty(3), np.empty((6, nj)))
+    return drifts, jdots
+
+
+@njit(cache=True)
+def _drift_batch(chain, Q, QD, drifts, jdots, theta, thetad, z, o, R, p, Jdt):
+    # the loop of drift_batch, over borrowed arrays (see _fk_batch)
+    fixed, axis, kind, coupling, offset = borrowed(chain)
+    Q, QD, drifts, jdots = borrowed(Q), borrowed(QD), borrowed(drifts), borrowed(jdots)
+    theta, thetad, z, o = borrowed(theta), borrowed(thetad), borrowed(z), borrowed(o)
+    R, p, Jdt = borrowed(R), borrowed(p), borrowed(Jdt)
+    for k in range(Q.shape[0]):
         joint_values(coupling, offset, Q[k], theta)
         joint_rates(coupling, QD[k], thetad)
         frames_into(fixed, axis, kind, theta, z, o, R, p)
         drift_theta_into(kind, z, o, p, thetad, Jdt, drifts[k])
         apply_coupling_into(Jdt, coupling, jdots[k])
-    return drifts, jdots

@@ -13,23 +13,49 @@ Laws (``law``):
 
 ``J^#`` is the generalised inverse chosen by ``inv`` (see :mod:`trajik._kernels.linalg`); with a
 null-space gain, ``(I - J^+ J)`` times a joint-centring term is added (redundant chains).
+
+How the loop stays cheap (a step of the 3-joint PUMA costs a few hundred nanoseconds, so a few
+nanoseconds matter):
+
+* no allocation per step: :data:`integrate` allocates every buffer (:class:`Work`, :class:`Stages`,
+  :class:`Passage`) once, and the kernels of a step only write into them;
+* no reference counting per step: :func:`_run` borrows every array it is given
+  (:mod:`trajik._kernels.borrow`), and the per-step kernels are inlined into it (``forceinline``;
+  :func:`_eval` at Numba level), so no array struct is passed through a call either;
+* no repeated factorisation: a square task Jacobian is LU-factored once per step for its
+  determinant (manipulability, sign of sigma), the inverse iteration that tracks the smallest
+  singular value, and the exact solve;
+* code a run does not use is kept out of it: the singular passage is compiled only when
+  ``passage`` buffers are given, and the Euler-angle rows, non-square Jacobians and the
+  first-order laws' accelerations are calls rather than inlined code.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
+from numpy.typing import NDArray
 
-from trajik._kernels.chain import evaluate_into
+from trajik._kernels.borrow import borrowed
+from trajik._kernels.chain import is_identity, tool_state_into
 from trajik._kernels.linalg import (
     DLS_ADAPTIVE,
+    EXACT,
+    PINV,
     apply_inverse,
+    factor_gram,
     gram_into,
+    gram_singular,
+    gram_solve,
+    init_singular_vector,
     lu_factor,
-    smallest_singular,
+    lu_solve,
+    square_singular,
 )
 from trajik._kernels.passage import NO_REAL_ROOT, passage_velocity
-from trajik._kernels.tasks import task_dims, task_eval
+from trajik._kernels.tasks import TASK_SCRATCH, task_dims, task_eval_into
 
 RESOLVED_RATE = 0
 FIRST_INVERSE = 1
@@ -51,43 +77,198 @@ FLAG_NO_ROOT = 32  # singular passage: no real root, the vertex was taken
 DIVERGE_RATE = 1e6  # |qd| (rad/s or m/s) beyond which the run is declared diverged
 
 
-@njit(cache=True)
+@njit(cache=True, forceinline=True)
 def is_second_order(law):
     """True for the laws that output a joint acceleration."""
     return law >= SECOND_NO_FF
 
 
+class Work(NamedTuple):
+    """The buffers of one evaluation of the law (see :func:`work_buffers`)."""
 
-@njit(cache=True)
-def _eval(chain_fixed, chain_axis, chain_kind, coupling, offset,
-          pos_rows, orient, iseq, rev, A, b,
-          law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
-          q, qd, xref, vref, aref,
-          W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd, W_drift,
-          x, e, edot, Jt, dr, rhs, out, G, LU, piv, y, sv, qdd_out):
-    """Evaluate the law at one state. Returns (flags, sigma, manip, detT).
+    theta: NDArray[np.float64]  # (nj,) joint variables
+    thetad: NDArray[np.float64]  # (nj,)
+    z: NDArray[np.float64]  # (nj, 3) world joint axes
+    o: NDArray[np.float64]  # (nj, 3) world joint origins
+    wv: NDArray[np.float64]  # (6, nj) link velocities (drift scratch)
+    R: NDArray[np.float64]  # (3, 3) tool rotation
+    p: NDArray[np.float64]  # (3,) tool position
+    Jt6: NDArray[np.float64]  # (6, nj) Jacobian in the joint variables
+    J: NDArray[np.float64]  # (6, dof) geometric Jacobian
+    drift: NDArray[np.float64]  # (6,) Jdot qd
+    tw: NDArray[np.float64]  # TASK_SCRATCH, task map scratch
+    tpiv: NDArray[np.int64]  # (3,)
+    Jt: NDArray[np.float64]  # (m, dof) task Jacobian
+    dr: NDArray[np.float64]  # (m,) task drift
+    rhs: NDArray[np.float64]  # (m,)
+    out: NDArray[np.float64]  # (dof,) the law's output (qd or qdd)
+    G: NDArray[np.float64]  # (k, k) Gram matrix, k = max(m, dof)
+    LU: NDArray[np.float64]  # (k, k) factors of J or G
+    piv: NDArray[np.int64]  # (k,)
+    y: NDArray[np.float64]  # (k,)
+    rdiag: NDArray[np.float64]  # (k,) reciprocal pivots
+    sv: NDArray[np.float64]  # (k,) smallest singular vector, carried between samples
+    nz: NDArray[np.float64]  # (dof,) null-space pull
+    Jz: NDArray[np.float64]  # (m,)
+    proj: NDArray[np.float64]  # (dof,)
+    qdd: NDArray[np.float64]  # (dof,) first-order laws: d/dt of the commanded velocity
 
-    First-order laws write the joint velocity into ``out``; second-order laws write the joint
-    acceleration into ``out``. ``qdd_out`` receives, for first-order inverse laws, the analytic
-    time derivative of the commanded velocity along the solution.
+
+def work_buffers(nj: int, dof: int, m: int) -> Work:
+    """Fresh :class:`Work` for a chain of ``nj`` joints, ``dof`` coordinates and a task of ``m``."""
+    k = max(m, dof)
+    e = np.empty
+    return Work(theta=e(nj), thetad=e(nj), z=e((nj, 3)), o=e((nj, 3)), wv=e((6, nj)),
+                R=e((3, 3)), p=e(3), Jt6=e((6, nj)), J=e((6, dof)), drift=e(6),
+                tw=e(TASK_SCRATCH), tpiv=e(3, dtype=np.int64), Jt=e((m, dof)), dr=e(m),
+                rhs=e(m), out=e(dof), G=e((k, k)), LU=e((k, k)), piv=e(k, dtype=np.int64),
+                y=e(k), rdiag=e(k), sv=np.zeros(k), nz=e(dof), Jz=e(m), proj=e(dof),
+                qdd=e(dof))
+
+
+class Stages(NamedTuple):
+    """The RK4 stages' state and task values."""
+
+    q: NDArray[np.float64]  # (dof,)
+    qd: NDArray[np.float64]  # (dof,)
+    kq: NDArray[np.float64]  # (4, dof) slopes of q
+    kv: NDArray[np.float64]  # (4, dof) slopes of qd
+    x: NDArray[np.float64]  # (nx,)
+    e: NDArray[np.float64]  # (m,)
+    edot: NDArray[np.float64]  # (m,)
+
+
+class Passage(NamedTuple):
+    """The singular passage's state between samples and its scratch."""
+
+    u_prev: NDArray[np.float64]  # (dof,) singular pair, for sign continuity
+    v_prev: NDArray[np.float64]  # (dof,)
+    have_prev: NDArray[np.int64]  # (1,)
+    qd_last: NDArray[np.float64]  # (dof,) the last joint velocity
+    info: NDArray[np.float64]  # (4,)
+    Jdt: NDArray[np.float64]  # (6, nj)
+    Jd: NDArray[np.float64]  # (6, dof)
+
+
+@njit(cache=True, forceinline=True)
+def _singular_and_factor(Jt, m, dof, sv, G, LU, piv, y, rdiag):
+    """Smallest singular value, manipulability and determinant of the task Jacobian.
+
+    A square ``Jt`` is LU-factored once into ``LU``: the determinant gives the manipulability
+    ``|det J|`` and the sign of sigma, the same factors serve the inverse iteration (through
+    ``J`` and ``J^T``) and, for the exact inverse, the solve. Otherwise the Gram matrix goes
+    into ``G`` and its factors into ``LU`` (:func:`_gram_singular_and_factor`). Returns
+    ``(sigma, manip, det)`` with ``det`` the determinant of the factored matrix (``J`` or
+    ``G``), 0 when it is singular.
     """
+    if m != dof:
+        return _gram_singular_and_factor(Jt, m, dof, sv, G, LU, piv, y, rdiag)
+    for a in range(m):
+        for c in range(m):
+            LU[a, c] = Jt[a, c]
+    det = lu_factor(LU, m, piv)
+    if det == 0.0:
+        return 0.0, 0.0, 0.0
+    return square_singular(Jt, m, LU, piv, sv, y, rdiag), abs(det), det
+
+
+@njit(cache=True, forceinline=False)
+def _gram_singular_and_factor(Jt, m, dof, sv, G, LU, piv, y, rdiag):
+    # _singular_and_factor of a non-square Jacobian (a call: kept out of the inlined path)
+    k = gram_into(Jt, m, dof, G)
+    det = factor_gram(G, k, 0.0, LU, piv)
+    if det == 0.0:
+        return 0.0, 0.0, 0.0
+    return gram_singular(G, k, LU, piv, sv, y, rdiag), np.sqrt(abs(det)), det
+
+
+@njit(cache=True, forceinline=True)
+def _apply_factored_inverse(Jt, m, dof, inv, lam2, det, rhs, out, G, LU, piv, y):
+    """``out = J^# rhs`` reusing the factors :func:`_singular_and_factor` left in ``LU``.
+
+    The exact inverse solves with the factors of ``J``; an undamped Gram inverse of a non-square
+    ``J`` reuses those of ``G``; anything else factors again (:func:`apply_inverse`). ``det`` is
+    the determinant of the factored matrix; False when the inverse does not exist.
+    """
+    if inv == EXACT and m == dof:
+        if det == 0.0:
+            return False
+        for a in range(m):
+            out[a] = rhs[a]
+        lu_solve(LU, m, piv, out)
+        return True
+    if m != dof and (inv == PINV or lam2 == 0.0):
+        if det == 0.0:
+            return False
+        gram_solve(Jt, m, dof, LU, piv, y, rhs, out)
+        return True
+    return apply_inverse(Jt, m, dof, inv, lam2, rhs, out, G, LU, piv, y)
+
+
+@njit(cache=True, forceinline=False)
+def _first_order_qdd(chain, identity, pos_rows, orient, iseq, rev, A, b, law, inv, K, lam2,
+                     q, xref, vref, aref, w, x, e):
+    """``w.qdd = J^# (xdd_d + K edot - Jdot qd)``, the joint acceleration of a first-order law.
+
+    The drift is taken at the commanded velocity ``w.out``; ``w.LU`` holds the factors of ``J``
+    at ``q`` for the exact inverse. A call, kept out of the inlined path of the second-order
+    laws.
+    """
+    chain_fixed, chain_axis, chain_kind, coupling, offset = chain
+    m = w.Jt.shape[0]
     dof = q.shape[0]
-    second = is_second_order(law)
-    evaluate_into(chain_fixed, chain_axis, chain_kind, coupling, offset, q, qd, second,
-                  W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd, W_drift)
-    m = task_dims(pos_rows, orient, A)[0]
-    detT = task_eval(pos_rows, orient, iseq, rev, A, b, W_R, W_p, W_J, W_drift, q, qd, xref,
-                     second, x, e, Jt, dr)
+    drift = not is_second_order(law)  # True; a literal would compile the callees once more
+    tool_state_into(chain_fixed, chain_axis, chain_kind, coupling, offset, identity, q, w.out,
+                    drift, w.theta, w.thetad, w.z, w.o, w.wv, w.R, w.p, w.Jt6, w.J, w.drift)
+    task_eval_into(pos_rows, orient, iseq, rev, A, b, w.R, w.p, w.J, w.drift, q, w.out, xref,
+                   drift, x, e, w.Jt, w.dr, w.tw, w.tpiv)
     for a in range(m):
         s = 0.0
         for j in range(dof):
-            s += Jt[a, j] * qd[j]
+            s += w.Jt[a, j] * w.out[j]
+        gain = K[a] if law == FIRST_INVERSE else 0.0
+        w.rhs[a] = aref[a] + gain * (vref[a] - s) - w.dr[a]
+    if inv == EXACT and m == dof:
+        # J is unchanged (same q): its factors are still in LU
+        for a in range(m):
+            w.qdd[a] = w.rhs[a]
+        lu_solve(w.LU, m, w.piv, w.qdd)
+    else:
+        apply_inverse(w.Jt, m, dof, inv, lam2, w.rhs, w.qdd, w.G, w.LU, w.piv, w.y)
+
+
+@njit(cache=True, inline="always")
+def _eval(chain, identity, pos_rows, orient, iseq, rev, A, b,
+          law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
+          q, qd, xref, vref, aref, w, x, e, edot):
+    """Evaluate the law at the state ``q, qd``. Returns ``(flags, sigma, manip, detT, detJ)``.
+
+    ``xref, vref, aref`` are the reference rows; the task value, error and error rate go into
+    ``x, e, edot``, everything else into the :class:`Work` ``w``. First-order laws write the
+    joint velocity into ``w.out``, second-order laws the joint acceleration; ``w.qdd`` receives,
+    for first-order inverse laws, the analytic time derivative of the commanded velocity along
+    the solution. ``detJ`` is the determinant of a square task Jacobian (0 otherwise).
+    Allocation-free. (At most 30 arguments: CPython passes more as ``*args``, which Numba
+    cannot inline.)
+    """
+    chain_fixed, chain_axis, chain_kind, coupling, offset = chain
+    dof = q.shape[0]
+    second = is_second_order(law)
+    tool_state_into(chain_fixed, chain_axis, chain_kind, coupling, offset, identity, q, qd,
+                    second, w.theta, w.thetad, w.z, w.o, w.wv, w.R, w.p, w.Jt6, w.J, w.drift)
+    m = task_dims(pos_rows, orient, A)[0]
+    detT = task_eval_into(pos_rows, orient, iseq, rev, A, b, w.R, w.p, w.J, w.drift, q, qd,
+                          xref, second, x, e, w.Jt, w.dr, w.tw, w.tpiv)
+    for a in range(m):
+        s = 0.0
+        for j in range(dof):
+            s += w.Jt[a, j] * qd[j]
         edot[a] = vref[a] - s
     flags = 0
     if detT < 1e-9 and orient == 2:
         flags |= FLAG_GIMBAL
-    k = gram_into(Jt, m, dof, G)
-    sigma, manip = smallest_singular(G, k, sv, LU, piv, y)
+    sigma, manip, det = _singular_and_factor(w.Jt, m, dof, w.sv, w.G, w.LU, w.piv, w.y, w.rdiag)
+    detJ = det if m == dof else 0.0
     lam2 = 0.0
     if inv == DLS_ADAPTIVE:
         if sigma < eps:
@@ -100,324 +281,349 @@ def _eval(chain_fixed, chain_axis, chain_kind, coupling, offset,
     transpose = law == FIRST_TRANSPOSE or law == SECOND_TRANSPOSE
     if law == RESOLVED_RATE:
         for a in range(m):
-            rhs[a] = vref[a]
+            w.rhs[a] = vref[a]
     elif law == FIRST_INVERSE:
         for a in range(m):
-            rhs[a] = vref[a] + K[a] * e[a]
+            w.rhs[a] = vref[a] + K[a] * e[a]
     elif law == FIRST_TRANSPOSE:
         for a in range(m):
-            rhs[a] = K[a] * e[a]
+            w.rhs[a] = K[a] * e[a]
     elif law == SECOND_NO_FF:
         for a in range(m):
             s = 0.0
             for j in range(dof):
-                s += Jt[a, j] * qd[j]
-            rhs[a] = -dr[a] + Kp[a] * e[a] - Kd[a] * s
+                s += w.Jt[a, j] * qd[j]
+            w.rhs[a] = -w.dr[a] + Kp[a] * e[a] - Kd[a] * s
     elif law == SECOND_TRANSPOSE:
         for a in range(m):
-            rhs[a] = Kp[a] * e[a] + Kd[a] * edot[a]
+            w.rhs[a] = Kp[a] * e[a] + Kd[a] * edot[a]
     else:
         for a in range(m):
-            rhs[a] = aref[a] - dr[a] + Kd[a] * edot[a] + Kp[a] * e[a]
+            w.rhs[a] = aref[a] - w.dr[a] + Kd[a] * edot[a] + Kp[a] * e[a]
     if transpose:
         for j in range(dof):
             s = 0.0
             for a in range(m):
-                s += Jt[a, j] * rhs[a]
-            out[j] = s
+                s += w.Jt[a, j] * w.rhs[a]
+            w.out[j] = s
         if law == SECOND_TRANSPOSE:
             for j in range(dof):
-                out[j] -= Kv[j] * qd[j]
+                w.out[j] -= Kv[j] * qd[j]
     else:
-        if not apply_inverse(Jt, m, dof, inv, lam2, rhs, out, G, LU, piv, y):
+        if not _apply_factored_inverse(w.Jt, m, dof, inv, lam2, det, w.rhs, w.out, w.G, w.LU,
+                                       w.piv, w.y):
             flags |= FLAG_SINGULAR
             for j in range(dof):
-                out[j] = np.nan
-            return flags, sigma, manip, detT
+                w.out[j] = np.nan
+            return flags, sigma, manip, detT, detJ
         if null_gain > 0.0 and m < dof:
             # (I - J^+ J) z with z pulling towards q_rest (velocity) or its PD version.
-            z = np.empty(dof)
             for j in range(dof):
                 if second:
-                    z[j] = null_gain * (null_gain * (q_rest[j] - q[j]) - 2.0 * qd[j])
+                    w.nz[j] = null_gain * (null_gain * (q_rest[j] - q[j]) - 2.0 * qd[j])
                 else:
-                    z[j] = null_gain * (q_rest[j] - q[j])
-            Jz = np.empty(m)
+                    w.nz[j] = null_gain * (q_rest[j] - q[j])
             for a in range(m):
                 s = 0.0
                 for j in range(dof):
-                    s += Jt[a, j] * z[j]
-                Jz[a] = s
-            proj = np.empty(dof)
-            apply_inverse(Jt, m, dof, 1, 0.0, Jz, proj, G, LU, piv, y)
+                    s += w.Jt[a, j] * w.nz[j]
+                w.Jz[a] = s
+            # the Moore-Penrose inverse (apply_inverse's PINV, spelled out: no literal mode)
+            k = gram_into(w.Jt, m, dof, w.G)
+            if factor_gram(w.G, k, 0.0, w.LU, w.piv) != 0.0:
+                gram_solve(w.Jt, m, dof, w.LU, w.piv, w.y, w.Jz, w.proj)
             for j in range(dof):
-                out[j] += z[j] - proj[j]
+                w.out[j] += w.nz[j] - w.proj[j]
     if not second:
         scale = 1.0
         for j in range(dof):
-            if abs(out[j]) > vmax[j]:
-                scale = min(scale, vmax[j] / abs(out[j]))
+            if abs(w.out[j]) > vmax[j]:
+                scale = min(scale, vmax[j] / abs(w.out[j]))
         if scale < 1.0:
             flags |= FLAG_VELOCITY_LIMIT
             for j in range(dof):
-                out[j] *= scale
+                w.out[j] *= scale
         if law == RESOLVED_RATE or law == FIRST_INVERSE:
-            # qdd = J^# (xdd_d + K edot - Jdot qd), the drift taken at the commanded velocity
-            evaluate_into(chain_fixed, chain_axis, chain_kind, coupling, offset, q, out, True,
-                          W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd,
-                          W_drift)
-            task_eval(pos_rows, orient, iseq, rev, A, b, W_R, W_p, W_J, W_drift, q, out, xref,
-                      True, x, e, Jt, dr)
-            for a in range(m):
-                s = 0.0
-                for j in range(dof):
-                    s += Jt[a, j] * out[j]
-                gain = K[a] if law == FIRST_INVERSE else 0.0
-                rhs[a] = aref[a] + gain * (vref[a] - s) - dr[a]
-            apply_inverse(Jt, m, dof, inv, lam2, rhs, qdd_out, G, LU, piv, y)
+            _first_order_qdd(chain, identity, pos_rows, orient, iseq, rev, A, b, law, inv, K,
+                             lam2, q, xref, vref, aref, w, x, e)
         else:
             for j in range(dof):
-                qdd_out[j] = np.nan
-    return flags, sigma, manip, detT
+                w.qdd[j] = np.nan
+    return flags, sigma, manip, detT, detJ
+
+
+class _Integrate:
+    """The type of :data:`integrate`: a plain function over the compiled loop :func:`_run`.
+
+    ``integrate.signatures`` lists the compiled loop's signatures, as a Numba dispatcher's does:
+    empty until a call in this process has compiled or loaded it.
+    """
+
+    @property
+    def signatures(self) -> list:
+        return getattr(_run, "signatures", [])  # a plain function under NUMBA_DISABLE_JIT
+
+    def __call__(self, chain_fixed, chain_axis, chain_kind, coupling, offset,
+                 pos_rows, orient, iseq, rev, A, b,
+                 law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
+                 integrator, t, xref, vref, aref, q0, qd0, passage_m, K_band,
+                 Q, QD, QDD, X, E, ED, SIG, MAN, DETT, FLAGS, SIGNED, ALPHA):
+        """Integrate the scheme over the time grid ``t`` (N,).
+
+        The reference arrays have one row per sample (Euler) or per half step (RK4: rows ``2k``
+        at ``t[k]``, ``2k + 1`` at ``t[k] + h/2``). Outputs (N, ...) are written in place.
+
+        With ``passage_m > 0`` (square task Jacobians, inverse laws) a step whose start lies
+        within ``passage_m`` steps of a predicted zero of the signed smallest singular value is
+        integrated with the singular-passage velocity of :mod:`trajik._kernels.passage` (gain
+        ``K_band``); a second-order scheme then has its velocity state overwritten with it.
+        ``SIGNED`` receives the signed smallest singular value, ``ALPHA`` (N, 2) the chosen and
+        the other root in the band.
+
+        Returns
+        -------
+        int
+            The number of samples written: ``N`` on success, fewer when the run diverged or the
+            inverse failed at sample ``n`` (samples from ``n`` on are not written).
+
+        Notes
+        -----
+        Allocates the loop's buffers and calls the compiled :func:`_run` once. The singular
+        passage is compiled only into the runs that use it (``_run`` is specialised on its
+        buffers being ``None``).
+        """
+        dof = q0.shape[0]
+        nj = chain_axis.shape[0]
+        m, nx = task_dims(pos_rows, orient, A)
+        e = np.empty
+        stages = Stages(q=e(dof), qd=e(dof), kq=e((4, dof)), kv=e((4, dof)), x=e(nx), e=e(m),
+                        edot=e(m))
+        passage = Passage(u_prev=np.zeros(dof), v_prev=np.zeros(dof),
+                          have_prev=np.zeros(1, dtype=np.int64),
+                          qd_last=np.array(qd0, dtype=np.float64), info=e(4), Jdt=e((6, nj)),
+                          Jd=e((6, dof)))
+        return _run((chain_fixed, chain_axis, chain_kind, coupling, offset),
+                    is_identity(coupling), pos_rows, orient, iseq, rev, A, b,
+                    law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
+                    integrator == RK4, t, xref, vref, aref, np.array(q0, dtype=np.float64),
+                    np.array(qd0, dtype=np.float64), float(passage_m), K_band,
+                    (Q, QD, QDD, X, E, ED, SIG, MAN, DETT, SIGNED, ALPHA), FLAGS,
+                    work_buffers(nj, dof, m), e(nx), e(m), e(m), stages, passage)
+
+
+integrate = _Integrate()
+integrate.__doc__ = _Integrate.__call__.__doc__
 
 
 @njit(cache=True)
-def integrate(chain_fixed, chain_axis, chain_kind, coupling, offset,
-              pos_rows, orient, iseq, rev, A, b,
-              law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
-              integrator, t, xref, vref, aref, q0, qd0, passage_m, K_band,
-              Q, QD, QDD, X, E, ED, SIG, MAN, DETT, FLAGS, SIGNED, ALPHA):
-    """Integrate the scheme over the time grid ``t`` (N,).
+def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
+         law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
+         rk4, t, xref, vref, aref, q, qd, passage_m, K_band,
+         outputs, FLAGS, work, x, e, edot, stages, passage):
+    """The loop of :data:`integrate`; ``q``, ``qd`` (the state) are updated in place.
 
-    The reference arrays have one row per sample (Euler) or per half step (RK4: rows ``2k`` at
-    ``t[k]``, ``2k + 1`` at ``t[k] + h/2``). Outputs (N, ...) are written in place.
-
-    With ``passage_m > 0`` (square task Jacobians, inverse laws) a step whose start lies within
-    ``passage_m`` steps of a predicted zero of the signed smallest singular value is integrated
-    with the singular-passage velocity of :mod:`trajik._kernels.passage` (gain ``K_band``); a
-    second-order scheme then has its velocity state overwritten with it. ``SIGNED`` receives the
-    signed smallest singular value, ``ALPHA`` (N, 2) the chosen and the other root in the band.
-
-    Returns
-    -------
-    int
-        The number of samples written: ``N`` on success, fewer when the run diverged or the
-        inverse failed at sample ``n`` (samples from ``n`` on are not written).
+    ``chain`` is the packed chain, ``outputs`` the float outputs of :data:`integrate` in order,
+    ``work`` a :class:`Work`, ``x, e, edot`` the task value, error and rate at the sample,
+    ``stages`` the :class:`Stages` of RK4 and ``passage`` the :class:`Passage` (used when
+    ``passage_m > 0``). The law is evaluated at one call site, :func:`_eval` (inlined): stage 0
+    at the sample (Euler's only stage), stages 1-3 inside an RK4 step.
     """
+    # Every array here is owned by the caller for the whole call: borrow them all, so that the
+    # kernels below take them without reference counting (see trajik._kernels.borrow).
+    fixed, axis, kind, coupling, offset = borrowed(chain)
+    pos_rows, iseq, A, b = borrowed(pos_rows), borrowed(iseq), borrowed(A), borrowed(b)
+    K, Kp, Kd, Kv = borrowed(K), borrowed(Kp), borrowed(Kd), borrowed(Kv)
+    q_rest, vmax, t = borrowed(q_rest), borrowed(vmax), borrowed(t)
+    xref, vref, aref = borrowed(xref), borrowed(vref), borrowed(aref)
+    q, qd, K_band = borrowed(q), borrowed(qd), borrowed(K_band)
+    Q, QD, QDD, X, E, ED, SIG, MAN, DETT, SIGNED, ALPHA = borrowed(outputs)
+    FLAGS, w, st = borrowed(FLAGS), borrowed(work), borrowed(stages)
+    x, e, edot = borrowed(x), borrowed(e), borrowed(edot)
     N = t.shape[0]
-    dof = q0.shape[0]
-    nj = chain_axis.shape[0]
+    dof = q.shape[0]
     m, nx = task_dims(pos_rows, orient, A)
     second = is_second_order(law)
-    W_theta = np.empty(nj)
-    W_thetad = np.empty(nj)
-    W_z = np.empty((nj, 3))
-    W_o = np.empty((nj, 3))
-    W_R = np.empty((3, 3))
-    W_p = np.empty(3)
-    W_Jt = np.empty((6, nj))
-    W_J = np.empty((6, dof))
-    W_Jdt = np.empty((6, nj))
-    W_Jd = np.empty((6, dof))
-    W_drift = np.empty(6)
-    kk = max(m, dof)
-    x = np.empty(nx)
-    e = np.empty(m)
-    edot = np.empty(m)
-    Jt = np.empty((m, dof))
-    dr = np.empty(m)
-    rhs = np.empty(m)
-    out = np.empty(dof)
-    G = np.empty((kk, kk))
-    LU = np.empty((kk, kk))
-    piv = np.empty(kk, dtype=np.int64)
-    y = np.empty(kk)
-    sv = np.zeros(kk)
-    qdd_aux = np.empty(dof)
-    xs = np.empty(nx)
-    es = np.empty(m)
-    eds = np.empty(m)
-    q = q0.copy()
-    qd = qd0.copy()
-    qs = np.empty(dof)
-    qds = np.empty(dof)
-    kq = np.empty((4, dof))
-    kv = np.empty((4, dof))
-    # singular passage state
-    u_prev = np.zeros(dof)
-    v_prev = np.zeros(dof)
-    have_prev = np.zeros(1, dtype=np.int64)
-    qd_last = qd0.copy()
-    info = np.empty(4)
+    step = 2 if rk4 else 1
+    n_stages = 4 if rk4 else 1
+    # the smallest singular vector starts at the exact one (the one allocation: eigh)
+    tool_state_into(fixed, axis, kind, coupling, offset, identity, q, qd, second,
+                    w.theta, w.thetad, w.z, w.o, w.wv, w.R, w.p, w.Jt6, w.J, w.drift)
+    task_eval_into(pos_rows, orient, iseq, rev, A, b, w.R, w.p, w.J, w.drift, q, qd, xref[0],
+                   second, x, e, w.Jt, w.dr, w.tw, w.tpiv)
+    init_singular_vector(w.Jt, m, dof, w.G, w.sv)
     prev_signed = 0.0
-    step = 2 if integrator == RK4 else 1
+    sig = man = detT = detJ = signed = h = 0.0
+    band = order2 = False
     for n in range(N):
         r = step * n
-        fl, sig, man, dT = _eval(chain_fixed, chain_axis, chain_kind, coupling, offset,
-                                 pos_rows, orient, iseq, rev, A, b,
-                                 law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
-                                 q, qd, xref[r], vref[r], aref[r],
-                                 W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd,
-                                 W_drift, x, e, edot, Jt, dr, rhs, out, G, LU, piv, y, sv,
-                                 qdd_aux)
-        band = False
-        signed = sig
-        if passage_m > 0.0:
-            for a in range(m):
-                for c in range(dof):
-                    LU[a, c] = Jt[a, c]
-            detJ = lu_factor(LU, m, piv)
-            signed = sig if detJ > 0.0 else (-sig if detJ < 0.0 else 0.0)
-            if n > 0:
-                # Predicted steps to the zero of the signed sigma (negative once crossed): the
-                # band covers the steps within passage_m of it and any step that contains it.
-                change = signed - prev_signed
-                if signed == 0.0 or (fl & FLAG_SINGULAR) != 0:
-                    band = True
-                elif change != 0.0:
-                    ahead = -signed / change
-                    band = -passage_m <= ahead <= passage_m + 1.0
-            prev_signed = signed
-        ALPHA[n, 0] = np.nan
-        ALPHA[n, 1] = np.nan
-        if band:
-            passage_velocity(chain_fixed, chain_axis, chain_kind, coupling, offset,
-                             pos_rows, orient, iseq, rev, A, b, K_band, q,
-                             xref[r], vref[r], aref[r], u_prev, v_prev, have_prev, qd_last,
-                             out, info, W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J,
-                             W_Jdt, W_Jd, W_drift, x, e, Jt, dr)
-            fl = (fl & ~FLAG_SINGULAR) | FLAG_BAND
-            if int(info[3]) & NO_REAL_ROOT:
-                fl |= FLAG_NO_ROOT
-            ALPHA[n, 0] = info[0]
-            ALPHA[n, 1] = info[1]
-            for a in range(m):
-                s = 0.0
-                for j in range(dof):
-                    s += Jt[a, j] * out[j]
-                edot[a] = vref[r, a] - s
-            for j in range(dof):
-                qdd_aux[j] = np.nan
-        else:
-            have_prev[0] = 0
-        for j in range(dof):
-            Q[n, j] = q[j]
-            if second and not band:
-                QD[n, j] = qd[j]
-                QDD[n, j] = out[j]
+        for stage in range(n_stages):
+            # the state to evaluate, its reference row, and where its task values go
+            if stage == 0:
+                sq, sqd, rr, sx, se, sed = q, qd, r, x, e, edot
             else:
-                QD[n, j] = out[j]
-                QDD[n, j] = qdd_aux[j]
-        for a in range(nx):
-            X[n, a] = x[a]
-        for a in range(m):
-            E[n, a] = e[a]
-            ED[n, a] = edot[a]
-        if not second and not band:
-            for a in range(m):
-                s = 0.0
-                for j in range(dof):
-                    s += Jt[a, j] * out[j]
-                ED[n, a] = vref[r, a] - s
-        SIG[n] = sig
-        SIGNED[n] = signed
-        MAN[n] = man
-        DETT[n] = dT
-        FLAGS[n] = fl
-        bad = (fl & FLAG_SINGULAR) != 0
-        for j in range(dof):
-            if not np.isfinite(out[j]) or abs(QD[n, j]) > DIVERGE_RATE:
-                bad = True
-        if bad:
-            return n
-        for j in range(dof):
-            qd_last[j] = QD[n, j]
-        if n == N - 1:
-            break
-        h = t[n + 1] - t[n]
-        # first order: the state is q; second order: (q, qd); a band step is first order.
-        order2 = second and not band
-        if integrator != RK4:
-            for j in range(dof):
-                if order2:
-                    q[j] += h * qd[j]
-                    qd[j] += h * out[j]
-                else:
-                    q[j] += h * out[j]
-        else:
-            for j in range(dof):
-                kq[0, j] = qd[j] if order2 else out[j]
-                kv[0, j] = out[j]
-            for stage in range(1, 4):
                 c = 0.5 if stage < 3 else 1.0
                 rr = r + (1 if stage < 3 else 2)
                 for j in range(dof):
-                    qs[j] = q[j] + c * h * kq[stage - 1, j]
-                    qds[j] = qd[j] + c * h * kv[stage - 1, j] if order2 else qd[j]
+                    st.q[j] = q[j] + c * h * st.kq[stage - 1, j]
+                    st.qd[j] = qd[j] + c * h * st.kv[stage - 1, j] if order2 else qd[j]
+                sq, sqd, sx, se, sed = st.q, st.qd, st.x, st.e, st.edot
+            fl = 0
+            if stage == 0 or not band:
+                fl, sig_s, man_s, detT_s, detJ_s = _eval(
+                    (fixed, axis, kind, coupling, offset), identity,
+                    pos_rows, orient, iseq, rev, A, b,
+                    law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
+                    sq, sqd, xref[rr], vref[rr], aref[rr], w, sx, se, sed)
+                if stage == 0:
+                    sig, man, detT, detJ = sig_s, man_s, detT_s, detJ_s
+            if stage == 0:
+                band = False
+                signed = sig
+                ALPHA[n, 0] = np.nan
+                ALPHA[n, 1] = np.nan
+            if stage == 0 and passage_m > 0.0:
+                signed = sig if detJ > 0.0 else (-sig if detJ < 0.0 else 0.0)
+                    if n > 0:
+                        # Predicted steps to the zero of the signed sigma (negative once
+                        # crossed): the band covers the steps within passage_m of it and any
+                        # step that contains it.
+                        change = signed - prev_signed
+                        if signed == 0.0 or (fl & FLAG_SINGULAR) != 0:
+                            band = True
+                        elif change != 0.0:
+                            ahead = -signed / change
+                            band = -passage_m <= ahead <= passage_m + 1.0
+                    prev_signed = signed
                 if band:
-                    passage_velocity(chain_fixed, chain_axis, chain_kind, coupling, offset,
-                                     pos_rows, orient, iseq, rev, A, b, K_band, qs,
-                                     xref[rr], vref[rr], aref[rr], u_prev, v_prev, have_prev,
-                                     qd_last, out, info, W_theta, W_thetad, W_z, W_o, W_R,
-                                     W_p, W_Jt, W_J, W_Jdt, W_Jd, W_drift, xs, es, Jt, dr)
-                    fl2 = 0
-                else:
-                    fl2, _s, _m, _d = _eval(chain_fixed, chain_axis, chain_kind, coupling,
-                                            offset, pos_rows, orient, iseq, rev, A, b,
-                                            law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain,
-                                            q_rest, vmax, qs, qds, xref[rr], vref[rr],
-                                            aref[rr], W_theta, W_thetad, W_z, W_o, W_R, W_p,
-                                            W_Jt, W_J, W_Jdt, W_Jd, W_drift, xs, es, eds, Jt,
-                                            dr, rhs, out, G, LU, piv, y, sv, qdd_aux)
-                if (fl2 & FLAG_SINGULAR) != 0 and passage_m <= 0.0:
+                    passage_velocity(fixed, axis, kind, coupling, offset,
+                                     pos_rows, orient, iseq, rev, A, b, K_band, sq,
+                                     xref[rr], vref[rr], aref[rr], ps.u_prev, ps.v_prev,
+                                     ps.have_prev, ps.qd_last, w.out, ps.info, w.theta,
+                                     w.thetad, w.z, w.o, w.R, w.p, w.Jt6, w.J, ps.Jdt, ps.Jd,
+                                     w.drift, sx, se, w.Jt, w.dr)
+                    if stage == 0:
+                        fl = (fl & ~FLAG_SINGULAR) | FLAG_BAND
+                        if int(ps.info[3]) & NO_REAL_ROOT:
+                            fl |= FLAG_NO_ROOT
+                        ALPHA[n, 0] = ps.info[0]
+                        ALPHA[n, 1] = ps.info[1]
+                        for a in range(m):
+                            s = 0.0
+                            for j in range(dof):
+                                s += w.Jt[a, j] * w.out[j]
+                            edot[a] = vref[r, a] - s
+                        for j in range(dof):
+                            w.qdd[j] = np.nan
+                elif stage == 0:
+                    ps.have_prev[0] = 0
+            if stage > 0:
+                if (fl & FLAG_SINGULAR) != 0 and passage is None:
                     return n + 1
                 for j in range(dof):
-                    kq[stage, j] = qds[j] if order2 else out[j]
-                    kv[stage, j] = out[j]
+                    st.kq[stage, j] = st.qd[j] if order2 else w.out[j]
+                    st.kv[stage, j] = w.out[j]
+                continue
+            # stage 0: record the sample
+            for j in range(dof):
+                Q[n, j] = q[j]
+                if second and not band:
+                    QD[n, j] = qd[j]
+                    QDD[n, j] = w.out[j]
+                else:
+                    QD[n, j] = w.out[j]
+                    QDD[n, j] = w.qdd[j]
+            for a in range(nx):
+                X[n, a] = x[a]
+            for a in range(m):
+                E[n, a] = e[a]
+                ED[n, a] = edot[a]
+            if not second and not band:
+                for a in range(m):
+                    s = 0.0
+                    for j in range(dof):
+                        s += w.Jt[a, j] * w.out[j]
+                    ED[n, a] = vref[r, a] - s
+            SIG[n] = sig
+            SIGNED[n] = signed
+            MAN[n] = man
+            DETT[n] = detT
+            FLAGS[n] = fl
+            bad = (fl & FLAG_SINGULAR) != 0
+            for j in range(dof):
+                if not np.isfinite(w.out[j]) or abs(QD[n, j]) > DIVERGE_RATE:
+                    bad = True
+            if bad:
+                return n
+            if passage is not None:
+                qd_last = borrowed(passage.qd_last)
+                for j in range(dof):
+                    qd_last[j] = QD[n, j]
+            if n == N - 1:
+                return N
+            h = t[n + 1] - t[n]
+            # first order: the state is q; second order: (q, qd); a band step is first order.
+            order2 = second and not band
+            if not rk4:
+                for j in range(dof):
+                    if order2:
+                        q[j] += h * qd[j]
+                        qd[j] += h * w.out[j]
+                    else:
+                        q[j] += h * w.out[j]
+            else:
+                for j in range(dof):
+                    st.kq[0, j] = qd[j] if order2 else w.out[j]
+                    st.kv[0, j] = w.out[j]
+        if rk4:
+            kq, kv = st.kq, st.kv
             for j in range(dof):
                 q[j] += h / 6.0 * (kq[0, j] + 2.0 * kq[1, j] + 2.0 * kq[2, j] + kq[3, j])
                 if order2:
                     qd[j] += h / 6.0 * (kv[0, j] + 2.0 * kv[1, j] + 2.0 * kv[2, j] + kv[3, j])
-        if second and band:
-            # hybrid: overwrite the velocity state with the passage velocity at the new state
-            rr = step * (n + 1)
-            passage_velocity(chain_fixed, chain_axis, chain_kind, coupling, offset,
-                             pos_rows, orient, iseq, rev, A, b, K_band, q,
-                             xref[rr], vref[rr], aref[rr], u_prev, v_prev, have_prev, qd_last,
-                             qd, info, W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J,
-                             W_Jdt, W_Jd, W_drift, xs, es, Jt, dr)
+        if passage is not None:  # kept apart from the next test: pruned when None
+            if second and band:
+                # hybrid: overwrite the velocity state with the passage velocity at the new
+                # state
+                ps = borrowed(passage)
+                rr = step * (n + 1)
+                passage_velocity(fixed, axis, kind, coupling, offset,
+                                 pos_rows, orient, iseq, rev, A, b, K_band, q,
+                                 xref[rr], vref[rr], aref[rr], ps.u_prev, ps.v_prev,
+                                 ps.have_prev, ps.qd_last, qd, ps.info, w.theta, w.thetad,
+                                 w.z, w.o, w.R, w.p, w.Jt6, w.J, ps.Jdt, ps.Jd, w.drift,
+                                 st.x, st.e, w.Jt, w.dr)
     return N
 
 
-@njit(cache=True)
 def task_batch(chain_fixed, chain_axis, chain_kind, coupling, offset,
                pos_rows, orient, iseq, rev, A, b, Q, QD, XREF):
     """Task value, error, Jacobian and drift for a batch of states (N, dof).
 
-    Returns ``X (N, nx), E (N, m), JT (N, m, dof), DR (N, m), DETT (N,)``.
+    Returns ``X (N, nx), E (N, m), JT (N, m, dof), DR (N, m), DETT (N,)``. A plain function
+    that allocates them and calls the compiled :func:`_task_batch`.
     """
     N, dof = Q.shape
-    nj = chain_axis.shape[0]
     m, nx = task_dims(pos_rows, orient, A)
-    X = np.empty((N, nx))
-    E = np.empty((N, m))
-    JT = np.empty((N, m, dof))
-    DR = np.empty((N, m))
-    DETT = np.empty(N)
-    theta = np.empty(nj)
-    thetad = np.empty(nj)
-    z = np.empty((nj, 3))
-    o = np.empty((nj, 3))
-    R = np.empty((3, 3))
-    p = np.empty(3)
-    Jt6 = np.empty((6, nj))
-    J = np.empty((6, dof))
-    Jdt = np.empty((6, nj))
-    Jd = np.empty((6, dof))
-    drift = np.empty(6)
-    for n in range(N):
-        evaluate_into(chain_fixed, chain_axis, chain_kind, coupling, offset, Q[n], QD[n], True,
-                      theta, thetad, z, o, R, p, Jt6, J, Jdt, Jd, drift)
-        DETT[n] = task_eval(pos_rows, orient, iseq, rev, A, b, R, p, J, drift, Q[n], QD[n],
-                            XREF[n], True, X[n], E[n], JT[n], DR[n])
-    return X, E, JT, DR, DETT
+    out = (np.empty((N, nx)), np.empty((N, m)), np.empty((N, m, dof)), np.empty((N, m)),
+           np.empty(N))
+    _task_batch((chain_fixed, chain_axis, chain_kind, coupling, offset), is_identity(coupling),
+                pos_rows, orient, iseq, rev, A, b, Q, QD, XREF, out,
+                work_buffers(chain_axis.shape[0], dof, m), True)
+    return out
+
+
+@njit(cache=True)
+def _task_batch(chain, identity, pos_rows, orient, iseq, rev, A, b, Q, QD, XREF, outputs, work,
+                want_drift):
+    """The loop of :func:`task_batch` (``outputs`` = its results, ``work`` a :class:`Work`)."""
+    fixed, axis, kind, coupling, offset = borrowed(chain)  # owned by the caller (see _run)
+    pos_rows, iseq, A, b = borrowed(pos_rows), borrowed(iseq), borrowed(A), borrowed(b)
+    Q, QD, XREF = borrowed(Q), borrowed(QD), borrowed(XREF)
+    X, E, JT, DR, DETT = borrowed(outputs)
+    w = borrowed(work)
+    for n in range(Q.shape[0]):
+        tool_state_into(fixed, axis, kind, coupling, offset, identity, Q[n], QD[n], want_drift,
+                        w.theta, w.thetad, w.z, w.o, w.wv, w.R, w.p, w.Jt6, w.J, w.drift)
+        DETT[n] = task_eval_into(pos_rows, orient, iseq, rev, A, b, w.R, w.p, w.J, w.drift,
+                                 Q[n], QD[n], XREF[n], want_drift, X[n], E[n], JT[n], DR[n],
+                                 w.tw, w.tpiv)

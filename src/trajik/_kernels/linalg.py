@@ -2,7 +2,14 @@
 
 A hand-written partially pivoted LU beats ``np.linalg.solve`` inside Numba for 3x3–6x6 by about
 2x (SPEC section 6) and lets the loop reuse one factorisation for a solve, a determinant and the
-inverse iteration that tracks the smallest singular value.
+inverse iteration that tracks the smallest singular value: for a square ``J``,
+:func:`square_singular` iterates on ``G = J J^T`` through the factors of ``J`` itself (two
+triangular solves with ``J``, two with ``J^T``), without forming ``G``. The iteration multiplies
+by reciprocal pivots (its vector is normalised anyway); the solves whose result is the answer
+(:func:`lu_solve`) divide, as before.
+
+The kernels the loop calls per step are ``forceinline``: inlined by LLVM into the loop, so that
+their array arguments are not passed through a call.
 """
 
 from __future__ import annotations
@@ -19,7 +26,7 @@ TINY = 1e-300
 RELATIVE_PIVOT = 1e-14
 
 
-@njit(cache=True)
+@njit(cache=True, forceinline=True)
 def lu_factor(A, k, piv):
     """LU-factor the leading k x k block of ``A`` in place; return its determinant (0 if singular).
 
@@ -58,7 +65,7 @@ def lu_factor(A, k, piv):
     return det
 
 
-@njit(cache=True)
+@njit(cache=True, forceinline=True)
 def lu_solve(LU, k, piv, b):
     """Solve with a factorisation from :func:`lu_factor`, overwriting ``b`` (k,)."""
     for c in range(k):
@@ -79,7 +86,7 @@ def lu_solve(LU, k, piv, b):
         b[r] = s / LU[r, r]
 
 
-@njit(cache=True)
+@njit(cache=True, forceinline=True)
 def gram_into(J, m, n, G):
     """``G = J J^T`` (m x m) when m <= n, else ``J^T J`` (n x n); return its size."""
     if m <= n:
@@ -101,7 +108,148 @@ def gram_into(J, m, n, G):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, forceinline=False)
+def _eigvec_start(G, k, v):
+    # v = the eigenvector of the smallest eigenvalue of G (k x k) unless v already holds a vector
+    nv = 0.0
+    for a in range(k):
+        nv += v[a] * v[a]
+    if nv < 0.5:
+        vecs = np.linalg.eigh(G[:k, :k].copy())[1]
+        for a in range(k):
+            v[a] = vecs[a, 0]
+
+
+@njit(cache=True, forceinline=False)
+def init_singular_vector(J, m, n, G, v):
+    """Start ``v`` at the smallest eigenvector of J's Gram matrix (into ``G``) unless it holds one.
+
+    Inverse iteration tracks the vector from there, so the first estimates are already right (a
+    rate of sigma is taken from them). Allocates (``eigh``) on the first call only.
+    """
+    nv = 0.0
+    for a in range(min(m, n)):
+        nv += v[a] * v[a]
+    if nv < 0.5:
+        _eigvec_start(G, gram_into(J, m, n, G), v)
+
+
+# Warm-started inverse-iteration steps per sample. One step tracks sigma to ~1e-6 relative on the
+# PUMA runs, two to round-off; the second costs ~3% of a step.
+INVERSE_STEPS = 2
+
+
+@njit(cache=True, forceinline=True)
+def _normalise_into(y, k, v):
+    # v = y / |y|; False when y vanished or overflowed
+    ny = 0.0
+    for a in range(k):
+        ny += y[a] * y[a]
+    ny = np.sqrt(ny)
+    if ny < TINY or not np.isfinite(ny):
+        return False
+    inv = 1.0 / ny
+    for a in range(k):
+        v[a] = y[a] * inv
+    return True
+
+
+@njit(cache=True, forceinline=True)
+def _lu_apply_inverse(LU, k, piv, rdiag, b):
+    # b <- A^-1 b for P A = L U, with rdiag = 1 / diag(U): multiplications only (for the
+    # inverse iteration, whose vector is normalised anyway)
+    for c in range(k):
+        p = piv[c]
+        if p != c:
+            tmp = b[c]
+            b[c] = b[p]
+            b[p] = tmp
+    for r in range(k):
+        s = b[r]
+        for j in range(r):
+            s -= LU[r, j] * b[j]
+        b[r] = s
+    for r in range(k - 1, -1, -1):
+        s = b[r]
+        for j in range(r + 1, k):
+            s -= LU[r, j] * b[j]
+        b[r] = s * rdiag[r]
+
+
+@njit(cache=True, forceinline=True)
+def _lu_apply_inverse_transposed(LU, k, piv, rdiag, b):
+    # b <- A^-T b for P A = L U (A^T = U^T L^T P), as _lu_apply_inverse
+    for r in range(k):
+        s = b[r]
+        for j in range(r):
+            s -= LU[j, r] * b[j]
+        b[r] = s * rdiag[r]
+    for r in range(k - 1, -1, -1):
+        s = b[r]
+        for j in range(r + 1, k):
+            s -= LU[j, r] * b[j]
+        b[r] = s
+    for c in range(k - 1, -1, -1):
+        p = piv[c]
+        if p != c:
+            tmp = b[c]
+            b[c] = b[p]
+            b[p] = tmp
+
+
+@njit(cache=True, forceinline=True)
+def gram_singular(G, k, LU, piv, v, y, rdiag):
+    """Smallest singular value of J from ``LU`` = :func:`lu_factor` of its Gram matrix ``G``.
+
+    :data:`INVERSE_STEPS` warm-started inverse-iteration steps update ``v`` (k,), the previous
+    estimate of the singular vector, then the Rayleigh quotient gives ``sqrt(lambda_min(G))``.
+    ``rdiag`` (k,) is scratch.
+    """
+    for a in range(k):
+        rdiag[a] = 1.0 / LU[a, a]
+    for _ in range(INVERSE_STEPS):
+        for a in range(k):
+            y[a] = v[a]
+        _lu_apply_inverse(LU, k, piv, rdiag, y)
+        if not _normalise_into(y, k, v):
+            return 0.0
+    lam = 0.0
+    for a in range(k):
+        s = 0.0
+        for b in range(k):
+            s += G[a, b] * v[b]
+        lam += v[a] * s
+    return np.sqrt(max(lam, 0.0))
+
+
+@njit(cache=True, forceinline=True)
+def square_singular(J, k, LU, piv, v, y, rdiag):
+    """Smallest singular value of a square ``J`` from ``LU`` = :func:`lu_factor` of ``J`` itself.
+
+    The same warm-started inverse iteration on ``G = J J^T`` as :func:`gram_singular`, with
+    ``G^-1 = J^-T J^-1`` applied by two triangular solves each, and the Rayleigh quotient as
+    ``|J^T v|^2``: no Gram matrix, and ``sigma`` accurate to round-off relative to ``|J|`` rather
+    than to its square root. ``rdiag`` (k,) is scratch.
+    """
+    for a in range(k):
+        rdiag[a] = 1.0 / LU[a, a]
+    for _ in range(INVERSE_STEPS):
+        for a in range(k):
+            y[a] = v[a]
+        _lu_apply_inverse(LU, k, piv, rdiag, y)
+        _lu_apply_inverse_transposed(LU, k, piv, rdiag, y)
+        if not _normalise_into(y, k, v):
+            return 0.0
+    lam = 0.0
+    for j in range(k):
+        s = 0.0
+        for a in range(k):
+            s += J[a, j] * v[a]
+        lam += s * s
+    return np.sqrt(lam)
+
+
+@njit(cache=True, forceinline=False)
 def smallest_singular(G, k, v, LU, piv, y):
     """Smallest singular value of J from its Gram matrix ``G`` by one warm-started inverse step.
 
@@ -115,38 +263,46 @@ def smallest_singular(G, k, v, LU, piv, y):
     manip = np.sqrt(abs(det))
     if det == 0.0:
         return 0.0, 0.0
-    nv = 0.0
+    _eigvec_start(G, k, v)
+    return gram_singular(G, k, LU, piv, v, y, np.empty(k)), manip
+
+
+@njit(cache=True, forceinline=True)
+def gram_solve(J, m, n, LU, piv, y, rhs, out):
+    """``out (n,) = J^# rhs`` from ``LU``, the factors of ``J J^T (+ lam2 I)`` or ``J^T J (+ ...)``.
+
+    The Moore–Penrose and damped inverses of :func:`apply_inverse`: ``J J^T`` (m x m) for
+    m <= n, ``J^T J`` (n x n) for m > n.
+    """
+    if m <= n:
+        for a in range(m):
+            y[a] = rhs[a]
+        lu_solve(LU, m, piv, y)
+        for j in range(n):
+            s = 0.0
+            for a in range(m):
+                s += J[a, j] * y[a]
+            out[j] = s
+    else:
+        for j in range(n):
+            s = 0.0
+            for a in range(m):
+                s += J[a, j] * rhs[a]
+            out[j] = s
+        lu_solve(LU, n, piv, out)
+
+
+@njit(cache=True, forceinline=True)
+def factor_gram(G, k, damp, LU, piv):
+    """``LU`` = :func:`lu_factor` of ``G + damp I`` (k x k); returns the determinant."""
     for a in range(k):
-        nv += v[a] * v[a]
-    if nv < 0.5:
-        # Not initialised: start from the exact eigenvector, so the first estimates are already
-        # right (a rate of sigma is taken from them).
-        vecs = np.linalg.eigh(G[:k, :k].copy())[1]
-        for a in range(k):
-            v[a] = vecs[a, 0]
-    for _ in range(2):
-        for a in range(k):
-            y[a] = v[a]
-        lu_solve(LU, k, piv, y)
-        ny = 0.0
-        for a in range(k):
-            ny += y[a] * y[a]
-        ny = np.sqrt(ny)
-        if ny < TINY or not np.isfinite(ny):
-            return 0.0, manip
-        for a in range(k):
-            v[a] = y[a] / ny
-    # Rayleigh quotient of G at the refined vector.
-    lam = 0.0
-    for a in range(k):
-        s = 0.0
         for b in range(k):
-            s += G[a, b] * v[b]
-        lam += v[a] * s
-    return np.sqrt(max(lam, 0.0)), manip
+            LU[a, b] = G[a, b]
+        LU[a, a] += damp
+    return lu_factor(LU, k, piv)
 
 
-@njit(cache=True)
+@njit(cache=True, forceinline=False)
 def apply_inverse(J, m, n, mode, lam2, rhs, out, G, LU, piv, y):
     """``out (n,) = J^# rhs`` for the generalised inverse ``mode``; return False when singular.
 
@@ -165,26 +321,7 @@ def apply_inverse(J, m, n, mode, lam2, rhs, out, G, LU, piv, y):
         return True
     damp = lam2 if mode != PINV else 0.0
     k = gram_into(J, m, n, G)
-    for a in range(k):
-        for b in range(k):
-            LU[a, b] = G[a, b]
-        LU[a, a] += damp
-    if lu_factor(LU, k, piv) == 0.0:
+    if factor_gram(G, k, damp, LU, piv) == 0.0:
         return False
-    if m <= n:
-        for a in range(m):
-            y[a] = rhs[a]
-        lu_solve(LU, m, piv, y)
-        for j in range(n):
-            s = 0.0
-            for a in range(m):
-                s += J[a, j] * y[a]
-            out[j] = s
-    else:
-        for j in range(n):
-            s = 0.0
-            for a in range(m):
-                s += J[a, j] * rhs[a]
-            out[j] = s
-        lu_solve(LU, n, piv, out)
+    gram_solve(J, m, n, LU, piv, y, rhs, out)
     return True

@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from trajik._kernels.borrow import borrowed
 from trajik._kernels.linalg import lu_factor, lu_solve
 
 NONE = 0
@@ -27,32 +28,35 @@ EULER = 2
 
 
 @njit(cache=True)
-def quat_from_matrix(R):
-    """Unit quaternion ``(w, x, y, z)`` of a rotation matrix (Shepperd's method), ``w >= 0``."""
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
+def quat_from_entries(r00, r01, r02, r10, r11, r12, r20, r21, r22):
+    """Unit quaternion ``(w, x, y, z)`` of the rotation matrix with these entries, ``w >= 0``.
+
+    Shepperd's method, on scalars so that the integration loop needs no array for it.
+    """
+    tr = r00 + r11 + r22
     if tr > 0.0:
         s = np.sqrt(tr + 1.0) * 2.0
         w = 0.25 * s
-        x = (R[2, 1] - R[1, 2]) / s
-        y = (R[0, 2] - R[2, 0]) / s
-        z = (R[1, 0] - R[0, 1]) / s
-    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
-        s = np.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2]) * 2.0
-        w = (R[2, 1] - R[1, 2]) / s
+        x = (r21 - r12) / s
+        y = (r02 - r20) / s
+        z = (r10 - r01) / s
+    elif r00 > r11 and r00 > r22:
+        s = np.sqrt(1.0 + r00 - r11 - r22) * 2.0
+        w = (r21 - r12) / s
         x = 0.25 * s
-        y = (R[0, 1] + R[1, 0]) / s
-        z = (R[0, 2] + R[2, 0]) / s
-    elif R[1, 1] > R[2, 2]:
-        s = np.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2]) * 2.0
-        w = (R[0, 2] - R[2, 0]) / s
-        x = (R[0, 1] + R[1, 0]) / s
+        y = (r01 + r10) / s
+        z = (r02 + r20) / s
+    elif r11 > r22:
+        s = np.sqrt(1.0 + r11 - r00 - r22) * 2.0
+        w = (r02 - r20) / s
+        x = (r01 + r10) / s
         y = 0.25 * s
-        z = (R[1, 2] + R[2, 1]) / s
+        z = (r12 + r21) / s
     else:
-        s = np.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1]) * 2.0
-        w = (R[1, 0] - R[0, 1]) / s
-        x = (R[0, 2] + R[2, 0]) / s
-        y = (R[1, 2] + R[2, 1]) / s
+        s = np.sqrt(1.0 + r22 - r00 - r11) * 2.0
+        w = (r10 - r01) / s
+        x = (r02 + r20) / s
+        y = (r12 + r21) / s
         z = 0.25 * s
     if w < 0.0:
         w, x, y, z = -w, -x, -y, -z
@@ -61,17 +65,29 @@ def quat_from_matrix(R):
 
 
 @njit(cache=True)
-def rotation_log(R, out):
-    """Rotation vector (axis · angle, rad) of ``R`` into ``out`` (3,), robust near 0 and pi."""
-    w, x, y, z = quat_from_matrix(R)
+def quat_from_matrix(R):
+    """Unit quaternion ``(w, x, y, z)`` of a rotation matrix (Shepperd's method), ``w >= 0``."""
+    return quat_from_entries(R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2],
+                             R[2, 0], R[2, 1], R[2, 2])
+
+
+@njit(cache=True)
+def rotation_log_entries(r00, r01, r02, r10, r11, r12, r20, r21, r22):
+    """Rotation vector (axis · angle, rad) of the rotation with these entries, robust near 0, pi."""
+    w, x, y, z = quat_from_entries(r00, r01, r02, r10, r11, r12, r20, r21, r22)
     s = np.sqrt(x * x + y * y + z * z)
     if s < 1e-12:
         f = 2.0  # angle/sin(angle/2) -> 2 as angle -> 0
     else:
         f = 2.0 * np.arctan2(s, w) / s
-    out[0] = f * x
-    out[1] = f * y
-    out[2] = f * z
+    return f * x, f * y, f * z
+
+
+@njit(cache=True)
+def rotation_log(R, out):
+    """Rotation vector (axis · angle, rad) of ``R`` into ``out`` (3,), robust near 0 and pi."""
+    out[0], out[1], out[2] = rotation_log_entries(R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1],
+                                                  R[1, 2], R[2, 0], R[2, 1], R[2, 2])
 
 
 @njit(cache=True)
@@ -79,6 +95,12 @@ def wrap_angle(a):
     """``a`` wrapped to ``(-pi, pi]``."""
     return a - 2.0 * np.pi * np.floor((a + np.pi) / (2.0 * np.pi)) if (a <= -np.pi or a > np.pi) \
         else a
+
+
+@njit(cache=True)
+def _component(i, x, y, z):
+    # the i-th of (x, y, z)
+    return x if i == 0 else (y if i == 1 else z)
 
 
 @njit(cache=True)
@@ -90,10 +112,6 @@ def euler_intrinsic(R, iseq, ang):
     is the extrinsic ``cba`` with the angles reversed. In gimbal lock the third angle is set to 0.
     """
     qw, qx, qy, qz = quat_from_matrix(R)
-    q = np.empty(3)
-    q[0] = qx
-    q[1] = qy
-    q[2] = qz
     i = iseq[2]
     j = iseq[1]
     k = iseq[0]
@@ -101,16 +119,19 @@ def euler_intrinsic(R, iseq, ang):
     if symmetric:
         k = 3 - i - j
     sign = (i - j) * (j - k) * (k - i) // 2
+    qi = _component(i, qx, qy, qz)
+    qj = _component(j, qx, qy, qz)
+    qk = _component(k, qx, qy, qz)
     if symmetric:
         a = qw
-        b = q[i]
-        c = q[j]
-        d = q[k] * sign
+        b = qi
+        c = qj
+        d = qk * sign
     else:
-        a = qw - q[j]
-        b = q[i] + q[k] * sign
-        c = q[j] + qw
-        d = q[k] * sign - q[i]
+        a = qw - qj
+        b = qi + qk * sign
+        c = qj + qw
+        d = qk * sign - qi
     e1 = 2.0 * np.arctan2(np.hypot(c, d), np.hypot(a, b))
     half_sum = np.arctan2(b, a)
     half_diff = np.arctan2(d, c)
@@ -133,46 +154,32 @@ def euler_intrinsic(R, iseq, ang):
 
 
 @njit(cache=True)
-def _axis_rotate(axis, angle, v, out):
-    # out = R_axis(angle) v
+def _axis_rotate(axis, angle, v0, v1, v2):
+    # R_axis(angle) v
     c = np.cos(angle)
     s = np.sin(angle)
     if axis == 0:
-        out[0] = v[0]
-        out[1] = c * v[1] - s * v[2]
-        out[2] = s * v[1] + c * v[2]
-    elif axis == 1:
-        out[0] = c * v[0] + s * v[2]
-        out[1] = v[1]
-        out[2] = -s * v[0] + c * v[2]
-    else:
-        out[0] = c * v[0] - s * v[1]
-        out[1] = s * v[0] + c * v[1]
-        out[2] = v[2]
+        return v0, c * v1 - s * v2, s * v1 + c * v2
+    if axis == 1:
+        return c * v0 + s * v2, v1, -s * v0 + c * v2
+    return c * v0 - s * v1, s * v0 + c * v1, v2
 
 
 @njit(cache=True)
 def euler_rate_matrix(iseq, ang, T):
     """``T`` (3, 3) with ``omega_world = T(ang) ang_dot`` for intrinsic angles ``ang``."""
-    e = np.zeros(3)
-    tmp = np.empty(3)
-    c2 = np.empty(3)
-    c3 = np.empty(3)
     # column 1: e_A
     for r in range(3):
         T[r, 0] = 1.0 if r == iseq[0] else 0.0
     # column 2: R_A(a1) e_B
-    e[:] = 0.0
-    e[iseq[1]] = 1.0
-    _axis_rotate(iseq[0], ang[0], e, c2)
+    b = iseq[1]
+    T[0, 1], T[1, 1], T[2, 1] = _axis_rotate(iseq[0], ang[0], 1.0 if b == 0 else 0.0,
+                                             1.0 if b == 1 else 0.0, 1.0 if b == 2 else 0.0)
     # column 3: R_A(a1) R_B(a2) e_C
-    e[:] = 0.0
-    e[iseq[2]] = 1.0
-    _axis_rotate(iseq[1], ang[1], e, tmp)
-    _axis_rotate(iseq[0], ang[0], tmp, c3)
-    for r in range(3):
-        T[r, 1] = c2[r]
-        T[r, 2] = c3[r]
+    c = iseq[2]
+    t0, t1, t2 = _axis_rotate(b, ang[1], 1.0 if c == 0 else 0.0, 1.0 if c == 1 else 0.0,
+                              1.0 if c == 2 else 0.0)
+    T[0, 2], T[1, 2], T[2, 2] = _axis_rotate(iseq[0], ang[0], t0, t1, t2)
 
 
 @njit(cache=True)
@@ -196,7 +203,7 @@ def euler_rate_drift(iseq, T, angd, out):
     out[2] = d22 * angd[1] + d32 * angd[2]
 
 
-@njit(cache=True)
+@njit(cache=True, forceinline=True)
 def task_dims(pos_rows, orient, A):
     """Task dimension m and reference value width nx."""
     r = A.shape[0]
@@ -208,13 +215,84 @@ def task_dims(pos_rows, orient, A):
     return k + 3 + r, k + 3 + r
 
 
+TASK_SCRATCH = (10, 3)  # shape of task_eval_into's float scratch (the Euler branch uses it)
+
+
 @njit(cache=True)
 def task_eval(pos_rows, orient, iseq, rev, A, b, R, p, J, drift, q, qd, xref, want_drift,
               x, e, Jt, dr):
     """Task value ``x`` (nx,), error ``e = x_d - x`` (m,), Jacobian ``Jt`` (m, dof), drift (m,).
 
     Returns ``|det T|`` of the Euler rate matrix (1 when the task has no Euler angles): zero at
-    the representation singularity (gimbal lock).
+    the representation singularity (gimbal lock). Allocates its scratch; the integration loop
+    calls :func:`task_eval_into` with its own.
+    """
+    return task_eval_into(pos_rows, orient, iseq, rev, A, b, R, p, J, drift, q, qd, xref,
+                          want_drift, x, e, Jt, dr, np.empty(TASK_SCRATCH),
+                          np.empty(3, dtype=np.int64))
+
+
+@njit(cache=True, forceinline=False)
+def _euler_rows(iseq, rev, R, J, drift, qd, xref, want_drift, k, x, e, Jt, dr, tw, tpiv):
+    """The Euler-angle rows ``k .. k + 2`` of :func:`task_eval_into`; returns ``|det T|``.
+
+    (A call, kept out of the position and pose tasks' inlined path.)
+    """
+    dof = J.shape[1]
+    T = tw[0:3]
+    LU = tw[3:6]
+    col = tw[6]
+    w = tw[7]
+    ang = tw[8]
+    tdd = tw[9]
+    euler_intrinsic(R, iseq, ang)
+    euler_rate_matrix(iseq, ang, T)
+    for r in range(3):
+        for c in range(3):
+            LU[r, c] = T[r, c]
+    n3 = tpiv.shape[0]  # 3, at run time: a literal 3 would compile lu_* once more
+    detT = abs(lu_factor(LU, n3, tpiv))
+    # Jt_A = T^-1 J_w, row i of the user's order is intrinsic row (2 - i) when reversed
+    for j in range(dof):
+        for a in range(3):
+            col[a] = J[3 + a, j]
+        if detT > 0.0:
+            lu_solve(LU, n3, tpiv, col)
+        for a in range(3):
+            ua = 2 - a if rev else a
+            Jt[k + ua, j] = col[a]
+    for a in range(3):
+        ua = 2 - a if rev else a
+        x[k + ua] = ang[a]
+    for a in range(3):
+        e[k + a] = wrap_angle(xref[k + a] - x[k + a])
+    if want_drift:
+        # angle rates phi_dot = T^-1 w; drift_A = T^-1 (drift_w - Tdot phi_dot)
+        for a in range(3):
+            s = 0.0
+            for j in range(dof):
+                s += J[3 + a, j] * qd[j]
+            w[a] = s
+        if detT > 0.0:
+            lu_solve(LU, n3, tpiv, w)
+        euler_rate_drift(iseq, T, w, tdd)
+        for a in range(3):
+            col[a] = drift[3 + a] - tdd[a]
+        if detT > 0.0:
+            lu_solve(LU, n3, tpiv, col)
+        for a in range(3):
+            ua = 2 - a if rev else a
+            dr[k + ua] = col[a]
+    return detT
+
+
+@njit(cache=True, forceinline=True)
+def task_eval_into(pos_rows, orient, iseq, rev, A, b, R, p, J, drift, q, qd, xref, want_drift,
+                   x, e, Jt, dr, tw, tpiv):
+    """:func:`task_eval` with caller-owned scratch: allocation-free.
+
+    ``tw`` has the shape :data:`TASK_SCRATCH`, ``tpiv`` is (3,) int64; both serve the
+    Euler-angle rows only.
     """
     dof = J.shape[1]
     k = pos_rows.shape[0]
@@ -230,19 +308,22 @@ def task_eval(pos_rows, orient, iseq, rev, A, b, R, p, J, drift, q, qd, xref, wa
     m_off = k
     x_off = k
     if orient == MATRIX:
-        Rd = np.empty((3, 3))
         for r in range(3):
             for c in range(3):
-                Rd[r, c] = xref[k + 3 * r + c]
                 x[k + 3 * r + c] = R[r, c]
-        Re = np.empty((3, 3))
-        for r in range(3):
-            for c in range(3):
-                Re[r, c] = Rd[r, 0] * R[c, 0] + Rd[r, 1] * R[c, 1] + Rd[r, 2] * R[c, 2]
-        eo = np.empty(3)
-        rotation_log(Re, eo)
+        # R_e = R_d R^T, R_d row-major in xref
+        d = k
+        e[k], e[k + 1], e[k + 2] = rotation_log_entries(
+            xref[d] * R[0, 0] + xref[d + 1] * R[0, 1] + xref[d + 2] * R[0, 2],
+            xref[d] * R[1, 0] + xref[d + 1] * R[1, 1] + xref[d + 2] * R[1, 2],
+            xref[d] * R[2, 0] + xref[d + 1] * R[2, 1] + xref[d + 2] * R[2, 2],
+            xref[d + 3] * R[0, 0] + xref[d + 4] * R[0, 1] + xref[d + 5] * R[0, 2],
+            xref[d + 3] * R[1, 0] + xref[d + 4] * R[1, 1] + xref[d + 5] * R[1, 2],
+            xref[d + 3] * R[2, 0] + xref[d + 4] * R[2, 1] + xref[d + 5] * R[2, 2],
+            xref[d + 6] * R[0, 0] + xref[d + 7] * R[0, 1] + xref[d + 8] * R[0, 2],
+            xref[d + 6] * R[1, 0] + xref[d + 7] * R[1, 1] + xref[d + 8] * R[1, 2],
+            xref[d + 6] * R[2, 0] + xref[d + 7] * R[2, 1] + xref[d + 8] * R[2, 2])
         for a in range(3):
-            e[k + a] = eo[a]
             for j in range(dof):
                 Jt[k + a, j] = J[3 + a, j]
             if want_drift:
@@ -250,47 +331,8 @@ def task_eval(pos_rows, orient, iseq, rev, A, b, R, p, J, drift, q, qd, xref, wa
         m_off = k + 3
         x_off = k + 9
     elif orient == EULER:
-        ang = np.empty(3)
-        euler_intrinsic(R, iseq, ang)
-        T = np.empty((3, 3))
-        euler_rate_matrix(iseq, ang, T)
-        LU = T.copy()
-        piv = np.empty(3, dtype=np.int64)
-        detT = abs(lu_factor(LU, 3, piv))
-        col = np.empty(3)
-        # Jt_A = T^-1 J_w, row i of the user's order is intrinsic row (2 - i) when reversed
-        for j in range(dof):
-            for a in range(3):
-                col[a] = J[3 + a, j]
-            if detT > 0.0:
-                lu_solve(LU, 3, piv, col)
-            for a in range(3):
-                ua = 2 - a if rev else a
-                Jt[k + ua, j] = col[a]
-        for a in range(3):
-            ua = 2 - a if rev else a
-            x[k + ua] = ang[a]
-        for a in range(3):
-            e[k + a] = wrap_angle(xref[k + a] - x[k + a])
-        if want_drift:
-            # angle rates phi_dot = T^-1 w; drift_A = T^-1 (drift_w - Tdot phi_dot)
-            w = np.zeros(3)
-            for a in range(3):
-                s = 0.0
-                for j in range(dof):
-                    s += J[3 + a, j] * qd[j]
-                w[a] = s
-            if detT > 0.0:
-                lu_solve(LU, 3, piv, w)
-            tdd = np.empty(3)
-            euler_rate_drift(iseq, T, w, tdd)
-            for a in range(3):
-                col[a] = drift[3 + a] - tdd[a]
-            if detT > 0.0:
-                lu_solve(LU, 3, piv, col)
-            for a in range(3):
-                ua = 2 - a if rev else a
-                dr[k + ua] = col[a]
+        detT = _euler_rows(iseq, rev, R, J, drift, qd, xref, want_drift, k, x, e, Jt, dr, tw,
+                           tpiv)
         m_off = k + 3
         x_off = k + 3
     r_aff = A.shape[0]
@@ -309,6 +351,7 @@ def task_eval(pos_rows, orient, iseq, rev, A, b, R, p, J, drift, q, qd, xref, wa
 @njit(cache=True)
 def euler_batch(R, iseq, rev):
     """Euler angles (N, 3) of rotations (N, 3, 3) in the user's angle order."""
+    R, iseq = borrowed(R), borrowed(iseq)
     N = R.shape[0]
     out = np.empty((N, 3))
     ang = np.empty(3)
@@ -325,31 +368,34 @@ def euler_rates_batch(iseq, rev, ang_user, w, wd):
 
     ``ang_dot = T^-1 w`` and ``ang_ddot = T^-1 (wd - Tdot ang_dot)``; NaN at gimbal lock.
     """
+    iseq, ang_user, w, wd = borrowed(iseq), borrowed(ang_user), borrowed(w), borrowed(wd)
     N = ang_user.shape[0]
     rate = np.empty((N, 3))
     acc = np.empty((N, 3))
     ang = np.empty(3)
     T = np.empty((3, 3))
+    LU = np.empty((3, 3))
     piv = np.empty(3, dtype=np.int64)
+    n3 = piv.shape[0]
     v = np.empty(3)
     tdd = np.empty(3)
     for n in range(N):
         for a in range(3):
             ang[a] = ang_user[n, 2 - a if rev else a]
         euler_rate_matrix(iseq, ang, T)
-        LU = T.copy()
-        if lu_factor(LU, 3, piv) == 0.0:
+        LU[:, :] = T
+        if lu_factor(LU, n3, piv) == 0.0:
             rate[n, :] = np.nan
             acc[n, :] = np.nan
             continue
         for a in range(3):
             v[a] = w[n, a]
-        lu_solve(LU, 3, piv, v)
+        lu_solve(LU, n3, piv, v)
         euler_rate_drift(iseq, T, v, tdd)
         for a in range(3):
             rate[n, 2 - a if rev else a] = v[a]
             tdd[a] = wd[n, a] - tdd[a]
-        lu_solve(LU, 3, piv, tdd)
+        lu_solve(LU, n3, piv, tdd)
         for a in range(3):
             acc[n, 2 - a if rev else a] = tdd[a]
     return rate, acc

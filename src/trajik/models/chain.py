@@ -24,6 +24,7 @@ __all__ = ["Chain", "Joint", "PackedChain"]
 
 JointKind = Literal["revolute", "prismatic"]
 _KIND_CODE = {"revolute": _k.REVOLUTE, "prismatic": _k.PRISMATIC}
+_F64 = np.dtype(np.float64)
 
 
 @dataclass(frozen=True)
@@ -193,6 +194,14 @@ class Chain:
                            np.ascontiguousarray(self.offset))
 
     # -- input checking ----------------------------------------------------------------------
+    @cached_property
+    def _one(self) -> tuple[NDArray[np.float64], NDArray[np.int64], tuple[int]]:
+        # What the single-sample fast path needs, in one attribute: the packed float arrays as
+        # one flat array (one dispatch argument instead of four), the joint kinds, and the
+        # shape a coordinate vector must have.
+        P = self.packed
+        return _k.pack_flat(P.fixed, P.axis, P.coupling, P.offset), P.kind, (self.dof,)
+
     def _q(self, q: ArrayLike, field_name: str = "q") -> tuple[NDArray[np.float64], bool]:
         if np.ndim(q) == 1:
             out = as_array(q, field_name, (self.dof,))
@@ -213,6 +222,14 @@ class Chain:
         -------
         ndarray, shape (4, 4) or (N, 4, 4)
         """
+        # Fast path: a C-contiguous float64 ndarray of shape (dof,); the kernel checks that it is
+        # finite. Anything else goes through _q, which validates (naming the field) and converts.
+        flat, kind, shape = self._one
+        if (type(q) is np.ndarray and q.dtype is _F64 and q.shape == shape
+                and q.flags.c_contiguous):
+            T = np.empty((4, 4))
+            if _k.fk_one(flat, kind, q, T):
+                return T
         Q, batch = self._q(q)
         P = self.packed
         T = _k.fk_batch(P.fixed, P.axis, P.kind, P.coupling, P.offset, Q)
@@ -239,6 +256,12 @@ class Chain:
             ``[v; w] = J qd`` with ``v`` the tool point's velocity (m/s) and ``w`` the angular
             velocity (rad/s), both in the world frame.
         """
+        flat, kind, shape = self._one
+        if (type(q) is np.ndarray and q.dtype is _F64 and q.shape == shape
+                and q.flags.c_contiguous):  # the fast path of fk
+            J = np.empty((6, shape[0]))
+            if _k.jacobian_one(flat, kind, q, J):
+                return J
         Q, batch = self._q(q)
         P = self.packed
         J = _k.jacobian_batch(P.fixed, P.axis, P.kind, P.coupling, P.offset, Q)
@@ -246,10 +269,24 @@ class Chain:
 
     def jdot_qdot(self, q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:
         """Exact drift term ``Jdot(q, qd) qd`` (6,) or (N, 6), so that ``xdd = J qdd + Jdot qd``."""
+        flat, kind, shape = self._one
+        if (type(q) is np.ndarray and q.dtype is _F64 and q.shape == shape
+                and q.flags.c_contiguous and type(qd) is np.ndarray and qd.dtype is _F64
+                and qd.shape == shape and qd.flags.c_contiguous):  # the fast path of fk
+            drift = np.empty(6)
+            if _k.drift_one(flat, kind, q, qd, drift):
+                return drift
         return self._drift(q, qd)[0]
 
     def jdot(self, q: ArrayLike, qd: ArrayLike) -> NDArray[np.float64]:
         """Time derivative of the geometric Jacobian along ``qd``, (6, dof) or (N, 6, dof)."""
+        flat, kind, shape = self._one
+        if (type(q) is np.ndarray and q.dtype is _F64 and q.shape == shape
+                and q.flags.c_contiguous and type(qd) is np.ndarray and qd.dtype is _F64
+                and qd.shape == shape and qd.flags.c_contiguous):  # the fast path of fk
+            Jd = np.empty((6, shape[0]))
+            if _k.jdot_one(flat, kind, q, qd, Jd):
+                return Jd
         return self._drift(q, qd)[1]
 
     def _drift(self, q: ArrayLike, qd: ArrayLike) -> tuple[NDArray[np.float64],

@@ -1,0 +1,72 @@
+"""Borrowed array views: passing arrays between kernels without reference counting.
+
+Numba increfs every array argument when a compiled function is entered and decrefs it on the way
+out: two atomic operations per array per call. In the integration loop, where a step calls a
+handful of kernels with a dozen arrays each, those atomics cost more than the arithmetic (measured
+on the PUMA loop: about 4 ns each, most of a 2 µs step). :func:`borrowed` returns a view that
+carries no reference (its ``meminfo`` is null): passing it on, or taking views of it, costs
+nothing, and a kernel inlined into its caller sees the null and drops the reference counting
+altogether.
+
+The rule that keeps this safe: borrow only arrays that a caller owns for as long as the view is
+used — in practice the array *arguments* of the kernel that borrows them (its caller holds them
+until it returns) — and never return a borrowed view or store it anywhere that outlives the call.
+:func:`borrowed` also takes a tuple (or named tuple) of arrays and borrows each, and passes
+``None`` through. Under ``NUMBA_DISABLE_JIT=1`` it is the identity.
+"""
+
+from __future__ import annotations
+
+from numba import types
+from numba.core import cgutils
+from numba.extending import intrinsic, overload
+
+
+def borrowed(a):
+    """A view of the array ``a`` (or of each array of the tuple ``a``) that holds no reference.
+
+    The identity outside compiled code.
+    """
+    return a
+
+
+def _borrow_value(context, builder, aryty, value):
+    # a copy of the array struct `value` with null meminfo and parent
+    src = context.make_array(aryty)(context, builder, value)
+    dst = context.make_array(aryty)(context, builder)
+    for name in ("nitems", "itemsize", "data", "shape", "strides"):
+        setattr(dst, name, getattr(src, name))
+    dst.meminfo = cgutils.get_null_value(dst.meminfo.type)
+    dst.parent = cgutils.get_null_value(dst.parent.type)
+    return dst._getvalue()
+
+
+@intrinsic
+def _borrow_array(typingctx, arr):
+    def codegen(context, builder, sig, args):
+        return _borrow_value(context, builder, sig.args[0], args[0])
+
+    return arr(arr), codegen
+
+
+@intrinsic
+def _borrow_tuple(typingctx, tup):
+    def codegen(context, builder, sig, args):
+        out = args[0]
+        for i, ty in enumerate(sig.args[0]):
+            item = builder.extract_value(args[0], i)
+            out = builder.insert_value(out, _borrow_value(context, builder, ty, item), i)
+        return out
+
+    return tup(tup), codegen
+
+
+@overload(borrowed)
+def _borrowed_impl(a):  # the typing function takes borrowed's (unannotated) signature
+    if isinstance(a, types.Array):
+        return lambda a: _borrow_array(a)
+    if isinstance(a, types.BaseTuple) and all(isinstance(t, types.Array) for t in a):
+        return lambda a: _borrow_tuple(a)
+    if isinstance(a, types.NoneType):
+        return lambda a: a
+    return None
