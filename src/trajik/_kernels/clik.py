@@ -25,9 +25,8 @@ nanoseconds matter):
 * no repeated factorisation: a square task Jacobian is LU-factored once per step for its
   determinant (manipulability, sign of sigma), the inverse iteration that tracks the smallest
   singular value, and the exact solve;
-* code a run does not use is kept out of it: the singular passage is compiled only when
-  ``passage`` buffers are given, and the Euler-angle rows, non-square Jacobians and the
-  first-order laws' accelerations are calls rather than inlined code.
+* code most runs do not use stays out of the inlined path: the singular passage, the Euler-angle
+  rows, non-square Jacobians and the first-order laws' accelerations are calls.
 """
 
 from __future__ import annotations
@@ -388,9 +387,7 @@ class _Integrate:
 
         Notes
         -----
-        Allocates the loop's buffers and calls the compiled :func:`_run` once. The singular
-        passage is compiled only into the runs that use it (``_run`` is specialised on its
-        buffers being ``None``).
+        Allocates the loop's buffers and calls the compiled :func:`_run` once.
         """
         dof = q0.shape[0]
         nj = chain_axis.shape[0]
@@ -437,7 +434,7 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
     xref, vref, aref = borrowed(xref), borrowed(vref), borrowed(aref)
     q, qd, K_band = borrowed(q), borrowed(qd), borrowed(K_band)
     Q, QD, QDD, X, E, ED, SIG, MAN, DETT, SIGNED, ALPHA = borrowed(outputs)
-    FLAGS, w, st = borrowed(FLAGS), borrowed(work), borrowed(stages)
+    FLAGS, w, st, ps = borrowed(FLAGS), borrowed(work), borrowed(stages), borrowed(passage)
     x, e, edot = borrowed(x), borrowed(e), borrowed(edot)
     N = t.shape[0]
     dof = q.shape[0]
@@ -483,41 +480,41 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
                 ALPHA[n, 1] = np.nan
             if stage == 0 and passage_m > 0.0:
                 signed = sig if detJ > 0.0 else (-sig if detJ < 0.0 else 0.0)
-                    if n > 0:
-                        # Predicted steps to the zero of the signed sigma (negative once
-                        # crossed): the band covers the steps within passage_m of it and any
-                        # step that contains it.
-                        change = signed - prev_signed
-                        if signed == 0.0 or (fl & FLAG_SINGULAR) != 0:
-                            band = True
-                        elif change != 0.0:
-                            ahead = -signed / change
-                            band = -passage_m <= ahead <= passage_m + 1.0
-                    prev_signed = signed
-                if band:
-                    passage_velocity(fixed, axis, kind, coupling, offset,
-                                     pos_rows, orient, iseq, rev, A, b, K_band, sq,
-                                     xref[rr], vref[rr], aref[rr], ps.u_prev, ps.v_prev,
-                                     ps.have_prev, ps.qd_last, w.out, ps.info, w.theta,
-                                     w.thetad, w.z, w.o, w.R, w.p, w.Jt6, w.J, ps.Jdt, ps.Jd,
-                                     w.drift, sx, se, w.Jt, w.dr)
-                    if stage == 0:
-                        fl = (fl & ~FLAG_SINGULAR) | FLAG_BAND
-                        if int(ps.info[3]) & NO_REAL_ROOT:
-                            fl |= FLAG_NO_ROOT
-                        ALPHA[n, 0] = ps.info[0]
-                        ALPHA[n, 1] = ps.info[1]
-                        for a in range(m):
-                            s = 0.0
-                            for j in range(dof):
-                                s += w.Jt[a, j] * w.out[j]
-                            edot[a] = vref[r, a] - s
+                if n > 0:
+                    # Predicted steps to the zero of the signed sigma (negative once crossed):
+                    # the band covers the steps within passage_m of it and any step that
+                    # contains it.
+                    change = signed - prev_signed
+                    if signed == 0.0 or (fl & FLAG_SINGULAR) != 0:
+                        band = True
+                    elif change != 0.0:
+                        ahead = -signed / change
+                        band = -passage_m <= ahead <= passage_m + 1.0
+                prev_signed = signed
+            if band:
+                passage_velocity(fixed, axis, kind, coupling, offset,
+                                 pos_rows, orient, iseq, rev, A, b, K_band, sq,
+                                 xref[rr], vref[rr], aref[rr], ps.u_prev, ps.v_prev,
+                                 ps.have_prev, ps.qd_last, w.out, ps.info, w.theta, w.thetad,
+                                 w.z, w.o, w.R, w.p, w.Jt6, w.J, ps.Jdt, ps.Jd, w.drift, sx, se,
+                                 w.Jt, w.dr)
+                if stage == 0:
+                    fl = (fl & ~FLAG_SINGULAR) | FLAG_BAND
+                    if int(ps.info[3]) & NO_REAL_ROOT:
+                        fl |= FLAG_NO_ROOT
+                    ALPHA[n, 0] = ps.info[0]
+                    ALPHA[n, 1] = ps.info[1]
+                    for a in range(m):
+                        s = 0.0
                         for j in range(dof):
-                            w.qdd[j] = np.nan
-                elif stage == 0:
-                    ps.have_prev[0] = 0
+                            s += w.Jt[a, j] * w.out[j]
+                        edot[a] = vref[r, a] - s
+                    for j in range(dof):
+                        w.qdd[j] = np.nan
+            elif stage == 0:
+                ps.have_prev[0] = 0
             if stage > 0:
-                if (fl & FLAG_SINGULAR) != 0 and passage is None:
+                if (fl & FLAG_SINGULAR) != 0 and passage_m <= 0.0:
                     return n + 1
                 for j in range(dof):
                     st.kq[stage, j] = st.qd[j] if order2 else w.out[j]
@@ -554,10 +551,8 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
                     bad = True
             if bad:
                 return n
-            if passage is not None:
-                qd_last = borrowed(passage.qd_last)
-                for j in range(dof):
-                    qd_last[j] = QD[n, j]
+            for j in range(dof):
+                ps.qd_last[j] = QD[n, j]
             if n == N - 1:
                 return N
             h = t[n + 1] - t[n]
@@ -580,18 +575,14 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
                 q[j] += h / 6.0 * (kq[0, j] + 2.0 * kq[1, j] + 2.0 * kq[2, j] + kq[3, j])
                 if order2:
                     qd[j] += h / 6.0 * (kv[0, j] + 2.0 * kv[1, j] + 2.0 * kv[2, j] + kv[3, j])
-        if passage is not None:  # kept apart from the next test: pruned when None
-            if second and band:
-                # hybrid: overwrite the velocity state with the passage velocity at the new
-                # state
-                ps = borrowed(passage)
-                rr = step * (n + 1)
-                passage_velocity(fixed, axis, kind, coupling, offset,
-                                 pos_rows, orient, iseq, rev, A, b, K_band, q,
-                                 xref[rr], vref[rr], aref[rr], ps.u_prev, ps.v_prev,
-                                 ps.have_prev, ps.qd_last, qd, ps.info, w.theta, w.thetad,
-                                 w.z, w.o, w.R, w.p, w.Jt6, w.J, ps.Jdt, ps.Jd, w.drift,
-                                 st.x, st.e, w.Jt, w.dr)
+        if second and band:
+            # hybrid: overwrite the velocity state with the passage velocity at the new state
+            rr = step * (n + 1)
+            passage_velocity(fixed, axis, kind, coupling, offset,
+                             pos_rows, orient, iseq, rev, A, b, K_band, q,
+                             xref[rr], vref[rr], aref[rr], ps.u_prev, ps.v_prev, ps.have_prev,
+                             ps.qd_last, qd, ps.info, w.theta, w.thetad, w.z, w.o, w.R, w.p,
+                             w.Jt6, w.J, ps.Jdt, ps.Jd, w.drift, st.x, st.e, w.Jt, w.dr)
     return N
 
 
