@@ -71,7 +71,8 @@ class _Progress:
 
     def _slow(self, label: str) -> None:
         self.shown = True
-        self.line(f"running {label} ... (the first run compiles the kernels: a few seconds)")
+        self.line(f"running {label} ... (the first run compiles the kernels: up to a minute or "
+                  "two)")
 
     @staticmethod
     def line(text: str) -> None:
@@ -152,8 +153,8 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             _error(f"demo {name}: not available yet in this version of trajik; skipped")
             continue
         out = root / name if args.name == "all" else root
-        print(f"trajik demo {name} -> {out}/ (the first run compiles the kernels: a few "
-              "seconds; later runs load them from the cache)")
+        print(f"trajik demo {name} -> {out}/ (the first run compiles the kernels, which can "
+              "take a minute or two; later runs load them from the cache in well under a second)")
         result = runner(out, args.force)
         traj, rows = result if isinstance(result, tuple) else (result, None)
         if rows:
