@@ -315,26 +315,27 @@ def markdown(results: dict[str, dict[str, float]], check: dict[str, dict[str, fl
              "* `trajik loop`: the compiled loop alone (`info['timings']['us_per_step']`);",
              "* `pinocchio`, `rtb`: the same loop in Python over the peer (reference "
              "pre-sampled);",
-             "* `x` columns: how many times slower than `trajik`; `max dq`: the largest "
+             "* `a / b` columns: how many times slower `a` is than `b`; `max dq`: the largest "
              "difference of the peer's joint trajectory from trajik's (rad).", "",
              "| case | trajik | trajik loop | pinocchio | rtb | pinocchio / trajik | "
-             "rtb / trajik | max dq pinocchio | max dq rtb |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "pinocchio / trajik loop | rtb / trajik | max dq pinocchio | max dq rtb |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for name, label in CASES.items():
         row = results.get(name, {})
 
         def cell(impl: str, row: dict[str, float] = row) -> str:
             return f"{row[impl]:.3g}" if impl in row else "n/a"
 
-        def ratio(impl: str, row: dict[str, float] = row) -> str:
-            return f"{row[impl] / row['trajik']:.0f}x" if impl in row else "n/a"
+        def ratio(impl: str, ref: str = "trajik", row: dict[str, float] = row) -> str:
+            return f"{row[impl] / row[ref]:.0f}x" if impl in row and ref in row else "n/a"
 
         def err(impl: str, name: str = name) -> str:
             return f"{check[name][impl]:.1e}" if impl in check.get(name, {}) else "n/a"
 
         lines.append(f"| {label} | {cell('trajik')} | {cell('trajik_loop')} | "
                      f"{cell('pinocchio')} | {cell('rtb')} | {ratio('pinocchio')} | "
-                     f"{ratio('rtb')} | {err('pinocchio')} | {err('rtb')} |")
+                     f"{ratio('pinocchio', 'trajik_loop')} | {ratio('rtb')} | "
+                     f"{err('pinocchio')} | {err('rtb')} |")
     if startup:
         lines += ["", "## Numba start-up (fresh process, empty `NUMBA_CACHE_DIR`, then reused)",
                   "", "| step | s |", "|---|---|"]

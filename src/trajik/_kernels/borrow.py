@@ -13,13 +13,28 @@ used — in practice the array *arguments* of the kernel that borrows them (its 
 until it returns) — and never return a borrowed view or store it anywhere that outlives the call.
 :func:`borrowed` also takes a tuple (or named tuple) of arrays and borrows each, and passes
 ``None`` through. Under ``NUMBA_DISABLE_JIT=1`` it is the identity.
+
+:func:`kernel_ready`, for the Python side, makes an argument the one array type the kernels are
+compiled for.
 """
 
 from __future__ import annotations
 
+import numpy as np
 from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic, overload
+
+
+def kernel_ready(a):
+    """``a`` if C-contiguous and writeable, else a copy that is.
+
+    The one array type (per dtype and rank) the kernels are compiled for: Numba compiles a
+    kernel again for every new argument type (seconds; the whole loop, tens of seconds), and a
+    read-only or non-contiguous array is one.
+    """
+    flags = a.flags
+    return a if flags.c_contiguous and flags.writeable else np.array(a, order="C")
 
 
 def borrowed(a):

@@ -37,8 +37,14 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-from trajik._kernels.borrow import borrowed
-from trajik._kernels.chain import is_identity, tool_state_into
+from trajik._kernels.borrow import borrowed, kernel_ready
+from trajik._kernels.chain import (
+    drift_only_into,
+    evaluate_into,
+    is_identity,
+    joint_rates,
+    tool_state_into,
+)
 from trajik._kernels.linalg import (
     DLS_ADAPTIVE,
     EXACT,
@@ -54,7 +60,7 @@ from trajik._kernels.linalg import (
     square_singular,
 )
 from trajik._kernels.passage import NO_REAL_ROOT, passage_velocity
-from trajik._kernels.tasks import TASK_SCRATCH, task_dims, task_eval_into
+from trajik._kernels.tasks import TASK_SCRATCH, task_dims, task_eval, task_eval_into
 
 RESOLVED_RATE = 0
 FIRST_INVERSE = 1
@@ -213,12 +219,17 @@ def _first_order_qdd(chain, identity, pos_rows, orient, iseq, rev, A, b, law, in
     at ``q`` for the exact inverse. A call, kept out of the inlined path of the second-order
     laws.
     """
-    chain_fixed, chain_axis, chain_kind, coupling, offset = chain
+    chain_kind, coupling = chain[2], chain[3]
     m = w.Jt.shape[0]
     dof = q.shape[0]
-    drift = not is_second_order(law)  # True; a literal would compile the callees once more
-    tool_state_into(chain_fixed, chain_axis, chain_kind, coupling, offset, identity, q, w.out,
-                    drift, w.theta, w.thetad, w.z, w.o, w.wv, w.R, w.p, w.Jt6, w.J, w.drift)
+    # The joint axes and origins of the evaluation at q are still in w.z, w.o, w.p: only the
+    # drift at the new velocity is new (the same numbers as evaluating the chain again).
+    if identity:
+        drift_only_into(chain_kind, w.z, w.o, w.p, w.out, w.wv, w.drift)
+    else:
+        joint_rates(coupling, w.out, w.thetad)
+        drift_only_into(chain_kind, w.z, w.o, w.p, w.thetad, w.wv, w.drift)
+    drift = not is_second_order(law)  # True; a literal would compile task_eval_into again
     task_eval_into(pos_rows, orient, iseq, rev, A, b, w.R, w.p, w.J, w.drift, q, w.out, xref,
                    drift, x, e, w.Jt, w.dr, w.tw, w.tpiv)
     for a in range(m):
@@ -266,6 +277,10 @@ def _eval(chain, identity, pos_rows, orient, iseq, rev, A, b,
     flags = 0
     if detT < 1e-9 and orient == 2:
         flags |= FLAG_GIMBAL
+    if w.sv[0] == 0.0:
+        # sv is zero until started: at the first sample, start at the exact singular vector
+        # (an eigh; the call returns at once for a started vector whose first entry is 0)
+        init_singular_vector(w.Jt, m, dof, w.G, w.sv)
     sigma, manip, det = _singular_and_factor(w.Jt, m, dof, w.sv, w.G, w.LU, w.piv, w.y, w.rdiag)
     detJ = det if m == dof else 0.0
     lam2 = 0.0
@@ -399,11 +414,13 @@ class _Integrate:
                           have_prev=np.zeros(1, dtype=np.int64),
                           qd_last=np.array(qd0, dtype=np.float64), info=e(4), Jdt=e((6, nj)),
                           Jd=e((6, dof)))
-        return _run((chain_fixed, chain_axis, chain_kind, coupling, offset),
-                    is_identity(coupling), pos_rows, orient, iseq, rev, A, b,
-                    law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
-                    integrator == RK4, t, xref, vref, aref, np.array(q0, dtype=np.float64),
-                    np.array(qd0, dtype=np.float64), float(passage_m), K_band,
+        c = kernel_ready
+        return _run((c(chain_fixed), c(chain_axis), c(chain_kind), c(coupling), c(offset)),
+                    is_identity(coupling), c(pos_rows), orient, c(iseq), rev, c(A), c(b),
+                    law, inv, c(K), c(Kp), c(Kd), c(Kv), lam_max, eps, null_gain, c(q_rest),
+                    c(vmax), integrator == RK4, c(t), c(xref), c(vref), c(aref),
+                    np.array(q0, dtype=np.float64), np.array(qd0, dtype=np.float64),
+                    float(passage_m), c(K_band),
                     (Q, QD, QDD, X, E, ED, SIG, MAN, DETT, SIGNED, ALPHA), FLAGS,
                     work_buffers(nj, dof, m), e(nx), e(m), e(m), stages, passage)
 
@@ -442,12 +459,6 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
     second = is_second_order(law)
     step = 2 if rk4 else 1
     n_stages = 4 if rk4 else 1
-    # the smallest singular vector starts at the exact one (the one allocation: eigh)
-    tool_state_into(fixed, axis, kind, coupling, offset, identity, q, qd, second,
-                    w.theta, w.thetad, w.z, w.o, w.wv, w.R, w.p, w.Jt6, w.J, w.drift)
-    task_eval_into(pos_rows, orient, iseq, rev, A, b, w.R, w.p, w.J, w.drift, q, qd, xref[0],
-                   second, x, e, w.Jt, w.dr, w.tw, w.tpiv)
-    init_singular_vector(w.Jt, m, dof, w.G, w.sv)
     prev_signed = 0.0
     sig = man = detT = detJ = signed = h = 0.0
     band = order2 = False
@@ -594,27 +605,36 @@ def task_batch(chain_fixed, chain_axis, chain_kind, coupling, offset,
     that allocates them and calls the compiled :func:`_task_batch`.
     """
     N, dof = Q.shape
+    nj = chain_axis.shape[0]
     m, nx = task_dims(pos_rows, orient, A)
     out = (np.empty((N, nx)), np.empty((N, m)), np.empty((N, m, dof)), np.empty((N, m)),
            np.empty(N))
-    _task_batch((chain_fixed, chain_axis, chain_kind, coupling, offset), is_identity(coupling),
-                pos_rows, orient, iseq, rev, A, b, Q, QD, XREF, out,
-                work_buffers(chain_axis.shape[0], dof, m), True)
+    e = np.empty
+    scratch = (e(nj), e(nj), e((nj, 3)), e((nj, 3)), e((3, 3)), e(3), e((6, nj)), e((6, dof)),
+               e((6, nj)), e((6, dof)), e(6))
+    c = kernel_ready
+    _task_batch((c(chain_fixed), c(chain_axis), c(chain_kind), c(coupling), c(offset)),
+                c(pos_rows), orient, c(iseq), rev, c(A), c(b), c(Q), c(QD), c(XREF), out,
+                scratch, True)
     return out
 
 
 @njit(cache=True)
-def _task_batch(chain, identity, pos_rows, orient, iseq, rev, A, b, Q, QD, XREF, outputs, work,
+def _task_batch(chain, pos_rows, orient, iseq, rev, A, b, Q, QD, XREF, outputs, scratch,
                 want_drift):
-    """The loop of :func:`task_batch` (``outputs`` = its results, ``work`` a :class:`Work`)."""
+    """The loop of :func:`task_batch` (``outputs`` = its results, ``scratch`` its buffers).
+
+    Per sample, the chain's :func:`~trajik._kernels.chain.evaluate_into` and the task's
+    :func:`~trajik._kernels.tasks.task_eval`: calls, not inlined code (a batch is not the
+    integration loop, and the singular passage compiles the same two).
+    """
     fixed, axis, kind, coupling, offset = borrowed(chain)  # owned by the caller (see _run)
     pos_rows, iseq, A, b = borrowed(pos_rows), borrowed(iseq), borrowed(A), borrowed(b)
     Q, QD, XREF = borrowed(Q), borrowed(QD), borrowed(XREF)
     X, E, JT, DR, DETT = borrowed(outputs)
-    w = borrowed(work)
+    theta, thetad, z, o, R, p, Jt6, J, Jdt, Jd, drift = borrowed(scratch)
     for n in range(Q.shape[0]):
-        tool_state_into(fixed, axis, kind, coupling, offset, identity, Q[n], QD[n], want_drift,
-                        w.theta, w.thetad, w.z, w.o, w.wv, w.R, w.p, w.Jt6, w.J, w.drift)
-        DETT[n] = task_eval_into(pos_rows, orient, iseq, rev, A, b, w.R, w.p, w.J, w.drift,
-                                 Q[n], QD[n], XREF[n], want_drift, X[n], E[n], JT[n], DR[n],
-                                 w.tw, w.tpiv)
+        evaluate_into(fixed, axis, kind, coupling, offset, Q[n], QD[n], want_drift, theta,
+                      thetad, z, o, R, p, Jt6, J, Jdt, Jd, drift)
+        DETT[n] = task_eval(pos_rows, orient, iseq, rev, A, b, R, p, J, drift, Q[n], QD[n],
+                            XREF[n], want_drift, X[n], E[n], JT[n], DR[n])

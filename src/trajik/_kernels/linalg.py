@@ -134,8 +134,10 @@ def init_singular_vector(J, m, n, G, v):
         _eigvec_start(G, gram_into(J, m, n, G), v)
 
 
-# Warm-started inverse-iteration steps per sample. One step tracks sigma to ~1e-6 relative on the
-# PUMA runs, two to round-off; the second costs ~3% of a step.
+# Warm-started inverse-iteration steps per sample. Each step shrinks the vector's error by
+# (sigma_min / sigma_2)^2, so near a singularity one is exact; away from it, on the PUMA runs
+# and the passage tests, one step leaves sigma off by up to ~1e-4 relative, two by ~3e-7. The
+# second step costs ~3% of a 3-joint step and ~10% of a 6-joint pose step.
 INVERSE_STEPS = 2
 
 

@@ -28,9 +28,10 @@ def _task_drift(chain_fixed, chain_axis, chain_kind, coupling, offset,
                 W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd, W_drift,
                 x, e, Jt, dr, u):
     # u . d(a) with d(a) the task drift at velocity a
-    evaluate_into(chain_fixed, chain_axis, chain_kind, coupling, offset, q, a, True,
+    drift = a.shape[0] > 0  # True, as a run-time value: a literal compiles the callees again
+    evaluate_into(chain_fixed, chain_axis, chain_kind, coupling, offset, q, a, drift,
                   W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd, W_drift)
-    task_eval(pos_rows, orient, iseq, rev, A, b, W_R, W_p, W_J, W_drift, q, a, xref, True,
+    task_eval(pos_rows, orient, iseq, rev, A, b, W_R, W_p, W_J, W_drift, q, a, xref, drift,
               x, e, Jt, dr)
     s = 0.0
     for i in range(u.shape[0]):
@@ -79,9 +80,10 @@ def passage_velocity(chain_fixed, chain_axis, chain_kind, coupling, offset,
     n = q.shape[0]
     m = task_dims(pos_rows, orient, A)[0]
     zero = np.zeros(n)
-    evaluate_into(chain_fixed, chain_axis, chain_kind, coupling, offset, q, zero, False,
+    no_drift = n < 0  # False, as a run-time value (see _task_drift)
+    evaluate_into(chain_fixed, chain_axis, chain_kind, coupling, offset, q, zero, no_drift,
                   W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd, W_drift)
-    task_eval(pos_rows, orient, iseq, rev, A, b, W_R, W_p, W_J, W_drift, q, zero, xref, False,
+    task_eval(pos_rows, orient, iseq, rev, A, b, W_R, W_p, W_J, W_drift, q, zero, xref, no_drift,
               x, e, Jt, dr)
     r = np.empty(m)
     for i in range(m):
@@ -142,7 +144,7 @@ def passage_velocity(chain_fixed, chain_axis, chain_kind, coupling, offset,
     info[2] = sigma
     info[3] = flags
     # leave e and Jt describing the state (the drift calls overwrote them)
-    evaluate_into(chain_fixed, chain_axis, chain_kind, coupling, offset, q, zero, False,
+    evaluate_into(chain_fixed, chain_axis, chain_kind, coupling, offset, q, zero, no_drift,
                   W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd, W_drift)
-    task_eval(pos_rows, orient, iseq, rev, A, b, W_R, W_p, W_J, W_drift, q, zero, xref, False,
+    task_eval(pos_rows, orient, iseq, rev, A, b, W_R, W_p, W_J, W_drift, q, zero, xref, no_drift,
               x, e, Jt, dr)

@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from trajik._kernels import chain as _k
+from trajik._kernels.borrow import kernel_ready
 from trajik.exceptions import InvalidModel
 from trajik.models._validate import as_array, as_transform
 from trajik.models.limits import JointLimits
@@ -25,6 +26,11 @@ __all__ = ["Chain", "Joint", "PackedChain"]
 JointKind = Literal["revolute", "prismatic"]
 _KIND_CODE = {"revolute": _k.REVOLUTE, "prismatic": _k.PRISMATIC}
 _F64 = np.dtype(np.float64)
+
+
+def _kernel_type(flags: Any) -> bool:
+    # C-contiguous and writeable: the array type the kernels are compiled for (kernel_ready)
+    return bool(flags.c_contiguous and flags.writeable)
 
 
 @dataclass(frozen=True)
@@ -203,11 +209,13 @@ class Chain:
         return _k.pack_flat(P.fixed, P.axis, P.coupling, P.offset), P.kind, (self.dof,)
 
     def _q(self, q: ArrayLike, field_name: str = "q") -> tuple[NDArray[np.float64], bool]:
+        # C-contiguous and writeable: a read-only array (a result's q) would compile the
+        # kernels once more for its type
         if np.ndim(q) == 1:
             out = as_array(q, field_name, (self.dof,))
-            return np.ascontiguousarray(out)[None, :], False
+            return kernel_ready(out)[None, :], False
         out = as_array(q, field_name, (None, self.dof))
-        return np.ascontiguousarray(out), True
+        return kernel_ready(out), True
 
     # -- kinematics -------------------------------------------------------------------------
     def fk(self, q: ArrayLike) -> NDArray[np.float64]:
@@ -226,7 +234,7 @@ class Chain:
         # finite. Anything else goes through _q, which validates (naming the field) and converts.
         flat, kind, shape = self._one
         if (type(q) is np.ndarray and q.dtype is _F64 and q.shape == shape
-                and q.flags.c_contiguous):
+                and _kernel_type(q.flags)):
             T = np.empty((4, 4))
             if _k.fk_one(flat, kind, q, T):
                 return T
@@ -258,7 +266,7 @@ class Chain:
         """
         flat, kind, shape = self._one
         if (type(q) is np.ndarray and q.dtype is _F64 and q.shape == shape
-                and q.flags.c_contiguous):  # the fast path of fk
+                and _kernel_type(q.flags)):  # the fast path of fk
             J = np.empty((6, shape[0]))
             if _k.jacobian_one(flat, kind, q, J):
                 return J
@@ -271,8 +279,8 @@ class Chain:
         """Exact drift term ``Jdot(q, qd) qd`` (6,) or (N, 6), so that ``xdd = J qdd + Jdot qd``."""
         flat, kind, shape = self._one
         if (type(q) is np.ndarray and q.dtype is _F64 and q.shape == shape
-                and q.flags.c_contiguous and type(qd) is np.ndarray and qd.dtype is _F64
-                and qd.shape == shape and qd.flags.c_contiguous):  # the fast path of fk
+                and _kernel_type(q.flags) and type(qd) is np.ndarray and qd.dtype is _F64
+                and qd.shape == shape and _kernel_type(qd.flags)):  # the fast path of fk
             drift = np.empty(6)
             if _k.drift_one(flat, kind, q, qd, drift):
                 return drift
@@ -282,8 +290,8 @@ class Chain:
         """Time derivative of the geometric Jacobian along ``qd``, (6, dof) or (N, 6, dof)."""
         flat, kind, shape = self._one
         if (type(q) is np.ndarray and q.dtype is _F64 and q.shape == shape
-                and q.flags.c_contiguous and type(qd) is np.ndarray and qd.dtype is _F64
-                and qd.shape == shape and qd.flags.c_contiguous):  # the fast path of fk
+                and _kernel_type(q.flags) and type(qd) is np.ndarray and qd.dtype is _F64
+                and qd.shape == shape and _kernel_type(qd.flags)):  # the fast path of fk
             Jd = np.empty((6, shape[0]))
             if _k.jdot_one(flat, kind, q, qd, Jd):
                 return Jd
