@@ -22,6 +22,10 @@ from trajik.schemes.scheme import Scheme
 
 __all__ = ["default_task", "run_clik", "time_grid"]
 
+# Whether the compiled loop has run in this process (its first call compiles it or loads it from
+# Numba's cache, which the timings should say).
+_loop_loaded = False
+
 Integrator = Literal["euler", "rk4"]
 _INTEGRATORS = {"euler": _clik.EULER, "rk4": _clik.RK4}
 
@@ -192,7 +196,8 @@ def run_clik(
         K_band = S.K
     elif window > 0 and scheme.law == "resolved-acceleration":
         K_band = S.Kp / S.Kd  # the first-order gain with the same error time constant
-    warm = bool(_clik.integrate.signatures)  # False: this call compiles or loads the kernel
+    global _loop_loaded
+    warm = _loop_loaded  # False: this call compiles the loop or loads it from the cache
     tic = time.perf_counter()
     n = _clik.integrate(P.fixed, P.axis, P.kind, P.coupling, P.offset,
                         T.pos_rows, T.orient, T.iseq, T.rev, T.A, T.b,
@@ -202,17 +207,21 @@ def run_clik(
                         np.ascontiguousarray(ref.xdd), q_start, qd_start, float(window), K_band,
                         Q, QD, QDD, X, E, ED, SIG, MAN, DETT, FLAGS, SIGNED, ALPHA)
     loop_s = time.perf_counter() - tic
+    _loop_loaded = True
     status = "ok"
     jump_reason = ""
     if n > 1:
         # An RK4 stage that lands on a singularity can throw q within one step while the
-        # sampled velocities stay moderate: the position increments tell.
-        step_speed = np.abs(np.diff(Q[:n], axis=0)).max(axis=1) / np.diff(t[:n])
-        bad_step = np.flatnonzero(~(step_speed <= _clik.DIVERGE_RATE))
-        if bad_step.size:
-            n = int(bad_step[0]) + 1
-            jump_reason = (f"the joints jumped at {step_speed[n - 1]:.3g} per second within one "
-                           "step (an integration stage hit a singularity)")
+        # sampled velocities stay moderate: the position increments tell. (One test over the
+        # whole run first: the per-step speeds are only needed when it fails.)
+        steps = np.abs(np.diff(Q[:n], axis=0))
+        if not steps.max() <= _clik.DIVERGE_RATE * float(np.min(np.diff(t[:n]))):
+            step_speed = steps.max(axis=1) / np.diff(t[:n])
+            bad_step = np.flatnonzero(~(step_speed <= _clik.DIVERGE_RATE))
+            if bad_step.size:
+                n = int(bad_step[0]) + 1
+                jump_reason = (f"the joints jumped at {step_speed[n - 1]:.3g} per second "
+                               "within one step (an integration stage hit a singularity)")
     if n < N:
         if n == 0:
             raise SingularityError(
@@ -230,10 +239,10 @@ def run_clik(
         t, Q, QD, QDD, X, E, ED = t[sl], Q[sl], QD[sl], QDD[sl], X[sl], E[sl], ED[sl]
         SIG, MAN, DETT, FLAGS = SIG[sl], MAN[sl], DETT[sl], FLAGS[sl]
         SIGNED, ALPHA = SIGNED[sl], ALPHA[sl]
-    missing = ~np.all(np.isfinite(QDD), axis=1)
-    if missing.any():
+    if not np.isfinite(QDD).all():
         # The transpose law and the passage band have no closed form for qdd there:
         # differentiate the velocity (central differences).
+        missing = ~np.all(np.isfinite(QDD), axis=1)
         fd = np.asarray(np.gradient(QD, t, axis=0)) if len(t) > 1 else np.zeros_like(QD)
         QDD = np.where(missing[:, None], fd, QDD)
     slack = chain.limits.slack(Q)
@@ -329,8 +338,10 @@ def _error_events(t: NDArray[np.float64], e: NDArray[np.float64],
                   tolerance: float) -> list[Event]:
     if not np.isfinite(tolerance) or tolerance <= 0:
         raise InvalidScheme("run.error_tolerance", "must be a positive number", got=tolerance)
-    norm = np.linalg.norm(e, axis=1)
-    out = []
+    out: list[Event] = []
+    if e.size == 0 or np.abs(e).max() * np.sqrt(e.shape[1]) <= tolerance:
+        return out  # ||e|| <= sqrt(m) max|e_i|: no sample can exceed the tolerance
+    norm = np.sqrt(np.einsum("ij,ij->i", e, e))
     for a, b in runs(norm > tolerance, EVENT_GAP):
         worst = float(norm[a:b + 1].max())
         out.append(Event("task-error", f"||e|| above {tolerance:g} (max {worst:.3g}): the "

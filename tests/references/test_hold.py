@@ -6,10 +6,13 @@ from trajik.references import (
     ConstantOrientation,
     FormulaReference,
     Hold,
+    HoldPose,
     Line,
     PathReference,
     PoseFromParts,
+    SampledReference,
     Sinusoidal,
+    Slerp,
 )
 
 
@@ -57,3 +60,37 @@ def test_bad_input(call, field):
     with pytest.raises(InvalidReference) as info:
         call()
     assert str(info.value).startswith(field)
+
+
+def test_sampled_reference_holds_both_ends_for_unsorted_times():
+    # The hold evaluates only the times inside the span: every sample must still be the
+    # reference at clip(t), one time at a time, derivatives zero outside.
+    knots = np.linspace(0.0, 2.0, 21)
+    ref = SampledReference(knots, np.column_stack([np.sin(knots), knots**3]))
+    t = np.array([2.5, -1.0, 0.3, 2.0, -0.5, 1.7, 0.0, 3.0])
+    s = ref.sample(t)
+    for k, tk in enumerate(t):
+        one = ref.sample([min(max(tk, 0.0), 2.0)])
+        inside = 0.0 <= tk <= 2.0
+        np.testing.assert_allclose(s.x[k], one.x[0], rtol=0, atol=1e-15)
+        for name in ("xd", "xdd"):
+            want = getattr(one, name)[0] if inside else 0.0
+            np.testing.assert_allclose(getattr(s, name)[k], want, rtol=0, atol=1e-15)
+
+
+def test_hold_pose_holds_position_and_rotation_with_rates_zero():
+    turn = Slerp(np.eye(3), np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
+                 Sinusoidal(), duration=1.0)
+    pose = PoseFromParts(PathReference(Line([0, 0, 0], [0.3, 0.1, 0]), Sinusoidal(), 1.0), turn)
+    held = HoldPose(pose, until=4.0)
+    t = np.linspace(0.0, 4.0, 401)
+    s = held.sample(t)
+    raw = pose.sample(np.minimum(t, 1.0))
+    moving = t <= 1.0
+    np.testing.assert_allclose(s.p, raw.p, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(s.R, raw.R, rtol=0, atol=1e-15)
+    for name in ("v", "a", "w", "wd"):
+        got, want = getattr(s, name), getattr(raw, name)
+        np.testing.assert_allclose(got[moving], want[moving], rtol=0, atol=1e-15)
+        np.testing.assert_array_equal(got[~moving], 0.0)
+    np.testing.assert_allclose(s.R[-1], turn.R1, atol=1e-15)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -24,6 +24,7 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
+S = TypeVar("S", bound=tuple[Any, ...])  # a samples named tuple
 
 
 class Samples(NamedTuple):
@@ -161,21 +162,39 @@ class PoseReference(ABC):
         """Position, orientation and their derivatives at the times ``t`` (shape (N,)), s."""
 
 
-def hold_outside(
-    evaluate: Callable[[Array], Samples], t: Array, t_lo: float, t_hi: float
-) -> Samples:
+def hold_outside(evaluate: Callable[[Array], S], t: Array, t_lo: float, t_hi: float,
+                 values: tuple[str, ...] = ("x",)) -> S:
     """Evaluate at ``clip(t, t_lo, t_hi)`` and zero every derivative outside ``[t_lo, t_hi]``.
 
     The held value is the reference's own value at the bound, so the hold is continuous in
-    position; pass ``t_lo = -inf`` to hold only after ``t_hi``.
+    position; pass ``t_lo = -inf`` to hold only after ``t_hi``. ``evaluate`` returns samples (a
+    named tuple with a ``t`` field, e.g. :class:`Samples` or :class:`PoseSamples`): the fields
+    named in ``values`` are held, every other array field is a derivative, zero outside.
+
+    ``evaluate`` runs once on the times inside the span plus each bound that is held: a long hold
+    costs no more than its end point.
     """
-    inside = (t >= t_lo) & (t <= t_hi)
-    raw = evaluate(np.clip(t, t_lo, t_hi))
-    keep = inside[:, None]
-    return Samples(
-        t=t,
-        x=raw.x,
-        xd=np.where(keep, raw.xd, 0.0),
-        xdd=np.where(keep, raw.xdd, 0.0),
-        xddd=None if raw.xddd is None else np.where(keep, raw.xddd, 0.0),
-    )
+    below = t < t_lo
+    above = t > t_hi
+    n_below = int(np.count_nonzero(below))
+    n_above = int(np.count_nonzero(above))
+    if n_below == 0 and n_above == 0:
+        return evaluate(t)
+    inside = ~(below | above)
+    n_in = t.size - n_below - n_above
+    bounds = [t_lo] * (n_below > 0) + [t_hi] * (n_above > 0)
+    raw = evaluate(np.concatenate([t[inside], np.asarray(bounds, dtype=np.float64)]))
+    fields: dict[str, Any] = {}
+    for name, arr in zip(raw._fields, raw, strict=True):  # type: ignore[attr-defined]
+        if name == "t" or arr is None:
+            fields[name] = t if name == "t" else None
+            continue
+        held = name in values
+        out = (np.empty if held else np.zeros)((t.size, *arr.shape[1:]))
+        out[inside] = arr[:n_in]
+        if held and n_below:
+            out[below] = arr[n_in]
+        if held and n_above:
+            out[above] = arr[-1]
+        fields[name] = out
+    return type(raw)(**fields)

@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
 from numpy.typing import ArrayLike
 
 from trajik.exceptions import InvalidReference
@@ -137,16 +136,5 @@ class HoldPose(PoseReference):
         -------
         PoseSamples
         """
-        times = as_times(t)
-        raw = self.reference.sample(np.minimum(times, self.reference.t_end))
-        moving = (times <= self.reference.t_end)[:, None]
-        return PoseSamples(
-            t=times,
-            p=raw.p,
-            v=np.where(moving, raw.v, 0.0),
-            a=np.where(moving, raw.a, 0.0),
-            j=None if raw.j is None else np.where(moving, raw.j, 0.0),
-            R=raw.R,
-            w=np.where(moving, raw.w, 0.0),
-            wd=np.where(moving, raw.wd, 0.0),
-        )
+        return hold_outside(self.reference.sample, as_times(t), -math.inf,
+                            self.reference.t_end, values=("p", "R"))
