@@ -1,6 +1,7 @@
-"""One CLIK run: a scheme integrated over a reference by the compiled loop.
+"""The steps of a CLIK run that :func:`trajik.track` strings together.
 
-:func:`trajik.track` (in :mod:`trajik.tracking`) adds the singularity analysis on top.
+Sampling the reference on the time grid (:func:`sample_reference`), checking the start
+(:func:`start_events`), and the compiled loop with the result it leaves (:func:`integrate`).
 """
 
 from __future__ import annotations
@@ -9,10 +10,9 @@ import time
 from typing import Any, Literal
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
 from trajik._kernels import clik as _clik
-from trajik._version import __version__
 from trajik.exceptions import InvalidReference, InvalidScheme, SingularityError, StartMismatch
 from trajik.kinematics.tasks import Task, TaskReference
 from trajik.models import Chain
@@ -20,14 +20,15 @@ from trajik.results.events import EVENT_GAP, Event, limit_events, runs, status_o
 from trajik.results.trajectory import JointTrajectory
 from trajik.schemes.scheme import Scheme
 
-__all__ = ["default_task", "run_clik", "time_grid"]
+__all__ = ["INTEGRATORS", "default_task", "integrate", "passage_steps", "sample_reference",
+           "start_events", "time_grid"]
 
 # Whether the compiled loop has run in this process (its first call compiles it or loads it from
 # Numba's cache, which the timings should say).
 _loop_loaded = False
 
 Integrator = Literal["euler", "rk4"]
-_INTEGRATORS = {"euler": _clik.EULER, "rk4": _clik.RK4}
+INTEGRATORS = {"euler": _clik.EULER, "rk4": _clik.RK4}
 
 
 def time_grid(t_start: float, t_end: float, dt: float) -> NDArray[np.float64]:
@@ -67,81 +68,27 @@ def default_task(samples: Any) -> Task:
                            expected="pass task=Task(...) (position, pose, euler or a chart)")
 
 
-def run_clik(
-    chain: Chain,
-    reference: Any,
-    scheme: Scheme | None = None,
-    *,
-    q0: ArrayLike,
-    dt: float,
-    qd0: ArrayLike | None = None,
-    task: Task | None = None,
-    t_start: float | None = None,
-    t_end: float | None = None,
-    integrator: Integrator = "euler",
-    start_tolerance: float = 1e-6,
-    allow_start_error: bool = False,
-    passage: bool = False,
-    passage_window: float | None = None,
-    error_tolerance: float = 1e-2,
-) -> JointTrajectory:
-    """Solve a task trajectory into a joint trajectory by closed-loop inverse kinematics.
+def sample_reference(reference: Any, task: Task | None, dt: float, t_start: float | None,
+                     t_end: float | None, integrator: str
+                     ) -> tuple[NDArray[np.float64], Task, TaskReference]:
+    """The time grid (N,), the task, and the reference sampled over the grid in its layout.
 
-    Parameters
-    ----------
-    chain : Chain
-    reference : object with ``sample(t)``
-        A :mod:`trajik.references` reference (vector or pose samples), on ``[t_start, t_end]``.
-    scheme : Scheme, optional
-        The CLIK law; the paper's scheme (11) with ``Kp = 100``, ``Kd = 20`` when omitted.
-    q0 : array_like, shape (dof,)
-        Start configuration (rad, m); ``f(q0)`` must match ``x_d(t_start)``.
-    dt : float
-        Sampling time (s); must divide the horizon.
-    qd0 : array_like, shape (dof,), optional
-        Start joint velocity of second-order schemes (zero when omitted).
-    task : Task, optional
-        Inferred from the reference when omitted (3 components: position; a pose: pose).
-    t_start, t_end : float, optional
-        The reference's own span by default.
-    integrator : {"euler", "rk4"}
-        ``"euler"`` is the paper's discrete implementation (law evaluated at ``t[k]``,
-        ``q[k+1] = q[k] + dt qd[k]``); ``"rk4"`` the classical Runge–Kutta scheme (the reference
-        is sampled at half steps).
-    start_tolerance : float
-        Largest accepted ``||x_d(t_start) − f(q0)||``.
-    allow_start_error : bool
-        Continue (and record a ``start-error`` event) when the start is off by more.
-    passage : bool
-        Drive through corank-1 singular crossings with the generic singular passage of SPEC
-        section 4.1 (square task Jacobian; laws ``resolved-rate``, ``inverse`` or
-        ``resolved-acceleration`` with the exact inverse). Each crossing becomes a
-        ``singular-crossing`` event with the branch taken and the other root.
-    error_tolerance : float
-        A ``task-error`` event marks the stretches where ``||e||`` exceeds this (task units, m
-        and rad): the reference may leave the workspace, or the scheme cannot keep up.
-    passage_window : float, optional
-        Half-width of the passage band in steps, ``eps = window · dt · |dsigma/dt|``; 1 for RK4
-        and 8 for Euler by default (an Euler band narrower than a step can pick the wrong branch).
-
-    Returns
-    -------
-    JointTrajectory
+    ``t_start``, ``t_end`` default to the reference's span; ``task`` to the one its samples
+    imply (:func:`default_task`). RK4 gets the half steps too: rows ``2k`` at ``t[k]``,
+    ``2k + 1`` at ``t[k] + dt/2``.
 
     Raises
     ------
-    StartMismatch
-        ``f(q0)`` is farther than ``start_tolerance`` from the start of the reference.
-    SingularityError
-        The task Jacobian is singular at ``q0`` for an inverse-based law.
+    InvalidScheme
+        Naming ``run.integrator`` or ``run.dt`` (see :func:`time_grid`).
+    InvalidReference
+        The reference has no end time, or is not finite somewhere on the grid.
     """
-    scheme = Scheme() if scheme is None else scheme
-    if integrator not in _INTEGRATORS:
+    if integrator not in INTEGRATORS:
         raise InvalidScheme("run.integrator", "unknown integrator", got=integrator,
                             expected="'euler' or 'rk4'")
-    t0 = _span(reference, "t_start", 0.0)
-    t1 = _span(reference, "t_end", None) if t_end is None else t_end
-    t0 = t0 if t_start is None else t_start
+    t0 = _span(reference, "t_start", 0.0) if t_start is None else float(t_start)
+    t1 = _span(reference, "t_end", None) if t_end is None else float(t_end)
     if t1 is None:
         raise InvalidReference("t_end", "the reference has no end time", expected="t_end=...")
     assert t0 is not None
@@ -151,20 +98,30 @@ def run_clik(
     task = default_task(samples) if task is None else task
     ref = task.adapt(samples)
     _check_reference(ref)
-    dof = chain.dof
-    q_start = chain._q(q0, "q0")[0][0].copy()
-    qd_start = np.zeros(dof) if qd0 is None else chain._q(qd0, "qd0")[0][0].copy()
+    return t, task, ref
 
-    start = task.evaluate(chain, q_start, x_ref=ref.x[0])
+
+def start_events(chain: Chain, task: Task, scheme: Scheme, q_start: NDArray[np.float64],
+                 x_start: NDArray[np.float64], t0: float, tolerance: float,
+                 allow_error: bool) -> tuple[float, list[Event]]:
+    """Check the start: ``(||x_d(t0) − f(q0)||, [a start-error event when allowed])``.
+
+    Raises
+    ------
+    StartMismatch
+        ``f(q0)`` is farther than ``tolerance`` from ``x_start`` and ``allow_error`` is False.
+    SingularityError
+        The task Jacobian is singular at ``q_start`` for a law that inverts it exactly.
+    """
+    start = task.evaluate(chain, q_start, x_ref=x_start)
     start_err = float(np.linalg.norm(start.e))
     events: list[Event] = []
-    if start_err > start_tolerance:
-        msg = (f"f(q0) is {start_err:.3g} from x_d({t0:g} s) (tolerance {start_tolerance:g})")
-        if not allow_start_error:
+    if start_err > tolerance:
+        msg = (f"f(q0) is {start_err:.3g} from x_d({t0:g} s) (tolerance {tolerance:g})")
+        if not allow_error:
             raise StartMismatch(f"q0: {msg}; fix q0 (trajik.schemes.solve_ik finds one), or "
                                 "pass allow_start_error=True to let the loop close the gap")
-        events.append(Event("start-error", msg, float(t[0]), float(t[0]), 0, 0, start_err))
-
+        events.append(Event("start-error", msg, t0, t0, 0, 0, start_err))
     uses_inverse = scheme.law not in ("transpose", "second-order-transpose")
     if uses_inverse and scheme.inverse in ("exact", "pinv"):
         sv = np.linalg.svd(start.J, compute_uv=False)
@@ -173,6 +130,21 @@ def run_clik(
                 f"q0: the task Jacobian is singular at the start configuration (smallest "
                 f"singular value {sv[-1]:.3g}); start away from the singularity, or use "
                 "inverse='dls-adaptive' or a transpose law")
+    return start_err, events
+
+
+def integrate(chain: Chain, task: Task, scheme: Scheme, t: NDArray[np.float64],
+              ref: TaskReference, q_start: NDArray[np.float64], qd_start: NDArray[np.float64],
+              integrator: str, window: float, error_tolerance: float,
+              events: list[Event], info: dict[str, Any]) -> JointTrajectory:
+    """Run the compiled loop over the sampled reference and build the result.
+
+    ``ref`` is the reference in the task's layout (:meth:`Task.adapt`), ``window`` the passage
+    half-width in steps (0: no passage), ``events`` those found before the run and ``info`` the
+    run's description, completed with the timings. The result's events are in time order.
+    """
+    dof = chain.dof
+    events = list(events)
     assert chain.limits is not None
     P = chain.packed
     T = task.packed(dof)
@@ -190,7 +162,6 @@ def run_clik(
     FLAGS = np.zeros(N, dtype=np.int64)
     SIGNED = np.empty(N)
     ALPHA = np.empty((N, 2))
-    window = _passage_window(scheme, task, dof, integrator, passage, passage_window)
     K_band = np.zeros(task.m)
     if window > 0 and scheme.law == "inverse":
         K_band = S.K
@@ -202,7 +173,7 @@ def run_clik(
     n = _clik.integrate(P.fixed, P.axis, P.kind, P.coupling, P.offset,
                         T.pos_rows, T.orient, T.iseq, T.rev, T.A, T.b,
                         S.law, S.inv, S.K, S.Kp, S.Kd, S.Kv, S.lam_max, S.eps, S.null_gain,
-                        S.q_rest, S.vmax, _INTEGRATORS[integrator], t,
+                        S.q_rest, S.vmax, INTEGRATORS[integrator], t,
                         np.ascontiguousarray(ref.x), np.ascontiguousarray(ref.xd),
                         np.ascontiguousarray(ref.xdd), q_start, qd_start, float(window), K_band,
                         Q, QD, QDD, X, E, ED, SIG, MAN, DETT, FLAGS, SIGNED, ALPHA)
@@ -252,19 +223,10 @@ def run_clik(
         events += _crossing_events(t, FLAGS, SIGNED, ALPHA)
     events += limit_events(t, slack, chain.limits.limit_names, QD, chain.limits.velocity,
                             chain.coordinates or ())
+    events.sort(key=lambda ev: (ev.index_start, ev.index_end))
     status = status_of(events, diverged=status == "diverged")
-    info: dict[str, Any] = {
-        "trajik_version": __version__,
-        "chain": chain.name,
-        "task": task.describe(),
-        "scheme": scheme.describe(),
-        "integrator": integrator,
-        "dt": dt,
-        "start_error": start_err,
-        "passage_window": window,
-        "timings": {"loop_s": loop_s, "us_per_step": 1e6 * loop_s / max(N, 1),
-                    "includes_jit_compile_or_cache_load": not warm},
-    }
+    info = {**info, "timings": {"loop_s": loop_s, "us_per_step": 1e6 * loop_s / max(N, 1),
+                                "includes_jit_compile_or_cache_load": not warm}}
     return JointTrajectory(
         t=t, q=Q, qd=QD, qdd=QDD, x=X, e=E, edot=ED, sigma=SIG, manipulability=MAN,
         limit_slack=slack, flags=FLAGS, coordinates=tuple(chain.coordinates or ()),
@@ -274,8 +236,16 @@ def run_clik(
     )
 
 
-def _passage_window(scheme: Scheme, task: Task, dof: int, integrator: str, passage: bool,
-                    window: float | None) -> float:
+def passage_steps(scheme: Scheme, task: Task, dof: int, integrator: str, passage: bool,
+                  window: float | None) -> float:
+    """The passage band's half-width in steps (0 with the passage off), validated.
+
+    Raises
+    ------
+    InvalidScheme
+        The passage is asked for a redundant task or a law it does not serve, or ``window`` is
+        given without it or is not positive.
+    """
     if not passage:
         if window is not None:
             raise InvalidScheme("run.passage_window", "given without passage=True", got=window)
@@ -336,8 +306,6 @@ def _check_reference(ref: TaskReference) -> None:
 
 def _error_events(t: NDArray[np.float64], e: NDArray[np.float64],
                   tolerance: float) -> list[Event]:
-    if not np.isfinite(tolerance) or tolerance <= 0:
-        raise InvalidScheme("run.error_tolerance", "must be a positive number", got=tolerance)
     out: list[Event] = []
     if e.size == 0 or np.abs(e).max() * np.sqrt(e.shape[1]) <= tolerance:
         return out  # ||e|| <= sqrt(m) max|e_i|: no sample can exceed the tolerance

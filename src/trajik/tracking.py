@@ -1,9 +1,11 @@
 """The one verb: :func:`track` turns a task reference into a joint trajectory.
 
-It runs one CLIK scheme (:func:`trajik.integration.run_clik`); with ``passage=True`` it first
-analyses the reference's singular crossings (:func:`trajik.singular.analysis.analyze`), drives
-through the admissible ones with the generic singular passage, and never forces an inadmissible
-one: it falls back to damped least squares sized for the violation and says so.
+It samples the reference, checks the start, runs one CLIK scheme in the compiled loop
+(:mod:`trajik.integration`) and returns the trajectory with its diagnostics. With
+``passage=True`` it first analyses the reference's singular crossings
+(:func:`trajik.singular.analysis.analyze`), drives through the admissible ones with the generic
+singular passage, and never forces an inadmissible one: it falls back to damped least squares
+sized for the violation and says so.
 """
 
 from __future__ import annotations
@@ -14,14 +16,21 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from trajik._version import __version__
 from trajik.exceptions import InvalidScheme
-from trajik.integration import Integrator, default_task, run_clik, time_grid
+from trajik.integration import (
+    Integrator,
+    integrate,
+    passage_steps,
+    sample_reference,
+    start_events,
+    time_grid,
+)
 from trajik.kinematics.tasks import Task
 from trajik.models import Chain
-from trajik.results.events import Event, status_of
+from trajik.results.events import Event
 from trajik.results.trajectory import JointTrajectory
 from trajik.schemes.scheme import Scheme
-from trajik.singular.analysis import analyze
 
 __all__ = ["time_grid", "track"]
 
@@ -50,26 +59,64 @@ def track(
 
     Parameters
     ----------
-    chain, reference, scheme, q0, dt, qd0, task, t_start, t_end, integrator,
-    start_tolerance, allow_start_error, passage_window, error_tolerance
-        See :func:`trajik.integration.run_clik`.
+    chain : Chain
+    reference : object with ``sample(t)``
+        A :mod:`trajik.references` reference (vector or pose samples), on ``[t_start, t_end]``.
+    scheme : Scheme, optional
+        The CLIK law; the paper's scheme (11) with ``Kp = 100``, ``Kd = 20`` when omitted.
+    q0 : array_like, shape (dof,)
+        Start configuration (rad, m); ``f(q0)`` must match ``x_d(t_start)``.
+    dt : float
+        Sampling time (s); must divide the horizon.
+    qd0 : array_like, shape (dof,), optional
+        Start joint velocity of second-order schemes (zero when omitted).
+    task : Task, optional
+        Inferred from the reference when omitted (3 components: position; a pose: pose).
+    t_start, t_end : float, optional
+        The reference's own span by default.
+    integrator : {"euler", "rk4"}
+        ``"euler"`` is the paper's discrete implementation (law evaluated at ``t[k]``,
+        ``q[k+1] = q[k] + dt qd[k]``); ``"rk4"`` the classical Runge–Kutta scheme (the reference
+        is sampled at half steps).
+    start_tolerance : float
+        Largest accepted ``||x_d(t_start) − f(q0)||``.
+    allow_start_error : bool
+        Continue (and record a ``start-error`` event) when the start is off by more.
     passage : bool
         Analyse the reference's singular crossings first, then drive through the admissible
-        ones with the generic singular passage (SPEC 4.1). When a crossing is inadmissible the
-        passage is not forced: the run falls back to adaptive damped least squares with a
-        damping sized for the violation, and the result carries an ``inadmissible-crossing``
-        event with the crossing time and the residual.
+        ones with the generic singular passage of SPEC section 4.1 (square task Jacobian; laws
+        ``resolved-rate``, ``inverse`` or ``resolved-acceleration`` with the exact inverse).
+        Each crossing becomes a ``singular-crossing`` event with the branch taken and the other
+        root. When a crossing is inadmissible the passage is not forced: the run falls back to
+        adaptive damped least squares with a damping sized for the violation, and the result
+        carries an ``inadmissible-crossing`` event with the crossing time and the residual.
+    passage_window : float, optional
+        Half-width of the passage band in steps, ``eps = window · dt · |dsigma/dt|``; 1 for RK4
+        and 8 for Euler by default (an Euler band narrower than a step can pick the wrong branch).
     admissibility_tolerance : float
         Largest residual ``|rho_p|`` (task units) or ``|rho_v|`` (per second) deemed admissible.
     fallback_speed : float
         Joint speed (rad/s or m/s) the fallback damping is sized for:
         ``lambda = K |rho| / (2 fallback_speed)`` bounds the null-direction speed
         ``sigma |u . r| / (sigma^2 + lambda^2) <= |u . r| / (2 lambda)``.
+    error_tolerance : float
+        A ``task-error`` event marks the stretches where ``||e||`` exceeds this (task units, m
+        and rad): the reference may leave the workspace, or the scheme cannot keep up.
 
     Returns
     -------
     JointTrajectory
-        ``info["singularities"]`` holds the analysis when ``passage`` is on.
+        ``info`` describes the run (chain, task, scheme, integrator, dt, timings); with
+        ``passage`` on, ``info["singularities"]`` holds the analysis.
+
+    Raises
+    ------
+    StartMismatch
+        ``f(q0)`` is farther than ``start_tolerance`` from the start of the reference.
+    SingularityError
+        The task Jacobian is singular at ``q0`` for an inverse-based law.
+    InvalidScheme, InvalidReference
+        Naming the setting at fault (``run.dt``, ``run.integrator``, ``scheme.Kp``, ...).
 
     Examples
     --------
@@ -85,45 +132,47 @@ def track(
     ('ok', True)
     """
     scheme = Scheme() if scheme is None else scheme
-    common: dict[str, Any] = dict(q0=q0, dt=dt, qd0=qd0, t_start=t_start, t_end=t_end,
-                                  integrator=integrator, start_tolerance=start_tolerance,
-                                  allow_start_error=allow_start_error,
-                                  error_tolerance=error_tolerance)
-    if not passage:
-        return run_clik(chain, reference, scheme, task=task, passage_window=passage_window,
-                        **common)
-    if task is None:
-        t0 = getattr(reference, "t_start", 0.0) if t_start is None else t_start
-        task = default_task(reference.sample(np.array([float(t0)])))
-    if not np.isfinite(fallback_speed) or fallback_speed <= 0:
-        raise InvalidScheme("run.fallback_speed", "must be a positive speed", got=fallback_speed)
-    report = analyze(chain, reference, task, q0=q0, dt=max(dt, 0.005), t_start=t_start,
-                     t_end=t_end, tolerance=admissibility_tolerance)
-    bad = [c for c in report.crossings if not c.admissible]
+    if not np.isfinite(error_tolerance) or error_tolerance <= 0:
+        raise InvalidScheme("run.error_tolerance", "must be a positive number",
+                            got=error_tolerance)
+    t, task, ref = sample_reference(reference, task, dt, t_start, t_end, integrator)
+    q_start = chain._q(q0, "q0")[0][0].copy()
+    qd_start = np.zeros(chain.dof) if qd0 is None else chain._q(qd0, "qd0")[0][0].copy()
+    window = passage_steps(scheme, task, chain.dof, integrator, passage, passage_window)
+    start_err, events = start_events(chain, task, scheme, q_start, ref.x[0], float(t[0]),
+                                     start_tolerance, allow_start_error)
+    info: dict[str, Any] = {"trajik_version": __version__, "chain": chain.name}
     extra_events: list[Event] = []
-    if not bad:
-        traj = run_clik(chain, reference, scheme, task=task, passage=True,
-                        passage_window=passage_window, **common)
-    else:
-        gain = _first_order_gain(scheme)
-        worst = max(abs(c.rho_p if c.kind == "kernel-tangent" else c.rho_v) for c in bad)
-        damping = max(gain * worst / (2.0 * fallback_speed), 1e-3)
-        fallback = dataclasses.replace(scheme, inverse="dls-adaptive", damping=damping,
-                                       threshold=max(scheme.threshold, 2.0 * damping))
-        traj = run_clik(chain, reference, fallback, task=task, **common)
-        for c in bad:
-            k = int(np.argmin(np.abs(traj.t - c.t)))
-            extra_events.append(Event(
+    if passage:
+        if not np.isfinite(fallback_speed) or fallback_speed <= 0:
+            raise InvalidScheme("run.fallback_speed", "must be a positive speed",
+                                got=fallback_speed)
+        # imported here: the analysis predicts the crossings with a track of its own
+        from trajik.singular.analysis import analyze
+
+        report = analyze(chain, reference, task, q0=q_start, dt=max(dt, 0.005),
+                         t_start=float(t[0]), t_end=float(t[-1]),
+                         tolerance=admissibility_tolerance)
+        info["singularities"] = report.as_dict()
+        bad = [c for c in report.crossings if not c.admissible]
+        if bad:
+            gain = _first_order_gain(scheme)
+            worst = max(abs(c.rho_p if c.kind == "kernel-tangent" else c.rho_v) for c in bad)
+            damping = max(gain * worst / (2.0 * fallback_speed), 1e-3)
+            scheme = dataclasses.replace(scheme, inverse="dls-adaptive", damping=damping,
+                                         threshold=max(scheme.threshold, 2.0 * damping))
+            window = 0.0
+            info["fallback"] = {"inverse": "dls-adaptive", "damping": damping}
+            extra_events = [Event(
                 "inadmissible-crossing",
                 f"{c}; fell back to damped least squares (damping {damping:.3g}): bounded "
-                "joints, inexact task near the crossing", c.t, c.t, k, k,
-                abs(c.rho_p if c.kind == "kernel-tangent" else c.rho_v)))
-    info = {**traj.info, "singularities": report.as_dict()}
-    if bad:
-        info["fallback"] = {"inverse": "dls-adaptive", "damping": damping}
-    events = traj.events + tuple(extra_events)
-    status = status_of(events, diverged=traj.status == "diverged")
-    return dataclasses.replace(traj, events=events, info=info, status=status)
+                "joints, inexact task near the crossing", c.t, c.t,
+                int(np.argmin(np.abs(t - c.t))), int(np.argmin(np.abs(t - c.t))),
+                abs(c.rho_p if c.kind == "kernel-tangent" else c.rho_v)) for c in bad]
+    info.update(task=task.describe(), scheme=scheme.describe(), integrator=integrator, dt=dt,
+                start_error=start_err, passage_window=window)
+    return integrate(chain, task, scheme, t, ref, q_start, qd_start, integrator, window,
+                     error_tolerance, events + extra_events, info)
 
 
 def _first_order_gain(scheme: Scheme) -> float:

@@ -25,13 +25,13 @@ from numpy.typing import ArrayLike, NDArray
 from trajik import presets
 from trajik._version import __version__
 from trajik.exceptions import InvalidInput, InvalidModel, InvalidReference
-from trajik.integration import run_clik
 from trajik.kinematics import Task, manipulability, smallest_singular_value
 from trajik.models import Chain
 from trajik.results.events import Event, limit_events, status_of
 from trajik.results.trajectory import JointTrajectory
 from trajik.schemes.scheme import Scheme
 from trajik.singular import irb6
+from trajik.tracking import track
 
 __all__ = ["Inversion", "Piece", "Seam", "invert_irb6", "normal_form_trajectory"]
 
@@ -251,8 +251,8 @@ def invert_irb6(
     i, pending = 0, None  # pending: the normal-form piece whose leave seam is still to measure
     tic = time.perf_counter()
     while True:
-        reg = run_clik(chain, reference, scheme, q0=q_start, qd0=qd_start, dt=dt, task=task,
-                       integrator=integrator, t_start=float(t[i]), t_end=float(t[-1]))
+        reg = track(chain, reference, scheme, q0=q_start, qd0=qd_start, dt=dt, task=task,
+                    integrator=integrator, t_start=float(t[i]), t_end=float(t[-1]))
         if pending is not None:
             state = (reg.q[0], reg.qd[0], reg.qdd[0])
             seams.append(_seam("leave", i, t, state, pending, -1, task, chain))
