@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from trajik import presets
-from trajik.exceptions import InvalidScheme, SingularityError, StartMismatch
+from trajik.exceptions import InvalidReference, InvalidScheme, SingularityError, StartMismatch
 from trajik.kinematics import Task
 from trajik.references import Hold, Line, PathReference, Sinusoidal
 from trajik.schemes import Scheme
@@ -145,6 +145,26 @@ def test_bad_gains_are_named():
         Scheme("fastest")
     with pytest.raises(InvalidScheme, match="scheme.damping"):
         Scheme("inverse", inverse="dls")
+
+
+def test_gains_are_checked_when_the_scheme_is_made():
+    with pytest.raises(InvalidScheme, match="scheme.Kd: gains must be finite and positive"):
+        Scheme("resolved-acceleration", Kd=[20.0, 0.0, 20.0])
+    with pytest.raises(InvalidScheme, match="scheme.K: must be a number"):
+        Scheme("inverse", K="fast")
+    Scheme("inverse", K=10.0, Kp=0.0)  # a gain the law does not use is not checked
+
+
+def test_settings_of_the_wrong_type_are_named():
+    arm, ref = puma_line()
+    with pytest.raises(InvalidScheme, match="run.dt: must be a number"):
+        track(arm, ref, q0=np.zeros(3), dt="2 ms")
+    with pytest.raises(InvalidScheme, match="run.t_end: must be a number"):
+        track(arm, ref, q0=np.zeros(3), dt=0.002, t_end="end")
+    with pytest.raises(InvalidReference, match="reference: is not a reference"):
+        track(arm, np.zeros((10, 3)), q0=np.zeros(3), dt=0.002)
+    with pytest.raises(InvalidScheme, match="run.error_tolerance"):
+        track(arm, ref, q0=np.zeros(3), dt=0.002, error_tolerance=0.0)
 
 
 def test_start_far_from_reference_is_reported():

@@ -39,6 +39,9 @@ def time_grid(t_start: float, t_end: float, dt: float) -> NDArray[np.float64]:
     InvalidScheme
         Naming ``run.dt`` when ``dt`` is not positive or does not divide ``t_end − t_start``.
     """
+    dt = _number(dt, "run.dt")
+    t_start = _number(t_start, "run.t_start")
+    t_end = _number(t_end, "run.t_end")
     if not np.isfinite(dt) or dt <= 0:
         raise InvalidScheme("run.dt", "must be a positive time step (s)", got=dt,
                             expected="e.g. 0.002")
@@ -50,6 +53,13 @@ def time_grid(t_start: float, t_end: float, dt: float) -> NDArray[np.float64]:
         raise InvalidScheme("run.dt", f"does not divide the horizon {horizon:g} s", got=dt,
                             expected=f"a step such as {horizon / max(n, 1):.6g} s")
     return np.asarray(t_start + dt * np.arange(n + 1), dtype=np.float64)
+
+
+def _number(value: Any, field_name: str) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise InvalidScheme(field_name, "must be a number (s)", got=value) from None
 
 
 def _span(reference: Any, name: str, default: float | None) -> float | None:
@@ -87,8 +97,13 @@ def sample_reference(reference: Any, task: Task | None, dt: float, t_start: floa
     if integrator not in INTEGRATORS:
         raise InvalidScheme("run.integrator", "unknown integrator", got=integrator,
                             expected="'euler' or 'rk4'")
-    t0 = _span(reference, "t_start", 0.0) if t_start is None else float(t_start)
-    t1 = _span(reference, "t_end", None) if t_end is None else float(t_end)
+    if not callable(getattr(reference, "sample", None)):
+        raise InvalidReference("reference", "is not a reference (no sample(t) method)",
+                               got=type(reference).__name__,
+                               expected="a trajik.references object, e.g. PathReference, "
+                               "SampledReference.from_csv or FormulaReference")
+    t0 = _span(reference, "t_start", 0.0) if t_start is None else _number(t_start, "run.t_start")
+    t1 = _span(reference, "t_end", None) if t_end is None else _number(t_end, "run.t_end")
     if t1 is None:
         raise InvalidReference("t_end", "the reference has no end time", expected="t_end=...")
     assert t0 is not None

@@ -54,12 +54,16 @@ class PackedScheme(NamedTuple):
     vmax: NDArray[np.float64]
 
 
-def _gain(value: Any, n: int, field_name: str, allow_zero: bool = False) -> NDArray[np.float64]:
+def _gain(value: Any, n: int | None, field_name: str,
+          allow_zero: bool = False) -> NDArray[np.float64]:
+    # n None: any length (the scheme's own check, before it knows the task)
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise InvalidScheme(field_name, "must be a number or a vector of numbers",
                             got=value) from None
+    if n is None:
+        n = arr.size if arr.ndim == 1 else 1
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
     if arr.shape != (n,):
@@ -132,6 +136,13 @@ class Scheme:
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
                 raise InvalidScheme(f"scheme.{name}", "must be a finite number >= 0", got=v)
+        code = LAWS[law][0]
+        if code in (_clik.FIRST_INVERSE, _clik.FIRST_TRANSPOSE):
+            _gain(self.K, None, "scheme.K")
+        if _clik.is_second_order(code):
+            _gain(self.Kp, None, "scheme.Kp")
+            _gain(self.Kd, None, "scheme.Kd")
+        _gain(self.Kv, None, "scheme.Kv", allow_zero=True)
         if self.inverse in ("dls", "dls-adaptive") and self.damping <= 0:
             raise InvalidScheme("scheme.damping", f"inverse '{self.inverse}' needs a positive "
                                 "damping", got=self.damping, expected="e.g. 0.05")
