@@ -410,6 +410,11 @@ def main(argv: Sequence[str] | None = None) -> int:
             raise
         _error(str(exc))
         return EXIT_BAD_INPUT
+    except BrokenPipeError:
+        # the reader went away (`trajik robots | head`): stop quietly, and keep Python's exit
+        # flush from raising again on the closed pipe
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover
