@@ -13,6 +13,7 @@ from trajik.exceptions import ScenarioError
 from trajik.kinematics import Task
 from trajik.models.urdf import chain_from_urdf
 from trajik.references import Arc, Ellipse, Line, PathReference, Quintic
+from trajik.results import JointTrajectory
 from trajik.scenarios import (
     check_scenario,
     load_scenario,
@@ -287,6 +288,22 @@ def test_csv_reference_with_columns_and_time(tmp_path):
     assert s.t_end == 1.5
 
 
+def test_csv_reference_passes_degrees_on(tmp_path):
+    t = np.linspace(0.0, 1.0, 11)
+    rows = ["t,px,py,pz"] + [f"{ti:.17g},0.4521,-0.15005,{0.4318 + 0.01 * ti:.17g}" for ti in t]
+    (tmp_path / "p.csv").write_text("\n".join(rows) + "\n")
+    d = doc(reference={"type": "csv", "path": "p.csv", "degrees": [False, False, True],
+                       "start": None, "direction": None, "length": None, "profile": None,
+                       "duration": None, "hold_until": None},
+            run={"dt": 0.01, "q0": "ik", "q_guess": [0.1, 0.1, -0.1]})
+    ref = parse_scenario(d, base_dir=tmp_path).reference
+    np.testing.assert_allclose(ref.sample(np.array([0.5])).x[0, 2],
+                               np.deg2rad(0.4318 + 0.005), atol=1e-12)
+    d["reference"]["degrees"] = [True]
+    with pytest.raises(ScenarioError, match="needs one flag per value column"):
+        parse_scenario(d, base_dir=tmp_path)
+
+
 def test_formula_reference_degrees_per_component():
     d = doc(robot={"preset": "planar2r"}, task={"type": "position", "axes": "xy"},
             reference={"type": "formula", "expressions": ["1.2 + 0.1*sin(t)", "0.3*t"],
@@ -342,6 +359,20 @@ def test_run_scenario_writes_the_outputs_and_refuses_to_overwrite(tmp_path):
     with pytest.raises(ScenarioError, match="exists and is not empty"):
         run_scenario(s, tmp_path / "run")
     run_scenario(s, tmp_path / "run", overwrite=True)
+
+
+def test_trajectory_csv_in_degrees_on_request(tmp_path):
+    d = doc(run={"dt": 0.01}, output={"figures": [], "formats": ["csv", "npz"], "report": False,
+                                      "degrees": True})
+    run_scenario(parse_scenario(d), tmp_path / "run")
+    lines = (tmp_path / "run" / "trajectory.csv").read_text().splitlines()
+    assert lines[0] == ("t,q1_deg,q2_deg,q3_deg,qd1_deg,qd2_deg,qd3_deg,"
+                        "qdd1_deg,qdd2_deg,qdd3_deg")
+    data = np.loadtxt(tmp_path / "run" / "trajectory.csv", delimiter=",", skiprows=1)
+    traj = JointTrajectory.from_npz(tmp_path / "run" / "trajectory.npz")  # SI
+    np.testing.assert_allclose(data[:, 1:4], np.rad2deg(traj.q), rtol=1e-15, atol=1e-13)
+    np.testing.assert_allclose(data[:, 7:10], np.rad2deg(traj.qdd), rtol=1e-15, atol=1e-12)
+    np.testing.assert_array_equal(data[:, 0], traj.t)
 
 
 # -- bad input ------------------------------------------------------------------------------------

@@ -145,3 +145,19 @@ def test_bad_sample_times():
     ref = SampledReference.from_arrays(T8, T8**2)
     with pytest.raises(InvalidReference, match=r"^t\[2\]"):
         ref.sample([0.0, 0.5, np.nan])
+
+
+def test_csv_columns_in_degrees_are_read_in_radians(tmp_path):
+    t = np.linspace(0.0, 2.0, 41)
+    rows = ["t,px,angle"] + [f"{ti:.17g},{0.1 * ti:.17g},{30.0 * np.sin(ti):.17g}" for ti in t]
+    (tmp_path / "a.csv").write_text("\n".join(rows) + "\n")
+    ref = SampledReference.from_csv(tmp_path / "a.csv", degrees=[False, True])
+    s = ref.sample(np.array([0.5, 1.5]))
+    np.testing.assert_allclose(s.x[:, 1], np.deg2rad(30.0 * np.sin([0.5, 1.5])), atol=1e-8)
+    np.testing.assert_allclose(s.xd[:, 1], np.deg2rad(30.0 * np.cos([0.5, 1.5])), atol=1e-6)
+    np.testing.assert_allclose(s.x[:, 0], [0.05, 0.15], atol=1e-12)
+    every = SampledReference.from_csv(tmp_path / "a.csv", degrees=True)
+    np.testing.assert_allclose(every.sample(np.array([1.0])).x[0, 0], np.deg2rad(0.1),
+                               atol=1e-12)
+    with pytest.raises(InvalidReference, match="degrees: needs one flag per value column"):
+        SampledReference.from_csv(tmp_path / "a.csv", degrees=[True])

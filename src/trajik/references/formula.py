@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from trajik.exceptions import InvalidReference
-from trajik.references._validate import as_float, as_times
+from trajik.references._validate import as_float, as_times, degree_mask
 from trajik.references.base import Samples, VectorReference, hold_outside
 
 __all__ = ["FUNCTIONS", "FormulaReference"]
@@ -135,7 +135,7 @@ class FormulaReference(VectorReference):
         t1 = as_float(t_end, "t_end")
         if t1 <= t0:
             raise InvalidReference("t_end", "must be after t_start", got=t1, expected=f"> {t0!r}")
-        mask = _degree_mask(degrees, len(exprs))
+        mask = degree_mask(degrees, len(exprs), "expression")
         if not isinstance(hold_after_end, (bool, np.bool_)):
             raise InvalidReference("hold_after_end", "must be a bool", got=hold_after_end)
         for name, value in (
@@ -193,21 +193,6 @@ class FormulaReference(VectorReference):
                 block[:, i] = value
             out.append(block * scale)
         return Samples(t, out[0], out[1], out[2], out[3])
-
-
-def _degree_mask(degrees: bool | Sequence[bool], m: int) -> tuple[bool, ...]:
-    if isinstance(degrees, (bool, np.bool_)):
-        return (bool(degrees),) * m
-    if isinstance(degrees, str) or not isinstance(degrees, Sequence):
-        raise InvalidReference("degrees", "must be a bool or a sequence of bools", got=degrees)
-    if len(degrees) != m:
-        raise InvalidReference(
-            "degrees", "needs one flag per expression", got=len(degrees), expected=str(m)
-        )
-    for i, flag in enumerate(degrees):
-        if not isinstance(flag, (bool, np.bool_)):
-            raise InvalidReference(f"degrees[{i}]", "must be a bool", got=flag)
-    return tuple(bool(f) for f in degrees)
 
 
 def _check_tokens(index: int, text: str) -> None:

@@ -17,7 +17,13 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import BSpline, make_interp_spline, make_smoothing_spline
 
 from trajik.exceptions import InvalidReference
-from trajik.references._validate import as_array, as_float, as_times, check_increasing
+from trajik.references._validate import (
+    as_array,
+    as_float,
+    as_times,
+    check_increasing,
+    degree_mask,
+)
 from trajik.references.base import Samples, VectorReference, hold_outside
 
 __all__ = ["SampledReference"]
@@ -157,6 +163,7 @@ class SampledReference(VectorReference):
         columns: Sequence[str] | None = None,
         smoothing: float | None = None,
         degree: int | None = None,
+        degrees: bool | Sequence[bool] = False,
     ) -> SampledReference:
         """Read samples from a CSV file with a header row and fit a spline.
 
@@ -170,11 +177,14 @@ class SampledReference(VectorReference):
             Value columns in order; default every column except the time column.
         smoothing, degree
             As in :meth:`from_arrays`.
+        degrees : bool or sequence of bool, optional
+            Which value columns hold angles in degrees (one flag for all, or one per column);
+            they are converted to radians on reading. The time column is always in seconds.
 
         Returns
         -------
         SampledReference
-            With ``names`` set to the value columns.
+            With ``names`` set to the value columns, values in SI units.
 
         Raises
         ------
@@ -202,6 +212,7 @@ class SampledReference(VectorReference):
             )
         if not wanted:
             raise InvalidReference(f"{file.name}: columns", "no value columns", got=header)
+        in_degrees = degree_mask(degrees, len(wanted), "value column")
         index = [header.index(c) for c in [time_column, *wanted]]
         data = np.empty((len(rows), len(index)))
         for r, (line, cells) in enumerate(rows):
@@ -232,7 +243,8 @@ class SampledReference(VectorReference):
                 got=float(data[r, 0]),
                 expected=f"> {float(data[r - 1, 0])!r} (line {rows[r - 1][0]})",
             )
-        return cls(data[:, 0], data[:, 1:], smoothing=smoothing, degree=degree, names=wanted)
+        values = data[:, 1:] * np.where(in_degrees, np.pi / 180.0, 1.0)
+        return cls(data[:, 0], values, smoothing=smoothing, degree=degree, names=wanted)
 
     def sample(self, t: ArrayLike) -> Samples:
         """Spline value and derivatives at ``t``, each (N, m); held outside the data span.

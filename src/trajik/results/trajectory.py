@@ -97,19 +97,30 @@ class JointTrajectory:
         return [ev for ev in self.events if ev.kind == kind]
 
     # -- export ---------------------------------------------------------------------------
-    def csv_header(self) -> list[str]:
-        """``t, q1..qn, qd1..qdn, qdd1..qddn`` (SI units)."""
-        n = self.dof
-        return (["t"] + [f"q{i + 1}" for i in range(n)] + [f"qd{i + 1}" for i in range(n)]
-                + [f"qdd{i + 1}" for i in range(n)])
+    def csv_header(self, degrees: bool = False) -> list[str]:
+        """``t, q1..qn, qd1..qdn, qdd1..qddn`` (SI units).
 
-    def to_csv(self, path: str | Path, overwrite: bool = False) -> Path:
-        """Write ``t, q, qd, qdd`` as CSV (header :meth:`csv_header`, SI units, full precision)."""
+        With ``degrees`` the revolute coordinates' columns are named ``q1_deg``, ``qd1_deg``,
+        ``qdd1_deg`` (deg, deg/s, deg/s²), so that a file in degrees cannot pass for SI.
+        """
+        n = self.dof
+        unit = ["_deg" if degrees and not self.prismatic[i] else "" for i in range(n)]
+        return (["t"] + [f"q{i + 1}{unit[i]}" for i in range(n)]
+                + [f"qd{i + 1}{unit[i]}" for i in range(n)]
+                + [f"qdd{i + 1}{unit[i]}" for i in range(n)])
+
+    def to_csv(self, path: str | Path, overwrite: bool = False, degrees: bool = False) -> Path:
+        """Write ``t, q, qd, qdd`` as CSV (header :meth:`csv_header`, full precision).
+
+        SI units (s, rad, m); with ``degrees``, revolute coordinates in deg, deg/s, deg/s².
+        """
         p = guard_path(path, overwrite)
-        data = np.column_stack([self.t, self.q, self.qd, self.qdd])
+        scale = np.where(np.asarray(self.prismatic, dtype=bool), 1.0,
+                         np.rad2deg(1.0) if degrees else 1.0)
+        data = np.column_stack([self.t, self.q * scale, self.qd * scale, self.qdd * scale])
         with p.open("w", newline="") as fh:
             w = csv.writer(fh)
-            w.writerow(self.csv_header())
+            w.writerow(self.csv_header(degrees))
             for row in data:
                 w.writerow([repr(float(v)) for v in row])
         return p

@@ -54,7 +54,7 @@ def write_outputs(scenario: Scenario, traj: JointTrajectory, directory: str | Pa
     files: list[Path] = []
     tic = time.perf_counter()
     if "csv" in opts.formats:
-        files.append(traj.to_csv(out / "trajectory.csv", overwrite))
+        files.append(traj.to_csv(out / "trajectory.csv", overwrite, degrees=opts.degrees))
     if "npz" in opts.formats:
         files.append(traj.to_npz(out / "trajectory.npz", overwrite))
     figures = draw_figures(traj, out, opts.figures, overwrite, scenario.name, scenario.chain)

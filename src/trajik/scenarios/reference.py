@@ -45,8 +45,8 @@ REFERENCE_KEYS = {
     "ellipse": (*_PATH_COMMON, "center", "axis_u", "axis_v", "angle_start", "angle_end"),
     "formula": ("type", "expressions", "degrees", "t_start", "t_end", "hold_until",
                 "orientation"),
-    "csv": ("type", "path", "time_column", "columns", "smoothing", "degree", "hold_until",
-            "orientation"),
+    "csv": ("type", "path", "time_column", "columns", "smoothing", "degree", "degrees",
+            "hold_until", "orientation"),
 }
 REFERENCE_TYPES = tuple(REFERENCE_KEYS)
 _ORIENTATION_KEYS = ("start", "end", "profile", "duration", "t_start", "degrees")
@@ -186,13 +186,16 @@ def _formula(ref: Table) -> FormulaReference:
     if not expressions:
         raise ScenarioError(ref.key("expressions"), "must not be empty",
                             expected=FORMULA_EXAMPLE)
+    return FormulaReference(expressions, t_end=ref.number("t_end"),
+                            t_start=ref.number("t_start", 0.0), degrees=_degree_flags(ref))
+
+
+def _degree_flags(ref: Table) -> bool | list[bool]:
+    # `degrees`: one bool for all components, or an array of one per component
     degrees = ref.get("degrees", False)
     if isinstance(degrees, list):
-        flags: bool | list[bool] = [_flag(ref, "degrees", i, v) for i, v in enumerate(degrees)]
-    else:
-        flags = ref.boolean("degrees", False)
-    return FormulaReference(expressions, t_end=ref.number("t_end"),
-                            t_start=ref.number("t_start", 0.0), degrees=flags)
+        return [_flag(ref, "degrees", i, v) for i, v in enumerate(degrees)]
+    return ref.boolean("degrees", False)
 
 
 FORMULA_EXAMPLE = 'one formula in t per task coordinate, e.g. ["0.7*sin(0.5*t)", "-0.8"]'
@@ -214,7 +217,7 @@ def _csv(ref: Table, base_dir: Path) -> SampledReference:
         kwargs["smoothing"] = ref.number("smoothing", nonnegative=True)
     if "degree" in ref:
         kwargs["degree"] = ref.integer("degree")
-    return SampledReference.from_csv(path, **kwargs)
+    return SampledReference.from_csv(path, degrees=_degree_flags(ref), **kwargs)
 
 
 def _rotation(table: Table, key: str, start: _Start, degrees: bool) -> NDArray[np.float64]:

@@ -24,7 +24,7 @@ RUN_KEYS = ("dt", "integrator", "t_start", "t_end", "q0", "q_guess", "qd0", "deg
             "admissibility_tolerance", "fallback_speed")
 #: Keys of the generic singular passage (``method = "generic"``).
 PASSAGE_KEYS = ("passage_window", "admissibility_tolerance", "fallback_speed")
-OUTPUT_KEYS = ("directory", "formats", "figures", "report")
+OUTPUT_KEYS = ("directory", "formats", "figures", "report", "degrees")
 METHODS = ("clik", "normal-form", "generic")
 FORMATS = ("csv", "npz", "json")
 #: Figures a run can draw: :mod:`trajik.results.plots` (errors, joints, sigma) and
@@ -167,12 +167,16 @@ def build_run(table: Table, chain: Chain) -> RunSettings:
 
 @dataclass(frozen=True)
 class OutputSettings:
-    """What a run writes: ``directory`` (None: the CLI decides), formats, figures, report."""
+    """What a run writes: ``directory`` (None: the CLI decides), formats, figures, report.
+
+    ``degrees``: ``trajectory.csv`` gives revolute coordinates in degrees (SI otherwise).
+    """
 
     directory: str | None
     formats: tuple[str, ...]
     figures: tuple[str, ...]
     report: bool
+    degrees: bool = False
 
 
 def build_output(table: Table) -> OutputSettings:
@@ -186,4 +190,5 @@ def build_output(table: Table) -> OutputSettings:
         formats=tuple(table.strings("formats", list(FORMATS), choices=FORMATS, unique=True)),
         figures=tuple(table.strings("figures", list(DEFAULT_FIGURES), choices=FIGURES,
                                    unique=True)),
-        report=table.boolean("report", True))
+        report=table.boolean("report", True),
+        degrees=table.boolean("degrees", False))
