@@ -12,7 +12,7 @@ from trajik import demos, presets
 from trajik.exceptions import ScenarioError
 from trajik.kinematics import Task
 from trajik.models.urdf import chain_from_urdf
-from trajik.references import Arc, Ellipse, Line, PathReference, Quintic
+from trajik.references import Arc, Ellipse, Line, PathReference, Quintic, waypoints
 from trajik.results import JointTrajectory
 from trajik.scenarios import (
     check_scenario,
@@ -126,6 +126,20 @@ def test_pose_example_follows_line_and_slerp_to_the_stated_end():
     np.testing.assert_allclose(T_end[:3, :3], R_end, atol=1e-9)
     # it starts where the robot is: "fk(q0)"
     np.testing.assert_allclose(s.chain.fk(traj.q[0]), s.chain.fk(s.q0), atol=1e-15)
+
+
+def test_pick_and_place_example_visits_its_waypoints():
+    s = load_scenario(EXAMPLES / "pick_and_place.toml")
+    traj = solve(s)
+    assert traj.status == "ok" and traj.error_norm.max() < 1e-8
+    turned = Rotation.from_euler("z", 90, degrees=True).as_matrix()
+    for t, point, R in ((0.6, [0.2818, -0.15, 0.3264], np.eye(3)),
+                        (2.0, [0.20, 0.10, 0.3264], turned), (3.0, [0.20, 0.10, 0.2064], turned)):
+        k = int(np.argmin(np.abs(traj.t - t)))
+        T = s.chain.fk(traj.q[k])
+        np.testing.assert_allclose(T[:3, 3], point, atol=1e-8)
+        np.testing.assert_allclose(T[:3, :3], R, atol=1e-8)
+        assert np.abs(traj.qd[k]).max() < 1e-6  # at rest at each waypoint
 
 
 @pytest.mark.parametrize("script, expected", [("puma_line.py", "status ok: max ||e|| 1.959e-03"),
@@ -302,6 +316,40 @@ def test_csv_reference_passes_degrees_on(tmp_path):
     d["reference"]["degrees"] = [True]
     with pytest.raises(ScenarioError, match="needs one flag per value column"):
         parse_scenario(d, base_dir=tmp_path)
+
+
+def test_waypoints_reference_is_the_waypoints_move():
+    points = ["fk(q0)", [0.4521, -0.15005, 0.55], [0.4521, -0.15005, 0.55], [0.35, 0.1, 0.55]]
+    d = doc(reference={"type": "waypoints", "points": points, "durations": [0.5, 0.2, 0.8],
+                       "profile": "quintic", "hold_until": 2.0, "start": None,
+                       "direction": None, "length": None, "duration": None})
+    s = parse_scenario(d)
+    p0 = s.chain.fk(s.q0)[:3, 3]
+    want = waypoints([p0, *points[1:]], [0.5, 0.2, 0.8], profile=Quintic())
+    t = np.linspace(0.0, 1.5, 31)
+    np.testing.assert_array_equal(s.reference.sample(t).x, want.sample(t).x)
+    assert s.t_end == 2.0
+    assert solve(s).error_norm.max() < 5e-3
+
+
+def test_pose_waypoints_with_rotations_in_degrees():
+    d = doc(robot={"preset": "puma560"}, task={"type": "pose"},
+            reference={"type": "waypoints", "points": ["fk(q0)", [0.45, 0.1, 0.3]],
+                       "rotations": ["fk(q0)", [0, 90, 0]], "durations": 1.0,
+                       "degrees": True, "start": None, "direction": None, "length": None,
+                       "duration": None, "hold_until": None, "profile": None},
+            run={"q0": [0.2, -0.5, 0.3, 0.1, 0.6, 0.2], "dt": 0.01})
+    s = parse_scenario(d)
+    end = s.reference.sample(np.array([1.0]))
+    np.testing.assert_allclose(end.R[0], Rotation.from_euler("y", 90, degrees=True).as_matrix(),
+                               atol=1e-12)
+    d["reference"]["rotations"] = ["fk(q0)"]
+    with pytest.raises(ScenarioError, match="^reference.rotations: needs one rotation per point"):
+        parse_scenario(d)
+    d["reference"].pop("rotations")
+    d["reference"]["points"] = [[0.45, 0.1, 0.3]]
+    with pytest.raises(ScenarioError, match="^reference.points: must be an array of at least"):
+        parse_scenario(d)
 
 
 def test_formula_reference_degrees_per_component():

@@ -9,7 +9,9 @@ three time derivatives (SI units: m, rad, s):
 - orientation: :class:`Slerp`, :class:`ConstantOrientation`; poses: :class:`PoseFromParts`;
 - data: :class:`SampledReference` (splines through arrays or a CSV file);
 - formulas in ``t``: :class:`FormulaReference` (SymPy, imported only when used);
-- extension past the end: :class:`Hold`, :class:`HoldPose`; :class:`ConstantVector`.
+- extension past the end: :class:`Hold`, :class:`HoldPose`; :class:`ConstantVector`;
+- one after another: :class:`Segments`, :class:`PoseSegments`, and :func:`waypoints` (rest to
+  rest along lines through points, optionally turning through rotations, with dwells).
 
 Examples
 --------
@@ -50,6 +52,7 @@ from trajik.references.profiles import (
     profile_from_name,
 )
 from trajik.references.sampled import SampledReference
+from trajik.references.segments import PoseSegments, Segments, waypoints
 
 __all__ = [
     "PROFILES",
@@ -71,14 +74,17 @@ __all__ = [
     "PoseFromParts",
     "PoseReference",
     "PoseSamples",
+    "PoseSegments",
     "Profile",
     "Quintic",
     "SampledReference",
     "Samples",
+    "Segments",
     "Sinusoidal",
     "Slerp",
     "Timing",
     "Trapezoidal",
     "VectorReference",
     "profile_from_name",
+    "waypoints",
 ]

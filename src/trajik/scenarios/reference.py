@@ -26,10 +26,12 @@ from trajik.references import (
     Line,
     PathReference,
     PoseFromParts,
+    PoseReference,
     Profile,
     SampledReference,
     Slerp,
     profile_from_name,
+    waypoints,
 )
 from trajik.references.profiles import PROFILES
 from trajik.scenarios._doc import Table, as_matrix, as_vector, library_errors, type_name
@@ -45,6 +47,8 @@ REFERENCE_KEYS = {
     "ellipse": (*_PATH_COMMON, "center", "axis_u", "axis_v", "angle_start", "angle_end"),
     "formula": ("type", "expressions", "degrees", "t_start", "t_end", "hold_until",
                 "orientation"),
+    "waypoints": ("type", "points", "durations", "rotations", "profile", "t_start",
+                  "hold_until", "degrees", "orientation"),
     "csv": ("type", "path", "time_column", "columns", "smoothing", "degree", "degrees",
             "hold_until", "orientation"),
 }
@@ -102,6 +106,9 @@ def build_reference(ref: Table, chain: Chain, q0: NDArray[np.float64] | None,
             path = _path(kind, ref, start, degrees)
             position: Any = PathReference(path, timing["profile"], duration=timing["duration"],
                                           t_start=timing["t_start"])
+        elif kind == "waypoints":
+            degrees = ref.boolean("degrees", False)
+            position, timing = _waypoints(ref, start, degrees)
         elif kind == "formula":
             degrees = False
             position = _formula(ref)
@@ -109,24 +116,30 @@ def build_reference(ref: Table, chain: Chain, q0: NDArray[np.float64] | None,
             degrees = False
             position = _csv(ref, base_dir)
         reference: Any = position
+        if "orientation" in ref and "rotations" in ref:
+            raise ScenarioError(ref.key("orientation"), "cannot be combined with 'rotations'",
+                                expected="rotations (one per waypoint) or one orientation")
         if "orientation" in ref:
             orientation = _orientation(Table.child(ref, "orientation"), start, degrees, timing)
             reference = PoseFromParts(position, orientation)
         if "hold_until" in ref:
             until = ref.number("hold_until")
-            holder = HoldPose if "orientation" in ref else Hold
+            holder = HoldPose if isinstance(reference, PoseReference) else Hold
             reference = holder(reference, until=until)
     return reference
 
 
 def _point(ref: Table, key: str, start: _Start) -> NDArray[np.float64]:
-    value = ref.get(key)
+    return _point_value(ref.get(key), ref.key(key), start)
+
+
+def _point_value(value: Any, field: str, start: _Start) -> NDArray[np.float64]:
     if value == FK_Q0:
-        return start.pose(ref.key(key))[:3, 3]
+        return start.pose(field)[:3, 3]
     if isinstance(value, str):
-        raise ScenarioError(ref.key(key), "unknown point", got=value,
+        raise ScenarioError(field, "unknown point", got=value,
                             expected=f"[x, y, z] in m or {FK_Q0!r}")
-    return ref.vector(key, 3)
+    return as_vector(value, field, 3)
 
 
 def _path(kind: str, ref: Table, start: _Start, degrees: bool) -> Any:
@@ -181,6 +194,34 @@ def _profile(ref: Table, key: str, default: Any = "sinusoidal") -> Profile:
         return profile_from_name(name, **params)
 
 
+def _waypoints(ref: Table, start: _Start, degrees: bool) -> tuple[Any, dict[str, Any]]:
+    # the move, and the timing an `orientation` table defaults to (the whole move)
+    points = ref.get("points")
+    field = ref.key("points")
+    if not isinstance(points, list) or len(points) < 2:
+        raise ScenarioError(field, "must be an array of at least two points", got=points,
+                            expected=f'[[x, y, z], ...] in m, the first may be "{FK_Q0}"')
+    P = np.array([_point_value(v, f"{field}[{i}]", start) for i, v in enumerate(points)])
+    n = len(points) - 1
+    value = ref.get("durations")
+    durations: Any = (ref.vector("durations", n) if isinstance(value, list)
+                      else ref.number("durations", positive=True))
+    rotations = None
+    if "rotations" in ref:
+        rot = ref.get("rotations")
+        rfield = ref.key("rotations")
+        if not isinstance(rot, list) or len(rot) != len(points):
+            raise ScenarioError(rfield, "needs one rotation per point", got=rot,
+                                expected=f"{len(points)} of [roll, pitch, yaw], 3x3 or "
+                                f"{FK_Q0!r}")
+        rotations = np.array([_rotation_value(v, f"{rfield}[{i}]", start, degrees)
+                              for i, v in enumerate(rot)])
+    profile = _profile(ref, "profile")
+    t0 = ref.number("t_start", 0.0)
+    move = waypoints(P, durations, profile=profile, rotations=rotations, t_start=t0)
+    return move, {"profile": profile, "duration": move.duration, "t_start": t0}
+
+
 def _formula(ref: Table) -> FormulaReference:
     expressions = ref.strings("expressions")
     if not expressions:
@@ -221,8 +262,11 @@ def _csv(ref: Table, base_dir: Path) -> SampledReference:
 
 
 def _rotation(table: Table, key: str, start: _Start, degrees: bool) -> NDArray[np.float64]:
-    value = table.get(key)
-    field = table.key(key)
+    return _rotation_value(table.get(key), table.key(key), start, degrees)
+
+
+def _rotation_value(value: Any, field: str, start: _Start,
+                    degrees: bool) -> NDArray[np.float64]:
     if value == FK_Q0:
         return start.pose(field)[:3, :3]
     if isinstance(value, list) and value and all(isinstance(r, list) for r in value):
