@@ -28,7 +28,7 @@ from trajik.integration import (
 )
 from trajik.kinematics.tasks import Task
 from trajik.models import Chain
-from trajik.results.events import Event
+from trajik.results.events import Event, status_of
 from trajik.results.trajectory import JointTrajectory
 from trajik.schemes.scheme import Scheme
 
@@ -143,6 +143,7 @@ def track(
                                      start_tolerance, allow_start_error)
     info: dict[str, Any] = {"trajik_version": __version__, "chain": chain.name}
     extra_events: list[Event] = []
+    report = None
     if passage:
         if not np.isfinite(fallback_speed) or fallback_speed <= 0:
             raise InvalidScheme("run.fallback_speed", "must be a positive speed",
@@ -171,8 +172,49 @@ def track(
                 abs(c.rho_p if c.kind == "kernel-tangent" else c.rho_v)) for c in bad]
     info.update(task=task.describe(), scheme=scheme.describe(), integrator=integrator, dt=dt,
                 start_error=start_err, passage_window=window)
-    return integrate(chain, task, scheme, t, ref, q_start, qd_start, integrator, window,
+    traj = integrate(chain, task, scheme, t, ref, q_start, qd_start, integrator, window,
                      error_tolerance, events + extra_events, info)
+    if window > 0 and report is not None:
+        missed = _missed_crossings(traj, report.crossings, dt, integrator, scheme)
+        if missed:
+            events = sorted(traj.events + tuple(missed),
+                            key=lambda ev: (ev.index_start, ev.index_end))
+            traj = dataclasses.replace(traj, events=tuple(events),
+                                       status=status_of(events, traj.status == "diverged"))
+    return traj
+
+
+# How far from the analysed crossing time the run's own crossing may be (s, or steps of dt):
+# the analysis predicts it on a coarser grid.
+_CROSSING_SLACK_S = 0.02
+_CROSSING_SLACK_STEPS = 10
+
+
+def _missed_crossings(traj: JointTrajectory, crossings: Any, dt: float, integrator: str,
+                      scheme: Scheme) -> list[Event]:
+    """A warning for each admissible crossing the run did not pass through.
+
+    Near a fold the run can turn back (the velocity-reversing branch, also an exact solution
+    of the task) when its state lags the reference, e.g. with forward Euler and a second-order
+    law: the task is tracked, but not along the branch the passage is meant to follow.
+    """
+    slack = max(_CROSSING_SLACK_S, _CROSSING_SLACK_STEPS * dt)
+    passed = traj.events_of("singular-crossing")
+    out = []
+    for c in crossings:
+        if not (c.admissible and c.converged) or not traj.t[0] + slack <= c.t <= traj.t[-1] - slack:
+            continue
+        if any(ev.t_start - slack <= c.t <= ev.t_end + slack for ev in passed):
+            continue
+        k = int(np.argmin(np.abs(traj.t - c.t)))
+        hint = ("use integrator='rk4' or a smaller dt" if integrator == "euler" and
+                scheme.is_second_order else "use a smaller dt or a wider passage_window")
+        out.append(Event(
+            "missed-crossing",
+            f"the analysis predicts a {c.kind} crossing at t = {c.t:.4g} s, but the run did "
+            f"not pass it (smallest sigma there {float(traj.sigma[k]):.3g}): it turned back "
+            f"onto the other branch; {hint}", c.t, c.t, k, k, float(traj.sigma[k])))
+    return out
 
 
 def _first_order_gain(scheme: Scheme) -> float:

@@ -4,6 +4,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+import scipy.optimize as so
 
 from trajik import Scheme, presets, solve_ik, track
 from trajik.kinematics import Task
@@ -86,6 +87,21 @@ def test_fold_crossing_of_a_known_path_is_admissible():
     (c,) = report.crossings
     assert c.kind == "fold" and c.admissible
     assert c.t == pytest.approx(0.5, abs=1e-3)
+
+
+def test_puma_elbow_fold_contact_is_found_where_the_path_crosses():
+    # x_d = f(q*(t)) with q3* crossing the elbow singularity at t = 0.5 s: the reference touches
+    # the fold's image tangentially (a double root of the contact equations).
+    arm = presets.puma560_arm()
+    task = Task.position_only()
+    q3s = so.brentq(lambda q3: np.linalg.det(arm.jacobian([0.2, -0.3, q3])[:3]), -1.7, -1.2)
+    path = polynomial_path([[0.2, -0.3, q3s - 0.2], [0.3, 0.2, 0.2], [-0.3, 0.5, 0.4]])
+    ref = JointPathReference(arm, task, path, 1.0)
+    report = analyze(arm, ref, task, q0=ref.joints([0.0])[0][0], dt=0.005)
+    (c,) = report.crossings
+    assert c.kind == "fold" and c.converged and c.admissible
+    assert c.t == pytest.approx(0.5, abs=1e-9)
+    np.testing.assert_allclose(c.q, path(np.array([0.5]))[0][0], atol=1e-7)
 
 
 def test_fold_reference_inside_the_image_turns_back():

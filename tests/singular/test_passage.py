@@ -98,3 +98,18 @@ def test_fold_reports_the_other_root():
     traj, _ = _solve("2R fold", Scheme("inverse", K=50.0), 0.001, 0.5, passage=True)
     (crossing,) = traj.events_of("singular-crossing")
     assert "other root" in crossing.message and "velocity-reversing" in crossing.message
+
+
+def test_a_crossing_the_run_turns_back_from_is_reported():
+    # Forward Euler with the second-order law lags the reference by ~1e-4 near the PUMA elbow
+    # fold and turns back onto the velocity-reversing branch (also exact for the task): the
+    # analysis predicted the crossing, so the run must say it did not pass it.
+    scheme = Scheme("resolved-acceleration", Kp=100.0, Kd=20.0)
+    euler, q_star = _solve("PUMA elbow fold", scheme, 0.001, 0.0, integrator="euler",
+                           passage=True)
+    assert np.abs(euler.q - q_star).max() > 0.5  # the other branch
+    (missed,) = euler.events_of("missed-crossing")
+    assert missed.t_start == pytest.approx(0.5, abs=0.01)
+    assert "integrator='rk4'" in missed.message and euler.status == "events"
+    rk4, _ = _solve("PUMA elbow fold", scheme, 0.001, 0.0, passage=True)
+    assert not rk4.events_of("missed-crossing") and rk4.events_of("singular-crossing")

@@ -273,6 +273,14 @@ def _examine(problem: _Problem, t: NDArray[np.float64], Q: NDArray[np.float64], 
     if not ok and kernel_tangent:
         # some kernel-tangent crossings are better conditioned through the contact system
         z, _res, ok = _lm(contact_residual, z0)
+    if not ok and not kernel_tangent:
+        # A reference that touches the fold's image tangentially (the admissible case) is a
+        # double root of the contact system, where Newton crawls. The crossing system imposes
+        # the tangency (u . xd = 0) instead: a simple root, a contact when u . e vanishes there.
+        z2, _res, ok2 = _lm(crossing_residual, z0)
+        e2, J2, _ = problem.state(z2[:n], float(z2[n]))
+        if ok2 and abs(float(_signed_sigma(J2)[1] @ e2)) <= tolerance:
+            z, ok = z2, True
     q_c, t_c = z[:n], float(z[n])
     e, Jc, xd = problem.state(q_c, t_c)
     _, u, v, S = _signed_sigma(Jc)
