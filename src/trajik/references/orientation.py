@@ -29,7 +29,7 @@ from trajik.references.base import (
     VectorReference,
 )
 from trajik.references.profiles import Profile
-from trajik.references.so3 import exp_so3, log_so3
+from trajik.references.so3 import hat, log_so3
 
 __all__ = ["ConstantOrientation", "PoseFromParts", "Slerp"]
 
@@ -110,7 +110,17 @@ class Slerp(OrientationReference):
         """
         times = as_times(t)
         timing = self.profile.timing(times, self.duration, self.t_start)
-        R = self.R0 @ exp_so3(timing.s[:, None] * self.phi)
+        # About the fixed unit axis k of phi (angle th), Rodrigues' formula for the turn s th,
+        # premultiplied by R0 once: R = R0 + sin(s th) R0 [k] + (1 - cos(s th)) R0 [k]^2, the
+        # same as R0 Exp(s phi) without a 3x3 product per sample.
+        th = float(np.linalg.norm(self.phi))
+        if th == 0.0:
+            R = np.broadcast_to(self.R0, (times.size, 3, 3)).copy()
+        else:
+            K = hat(self.phi / th)
+            A, B = self.R0 @ K, self.R0 @ (K @ K)
+            angle = (timing.s * th)[:, None, None]
+            R = self.R0 + np.sin(angle) * A + (1.0 - np.cos(angle)) * B
         # Exp(φ) reproduces R1 only to round-off; the hold must be R1 itself.
         R[timing.s == 1.0] = self.R1
         axis_world = self.R0 @ self.phi
