@@ -138,6 +138,8 @@ class JointLimits:
 
     def _values(self, Q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64],
                                                         NDArray[np.float64]]:
+        if not self.linear:
+            return Q, self.lower, self.upper
         vals = [Q]
         los = [self.lower]
         his = [self.upper]

@@ -83,12 +83,15 @@ def limit_events(t: NDArray[np.float64], slack: NDArray[np.float64], names: tupl
     ``slack`` (N, n_limits) as :meth:`JointLimits.slack` gives it; ``vmax`` (dof,) or None.
     """
     out: list[Event] = []
-    for i, name in enumerate(names):
+    # whole-run tests first: the per-limit scans only where some sample is out
+    violated = np.flatnonzero((slack < 0).any(axis=0)) if slack.size else np.zeros(0, int)
+    for i in violated.tolist():
+        name = names[i]
         for a, b in runs(slack[:, i] < 0, EVENT_GAP):
             worst = float(-slack[a:b + 1, i].min())
             out.append(Event("limit", f"{name} outside its bounds by up to {worst:.4g}",
                              float(t[a]), float(t[b]), a, b, worst))
-    if vmax is not None:
+    if vmax is not None and qd.size and not (np.abs(qd) <= vmax).all():
         for i, c in enumerate(coords):
             for a, b in runs(np.abs(qd[:, i]) > vmax[i], EVENT_GAP):
                 worst = float(np.abs(qd[a:b + 1, i]).max())
