@@ -281,7 +281,18 @@ def _eval(chain, identity, pos_rows, orient, iseq, rev, A, b,
         # sv is zero until started: at the first sample, start at the exact singular vector
         # (an eigh; the call returns at once for a started vector whose first entry is 0)
         init_singular_vector(w.Jt, m, dof, w.G, w.sv)
-    sigma, manip, det = _singular_and_factor(w.Jt, m, dof, w.sv, w.G, w.LU, w.piv, w.y, w.rdiag)
+    # The square sizes of the 3-joint arm and the 6-joint pose task get their own inlined copy
+    # with the size a constant: LLVM then unrolls the tiny loops of the LU factorisation, the
+    # inverse iteration and the solve (measured: the 6x6 sigma and factors in half the time).
+    if m == dof == 3:
+        sigma, manip, det = _singular_and_factor(w.Jt, 3, 3, w.sv, w.G, w.LU, w.piv, w.y,
+                                                 w.rdiag)
+    elif m == dof == 6:
+        sigma, manip, det = _singular_and_factor(w.Jt, 6, 6, w.sv, w.G, w.LU, w.piv, w.y,
+                                                 w.rdiag)
+    else:
+        sigma, manip, det = _singular_and_factor(w.Jt, m, dof, w.sv, w.G, w.LU, w.piv, w.y,
+                                                 w.rdiag)
     detJ = det if m == dof else 0.0
     lam2 = 0.0
     if inv == DLS_ADAPTIVE:
@@ -324,8 +335,16 @@ def _eval(chain, identity, pos_rows, orient, iseq, rev, A, b,
             for j in range(dof):
                 w.out[j] -= Kv[j] * qd[j]
     else:
-        if not _apply_factored_inverse(w.Jt, m, dof, inv, lam2, det, w.rhs, w.out, w.G, w.LU,
-                                       w.piv, w.y):
+        if m == dof == 3:  # constant sizes, as for _singular_and_factor above
+            ok = _apply_factored_inverse(w.Jt, 3, 3, inv, lam2, det, w.rhs, w.out, w.G, w.LU,
+                                         w.piv, w.y)
+        elif m == dof == 6:
+            ok = _apply_factored_inverse(w.Jt, 6, 6, inv, lam2, det, w.rhs, w.out, w.G, w.LU,
+                                         w.piv, w.y)
+        else:
+            ok = _apply_factored_inverse(w.Jt, m, dof, inv, lam2, det, w.rhs, w.out, w.G, w.LU,
+                                         w.piv, w.y)
+        if not ok:
             flags |= FLAG_SINGULAR
             for j in range(dof):
                 w.out[j] = np.nan
