@@ -91,8 +91,7 @@ def _compose_motion(R, p, axis, i, kind, value):
         for r in range(3):
             p[r] += value * (R[r, 0] * axis[i, 0] + R[r, 1] * axis[i, 1] + R[r, 2] * axis[i, 2])
         return
-    c = np.cos(value)
-    s = np.sin(value)
+    s, c = sincos(value)
     v = 1.0 - c
     x = axis[i, 0]
     y = axis[i, 1]
@@ -122,11 +121,58 @@ def _row_times(b0, b1, b2, m00, m01, m02, m10, m11, m12, m20, m21, m22):
             b0 * m02 + b1 * m12 + b2 * m22)
 
 
+# sincos: fdlibm's argument reduction (pi/2 in a 33-bit head and a 53-bit tail; exact for the
+# multiples up to |x| < 1e5) and its kernels __kernel_sin, __kernel_cos (error < 1 ulp).
+_INV_PIO2 = 6.36619772367581382433e-01
+_PIO2_HEAD = 1.57079632673412561417e+00
+_PIO2_TAIL = 6.07710050650619224932e-11
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+
+
+@njit(cache=True, forceinline=True)
+def sincos(x):
+    """``(sin x, cos x)``, within 1 ulp of libm's, without a call.
+
+    Inlined polynomials instead of two libm calls: in the integration loop the calls cost about
+    as much as the rest of the forward kinematics (a 6-joint arm: ~95 ns of ~185), and each one
+    spills the registers of the frame recursion around it. Arguments beyond ``|x| < 1e5`` (and
+    inf, NaN) go to libm.
+    """
+    if not abs(x) < 1e5:
+        return np.sin(x), np.cos(x)
+    if abs(x) < 7.450580596923828e-09:  # 2**-27: sin x rounds to x, cos x to 1 (and -0 stays)
+        return x, 1.0
+    n = np.round(x * _INV_PIO2)
+    r = x - n * _PIO2_HEAD  # exact
+    t = n * _PIO2_TAIL
+    y0 = r - t  # the reduced argument y0 + y1, |y0| <= pi/4
+    y1 = (r - y0) - t
+    z = y0 * y0
+    v = z * y0
+    rs = _S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))
+    sn = y0 - ((z * (0.5 * y1 - v * rs) - y1) - v * _S1)
+    zz = z * z
+    rc = z * (_C1 + z * (_C2 + z * _C3)) + zz * zz * (_C4 + z * (_C5 + z * _C6))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    cs = w + (((1.0 - w) - hz) + (z * rc - y0 * y1))
+    quadrant = int(n) & 3
+    if quadrant == 0:
+        return sn, cs
+    if quadrant == 1:
+        return cs, -sn
+    if quadrant == 2:
+        return -sn, -cs
+    return -cs, sn
+
+
 @njit(cache=True)
 def _axis_angle(x, y, z, value):
     # rotation by `value` (rad) about the unit axis (x, y, z), row-major
-    c = np.cos(value)
-    s = np.sin(value)
+    s, c = sincos(value)
     v = 1.0 - c
     return (c + x * x * v, x * y * v - z * s, x * z * v + y * s,
             y * x * v + z * s, c + y * y * v, y * z * v - x * s,
