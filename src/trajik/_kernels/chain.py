@@ -170,9 +170,8 @@ def sincos(x):
 
 
 @njit(cache=True)
-def _axis_angle(x, y, z, value):
-    # rotation by `value` (rad) about the unit axis (x, y, z), row-major
-    s, c = sincos(value)
+def _axis_angle(x, y, z, s, c):
+    # rotation about the unit axis (x, y, z) by the angle of sine s and cosine c, row-major
     v = 1.0 - c
     return (c + x * x * v, x * y * v - z * s, x * z * v + y * s,
             y * x * v + z * s, c + y * y * v, y * z * v - x * s,
@@ -191,6 +190,12 @@ def frames_into(fixed, axis, kind, theta, z, o, R, p):
     R, p : (3, 3), (3,) outputs: tool rotation and position (m).
     """
     nj = axis.shape[0]
+    # The sines and cosines first, parked in o (overwritten below, after they are read): each
+    # depends on its joint variable only, and computed up front they overlap one another, while
+    # inside the frame recursion each would wait behind the joints before it (the loop is one
+    # chain of dependent operations from q to the next step's q: latency is its cost).
+    for i in range(nj):
+        o[i, 0], o[i, 1] = sincos(theta[i])
     # The running frame (R, p) lives in scalars: the same products as _compose_motion and
     # _compose_fixed, without a memory round trip per joint.
     r00, r01, r02, p0 = fixed[0, 0, 0], fixed[0, 0, 1], fixed[0, 0, 2], fixed[0, 0, 3]
@@ -201,15 +206,17 @@ def frames_into(fixed, axis, kind, theta, z, o, R, p):
         z0 = r00 * x + r01 * y + r02 * w
         z1 = r10 * x + r11 * y + r12 * w
         z2 = r20 * x + r21 * y + r22 * w
+        sn = o[i, 0]
+        cs = o[i, 1]
         o[i, 0], o[i, 1], o[i, 2] = p0, p1, p2
         z[i, 0], z[i, 1], z[i, 2] = z0, z1, z2
-        value = theta[i]
         if kind[i] == PRISMATIC:
+            value = theta[i]
             p0 += value * z0
             p1 += value * z1
             p2 += value * z2
         else:
-            m00, m01, m02, m10, m11, m12, m20, m21, m22 = _axis_angle(x, y, w, value)
+            m00, m01, m02, m10, m11, m12, m20, m21, m22 = _axis_angle(x, y, w, sn, cs)
             r00, r01, r02 = _row_times(r00, r01, r02, m00, m01, m02, m10, m11, m12, m20, m21, m22)
             r10, r11, r12 = _row_times(r10, r11, r12, m00, m01, m02, m10, m11, m12, m20, m21, m22)
             r20, r21, r22 = _row_times(r20, r21, r22, m00, m01, m02, m10, m11, m12, m20, m21, m22)
