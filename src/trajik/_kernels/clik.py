@@ -156,25 +156,35 @@ class Passage(NamedTuple):
 
 
 @njit(cache=True, forceinline=True)
-def _singular_and_factor(Jt, m, dof, sv, G, LU, piv, y, rdiag):
+def _singular_and_factor(Jt, m, dof, sv, G, LU, piv, y, rdiag, solve, rhs, out):
     """Smallest singular value, manipulability and determinant of the task Jacobian.
 
     A square ``Jt`` is LU-factored once into ``LU``: the determinant gives the manipulability
     ``|det J|`` and the sign of sigma, the same factors serve the inverse iteration (through
     ``J`` and ``J^T``) and, for the exact inverse, the solve. Otherwise the Gram matrix goes
     into ``G`` and its factors into ``LU`` (:func:`_gram_singular_and_factor`). Returns
-    ``(sigma, manip, det)`` with ``det`` the determinant of the factored matrix (``J`` or
-    ``G``), 0 when it is singular.
+    ``(sigma, manip, det, solved)`` with ``det`` the determinant of the factored matrix (``J``
+    or ``G``), 0 when it is singular.
+
+    With ``solve`` (the exact inverse of a square ``J``) ``out = J^-1 rhs`` is solved right
+    after the factorisation, before the inverse iteration, and ``solved`` is True: the next
+    step's state depends on the solve, not on sigma, so the iteration's latency can overlap the
+    rest of the loop instead of sitting on its critical path.
     """
     if m != dof:
-        return _gram_singular_and_factor(Jt, m, dof, sv, G, LU, piv, y, rdiag)
+        sigma, manip, det = _gram_singular_and_factor(Jt, m, dof, sv, G, LU, piv, y, rdiag)
+        return sigma, manip, det, False
     for a in range(m):
         for c in range(m):
             LU[a, c] = Jt[a, c]
     det = lu_factor(LU, m, piv)
     if det == 0.0:
-        return 0.0, 0.0, 0.0
-    return square_singular(Jt, m, LU, piv, sv, y, rdiag), abs(det), det
+        return 0.0, 0.0, 0.0, False
+    if solve:
+        for a in range(m):
+            out[a] = rhs[a]
+        lu_solve(LU, m, piv, out)
+    return square_singular(Jt, m, LU, piv, sv, y, rdiag), abs(det), det, solve
 
 
 @njit(cache=True, forceinline=False)
@@ -274,35 +284,6 @@ def _eval(chain, identity, pos_rows, orient, iseq, rev, A, b,
         for j in range(dof):
             s += w.Jt[a, j] * qd[j]
         edot[a] = vref[a] - s
-    flags = 0
-    if detT < 1e-9 and orient == 2:
-        flags |= FLAG_GIMBAL
-    if w.sv[0] == 0.0:
-        # sv is zero until started: at the first sample, start at the exact singular vector
-        # (an eigh; the call returns at once for a started vector whose first entry is 0)
-        init_singular_vector(w.Jt, m, dof, w.G, w.sv)
-    # The square sizes of the 3-joint arm and the 6-joint pose task get their own inlined copy
-    # with the size a constant: LLVM then unrolls the tiny loops of the LU factorisation, the
-    # inverse iteration and the solve (measured: the 6x6 sigma and factors in half the time).
-    if m == dof == 3:
-        sigma, manip, det = _singular_and_factor(w.Jt, 3, 3, w.sv, w.G, w.LU, w.piv, w.y,
-                                                 w.rdiag)
-    elif m == dof == 6:
-        sigma, manip, det = _singular_and_factor(w.Jt, 6, 6, w.sv, w.G, w.LU, w.piv, w.y,
-                                                 w.rdiag)
-    else:
-        sigma, manip, det = _singular_and_factor(w.Jt, m, dof, w.sv, w.G, w.LU, w.piv, w.y,
-                                                 w.rdiag)
-    detJ = det if m == dof else 0.0
-    lam2 = 0.0
-    if inv == DLS_ADAPTIVE:
-        if sigma < eps:
-            lam2 = lam_max * lam_max * (1.0 - (sigma / eps) ** 2)
-            flags |= FLAG_NEAR_SINGULAR
-    else:
-        lam2 = lam_max * lam_max
-        if sigma < eps:
-            flags |= FLAG_NEAR_SINGULAR
     transpose = law == FIRST_TRANSPOSE or law == SECOND_TRANSPOSE
     if law == RESOLVED_RATE:
         for a in range(m):
@@ -325,6 +306,36 @@ def _eval(chain, identity, pos_rows, orient, iseq, rev, A, b,
     else:
         for a in range(m):
             w.rhs[a] = aref[a] - w.dr[a] + Kd[a] * edot[a] + Kp[a] * e[a]
+    solve = inv == EXACT and not transpose
+    flags = 0
+    if detT < 1e-9 and orient == 2:
+        flags |= FLAG_GIMBAL
+    if w.sv[0] == 0.0:
+        # sv is zero until started: at the first sample, start at the exact singular vector
+        # (an eigh; the call returns at once for a started vector whose first entry is 0)
+        init_singular_vector(w.Jt, m, dof, w.G, w.sv)
+    # The square sizes of the 3-joint arm and the 6-joint pose task get their own inlined copy
+    # with the size a constant: LLVM then unrolls the tiny loops of the LU factorisation, the
+    # inverse iteration and the solve (measured: the 6x6 sigma and factors in half the time).
+    if m == dof == 3:
+        sigma, manip, det, solved = _singular_and_factor(
+            w.Jt, 3, 3, w.sv, w.G, w.LU, w.piv, w.y, w.rdiag, solve, w.rhs, w.out)
+    elif m == dof == 6:
+        sigma, manip, det, solved = _singular_and_factor(
+            w.Jt, 6, 6, w.sv, w.G, w.LU, w.piv, w.y, w.rdiag, solve, w.rhs, w.out)
+    else:
+        sigma, manip, det, solved = _singular_and_factor(
+            w.Jt, m, dof, w.sv, w.G, w.LU, w.piv, w.y, w.rdiag, solve, w.rhs, w.out)
+    detJ = det if m == dof else 0.0
+    lam2 = 0.0
+    if inv == DLS_ADAPTIVE:
+        if sigma < eps:
+            lam2 = lam_max * lam_max * (1.0 - (sigma / eps) ** 2)
+            flags |= FLAG_NEAR_SINGULAR
+    else:
+        lam2 = lam_max * lam_max
+        if sigma < eps:
+            flags |= FLAG_NEAR_SINGULAR
     if transpose:
         for j in range(dof):
             s = 0.0
@@ -335,7 +346,9 @@ def _eval(chain, identity, pos_rows, orient, iseq, rev, A, b,
             for j in range(dof):
                 w.out[j] -= Kv[j] * qd[j]
     else:
-        if m == dof == 3:  # constant sizes, as for _singular_and_factor above
+        if solved:
+            ok = True
+        elif m == dof == 3:  # constant sizes, as for _singular_and_factor above
             ok = _apply_factored_inverse(w.Jt, 3, 3, inv, lam2, det, w.rhs, w.out, w.G, w.LU,
                                          w.piv, w.y)
         elif m == dof == 6:
