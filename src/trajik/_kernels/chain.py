@@ -203,9 +203,16 @@ def frames_into(fixed, axis, kind, theta, z, o, R, p):
     r20, r21, r22, p2 = fixed[0, 2, 0], fixed[0, 2, 1], fixed[0, 2, 2], fixed[0, 2, 3]
     for i in range(nj):
         x, y, w = axis[i, 0], axis[i, 1], axis[i, 2]
-        z0 = r00 * x + r01 * y + r02 * w
-        z1 = r10 * x + r11 * y + r12 * w
-        z2 = r20 * x + r21 * y + r22 * w
+        # An axis along z (DH chains; Chain.packed turns every joint frame so) is the frame's
+        # third column, and its rotation turns the first two columns only: 12 products on the
+        # recursion's critical path instead of 27 (and the axis-angle matrix).
+        along_z = x == 0.0 and y == 0.0 and w == 1.0
+        if along_z:
+            z0, z1, z2 = r02, r12, r22
+        else:
+            z0 = r00 * x + r01 * y + r02 * w
+            z1 = r10 * x + r11 * y + r12 * w
+            z2 = r20 * x + r21 * y + r22 * w
         sn = o[i, 0]
         cs = o[i, 1]
         o[i, 0], o[i, 1], o[i, 2] = p0, p1, p2
@@ -215,6 +222,10 @@ def frames_into(fixed, axis, kind, theta, z, o, R, p):
             p0 += value * z0
             p1 += value * z1
             p2 += value * z2
+        elif along_z:
+            r00, r01 = cs * r00 + sn * r01, cs * r01 - sn * r00
+            r10, r11 = cs * r10 + sn * r11, cs * r11 - sn * r10
+            r20, r21 = cs * r20 + sn * r21, cs * r21 - sn * r20
         else:
             m00, m01, m02, m10, m11, m12, m20, m21, m22 = _axis_angle(x, y, w, sn, cs)
             r00, r01, r02 = _row_times(r00, r01, r02, m00, m01, m02, m10, m11, m12, m20, m21, m22)
