@@ -4,9 +4,10 @@ A hand-written partially pivoted LU beats ``np.linalg.solve`` inside Numba for 3
 2x (SPEC section 6) and lets the loop reuse one factorisation for a solve, a determinant and the
 inverse iteration that tracks the smallest singular value: for a square ``J``,
 :func:`square_singular` iterates on ``G = J J^T`` through the factors of ``J`` itself (two
-triangular solves with ``J``, two with ``J^T``), without forming ``G``. The iteration multiplies
-by reciprocal pivots (its vector is normalised anyway); the solves whose result is the answer
-(:func:`lu_solve`) divide, as before.
+triangular solves with ``J``, two with ``J^T``), without forming ``G``. The factorisation and
+the solves multiply by reciprocal pivots: a division whose operand does not wait for the
+running sum leaves the chain of dependent operations that sets the integration loop's cost
+(round-off: within an ulp of dividing).
 
 The kernels the loop calls per step are ``forceinline``: inlined by LLVM into the loop, so that
 their array arguments are not passed through a call.
@@ -57,8 +58,9 @@ def lu_factor(A, k, piv):
         det *= d
         if abs(d) < tol:
             return 0.0
+        rd = 1.0 / d  # one division per column, not one per row
         for r in range(c + 1, k):
-            f = A[r, c] / d
+            f = A[r, c] * rd
             A[r, c] = f
             for j in range(c + 1, k):
                 A[r, j] -= f * A[c, j]
@@ -83,7 +85,9 @@ def lu_solve(LU, k, piv, b):
         s = b[r]
         for j in range(r + 1, k):
             s -= LU[r, j] * b[j]
-        b[r] = s / LU[r, r]
+        # times the reciprocal: the division does not wait for s, so it leaves the
+        # substitution's chain of dependent operations (the loop's critical path)
+        b[r] = s * (1.0 / LU[r, r])
 
 
 @njit(cache=True, forceinline=True)
