@@ -28,38 +28,43 @@ EULER = 2
 
 
 @njit(cache=True)
+def _quat_scaled(r00, r01, r02, r10, r11, r12, r20, r21, r22):
+    # Shepperd's method without its square root and divisions: each branch's quaternion times
+    # 4 times its largest component (the branch's s = 2 sqrt(...)), a positive multiple of the
+    # unit quaternion (w, x, y, z), w >= 0. Stable as Shepperd's (the same branches).
+    tr = r00 + r11 + r22
+    if tr > 0.0:
+        w = 1.0 + tr
+        x = r21 - r12
+        y = r02 - r20
+        z = r10 - r01
+    elif r00 > r11 and r00 > r22:
+        w = r21 - r12
+        x = 1.0 + r00 - r11 - r22
+        y = r01 + r10
+        z = r02 + r20
+    elif r11 > r22:
+        w = r02 - r20
+        x = r01 + r10
+        y = 1.0 + r11 - r00 - r22
+        z = r12 + r21
+    else:
+        w = r10 - r01
+        x = r02 + r20
+        y = r12 + r21
+        z = 1.0 + r22 - r00 - r11
+    if w < 0.0:
+        w, x, y, z = -w, -x, -y, -z
+    return w, x, y, z
+
+
+@njit(cache=True)
 def quat_from_entries(r00, r01, r02, r10, r11, r12, r20, r21, r22):
     """Unit quaternion ``(w, x, y, z)`` of the rotation matrix with these entries, ``w >= 0``.
 
     Shepperd's method, on scalars so that the integration loop needs no array for it.
     """
-    tr = r00 + r11 + r22
-    if tr > 0.0:
-        s = np.sqrt(tr + 1.0) * 2.0
-        w = 0.25 * s
-        x = (r21 - r12) / s
-        y = (r02 - r20) / s
-        z = (r10 - r01) / s
-    elif r00 > r11 and r00 > r22:
-        s = np.sqrt(1.0 + r00 - r11 - r22) * 2.0
-        w = (r21 - r12) / s
-        x = 0.25 * s
-        y = (r01 + r10) / s
-        z = (r02 + r20) / s
-    elif r11 > r22:
-        s = np.sqrt(1.0 + r11 - r00 - r22) * 2.0
-        w = (r02 - r20) / s
-        x = (r01 + r10) / s
-        y = 0.25 * s
-        z = (r12 + r21) / s
-    else:
-        s = np.sqrt(1.0 + r22 - r00 - r11) * 2.0
-        w = (r10 - r01) / s
-        x = (r02 + r20) / s
-        y = (r12 + r21) / s
-        z = 0.25 * s
-    if w < 0.0:
-        w, x, y, z = -w, -x, -y, -z
+    w, x, y, z = _quat_scaled(r00, r01, r02, r10, r11, r12, r20, r21, r22)
     n = np.sqrt(w * w + x * x + y * y + z * z)
     return w / n, x / n, y / n, z / n
 
@@ -73,13 +78,20 @@ def quat_from_matrix(R):
 
 @njit(cache=True)
 def rotation_log_entries(r00, r01, r02, r10, r11, r12, r20, r21, r22):
-    """Rotation vector (axis · angle, rad) of the rotation with these entries, robust near 0, pi."""
-    w, x, y, z = quat_from_entries(r00, r01, r02, r10, r11, r12, r20, r21, r22)
-    s = np.sqrt(x * x + y * y + z * z)
-    if s < 1e-12:
-        f = 2.0  # angle/sin(angle/2) -> 2 as angle -> 0
+    """Rotation vector (axis · angle, rad) of the rotation with these entries, robust near 0, pi.
+
+    From a positive multiple of the quaternion (the angle and axis do not depend on its
+    scale): no normalisation, whose square roots and divisions would sit on the integration
+    loop's critical path.
+    """
+    w, x, y, z = _quat_scaled(r00, r01, r02, r10, r11, r12, r20, r21, r22)
+    ss = x * x + y * y + z * z
+    if ss < 1e-24 * (w * w + ss):
+        # sin(angle/2) < 1e-12: angle/sin(angle/2) -> 2, on the unit quaternion
+        f = 2.0 / np.sqrt(w * w + ss)
     else:
-        f = 2.0 * np.arctan2(s, w) / s
+        s = np.sqrt(ss)
+        f = 2.0 * np.arctan2(s, w) * (1.0 / s)  # the reciprocal does not wait for arctan2
     return f * x, f * y, f * z
 
 
