@@ -113,6 +113,7 @@ class Work(NamedTuple):
     y: NDArray[np.float64]  # (k,)
     rdiag: NDArray[np.float64]  # (k,) reciprocal pivots
     sv: NDArray[np.float64]  # (k,) smallest singular vector, carried between samples
+    svp: NDArray[np.float64]  # (k,) its value at the sample before (for the extrapolation)
     nz: NDArray[np.float64]  # (dof,) null-space pull
     Jz: NDArray[np.float64]  # (m,)
     proj: NDArray[np.float64]  # (dof,)
@@ -127,8 +128,8 @@ def work_buffers(nj: int, dof: int, m: int) -> Work:
                 R=e((3, 3)), p=e(3), Jt6=e((6, nj)), J=e((6, dof)), drift=e(6),
                 tw=e(TASK_SCRATCH), tpiv=e(3, dtype=np.int64), Jt=e((m, dof)), dr=e(m),
                 rhs=e(m), out=e(dof), G=e((k, k)), LU=e((k, k)), piv=e(k, dtype=np.int64),
-                y=e(k), rdiag=e(k), sv=np.zeros(k), nz=e(dof), Jz=e(m), proj=e(dof),
-                qdd=e(dof))
+                y=e(k), rdiag=e(k), sv=np.zeros(k), svp=np.zeros(k), nz=e(dof), Jz=e(m),
+                proj=e(dof), qdd=e(dof))
 
 
 class Stages(NamedTuple):
@@ -156,7 +157,7 @@ class Passage(NamedTuple):
 
 
 @njit(cache=True, forceinline=True)
-def _singular_and_factor(Jt, m, dof, sv, G, LU, piv, y, rdiag, solve, rhs, out):
+def _singular_and_factor(Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag, solve, rhs, out):
     """Smallest singular value, manipulability and determinant of the task Jacobian.
 
     A square ``Jt`` is LU-factored once into ``LU``: the determinant gives the manipulability
@@ -164,7 +165,8 @@ def _singular_and_factor(Jt, m, dof, sv, G, LU, piv, y, rdiag, solve, rhs, out):
     ``J`` and ``J^T``) and, for the exact inverse, the solve. Otherwise the Gram matrix goes
     into ``G`` and its factors into ``LU`` (:func:`_gram_singular_and_factor`). Returns
     ``(sigma, manip, det, solved)`` with ``det`` the determinant of the factored matrix (``J``
-    or ``G``), 0 when it is singular.
+    or ``G``), 0 when it is singular. ``sv``, ``svp`` and ``predict`` are the inverse
+    iteration's (:func:`~trajik._kernels.linalg.square_singular`).
 
     With ``solve`` (the exact inverse of a square ``J``) ``out = J^-1 rhs`` is solved right
     after the factorisation, before the inverse iteration, and ``solved`` is True: the next
@@ -172,7 +174,8 @@ def _singular_and_factor(Jt, m, dof, sv, G, LU, piv, y, rdiag, solve, rhs, out):
     rest of the loop instead of sitting on its critical path.
     """
     if m != dof:
-        sigma, manip, det = _gram_singular_and_factor(Jt, m, dof, sv, G, LU, piv, y, rdiag)
+        sigma, manip, det = _gram_singular_and_factor(Jt, m, dof, sv, svp, predict, G, LU, piv,
+                                                      y, rdiag)
         return sigma, manip, det, False
     for a in range(m):
         for c in range(m):
@@ -184,17 +187,17 @@ def _singular_and_factor(Jt, m, dof, sv, G, LU, piv, y, rdiag, solve, rhs, out):
         for a in range(m):
             out[a] = rhs[a]
         lu_solve(LU, m, piv, out)
-    return square_singular(Jt, m, LU, piv, sv, y, rdiag), abs(det), det, solve
+    return square_singular(Jt, m, LU, piv, sv, svp, y, rdiag, predict), abs(det), det, solve
 
 
 @njit(cache=True, forceinline=False)
-def _gram_singular_and_factor(Jt, m, dof, sv, G, LU, piv, y, rdiag):
+def _gram_singular_and_factor(Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag):
     # _singular_and_factor of a non-square Jacobian (a call: kept out of the inlined path)
     k = gram_into(Jt, m, dof, G)
     det = factor_gram(G, k, 0.0, LU, piv)
     if det == 0.0:
         return 0.0, 0.0, 0.0
-    return gram_singular(G, k, LU, piv, sv, y, rdiag), np.sqrt(abs(det)), det
+    return gram_singular(G, k, LU, piv, sv, svp, y, rdiag, predict), np.sqrt(abs(det)), det
 
 
 @njit(cache=True, forceinline=True)
@@ -260,7 +263,7 @@ def _first_order_qdd(chain, identity, pos_rows, orient, iseq, rev, A, b, law, in
 @njit(cache=True, inline="always")
 def _eval(chain, identity, pos_rows, orient, iseq, rev, A, b,
           law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
-          q, qd, xref, vref, aref, w, x, e, edot):
+          q, qd, xref, vref, aref, w, x, e, edot, predict):
     """Evaluate the law at the state ``q, qd``. Returns ``(flags, sigma, manip, detT, detJ)``.
 
     ``xref, vref, aref`` are the reference rows; the task value, error and error rate go into
@@ -268,8 +271,9 @@ def _eval(chain, identity, pos_rows, orient, iseq, rev, A, b,
     joint velocity into ``w.out``, second-order laws the joint acceleration; ``w.qdd`` receives,
     for first-order inverse laws, the analytic time derivative of the commanded velocity along
     the solution. ``detJ`` is the determinant of a square task Jacobian (0 otherwise).
-    Allocation-free. (At most 30 arguments: CPython passes more as ``*args``, which Numba
-    cannot inline.)
+    ``predict``: the evaluations are equally spaced in time (Euler), so the inverse iteration
+    for sigma may start from the extrapolated singular vector. Allocation-free. (At most 30
+    arguments: CPython passes more as ``*args``, which Numba cannot inline.)
     """
     chain_fixed, chain_axis, chain_kind, coupling, offset = chain
     dof = q.shape[0]
@@ -319,13 +323,16 @@ def _eval(chain, identity, pos_rows, orient, iseq, rev, A, b,
     # inverse iteration and the solve (measured: the 6x6 sigma and factors in half the time).
     if m == dof == 3:
         sigma, manip, det, solved = _singular_and_factor(
-            w.Jt, 3, 3, w.sv, w.G, w.LU, w.piv, w.y, w.rdiag, solve, w.rhs, w.out)
+            w.Jt, 3, 3, w.sv, w.svp, predict, w.G, w.LU, w.piv, w.y, w.rdiag, solve, w.rhs,
+            w.out)
     elif m == dof == 6:
         sigma, manip, det, solved = _singular_and_factor(
-            w.Jt, 6, 6, w.sv, w.G, w.LU, w.piv, w.y, w.rdiag, solve, w.rhs, w.out)
+            w.Jt, 6, 6, w.sv, w.svp, predict, w.G, w.LU, w.piv, w.y, w.rdiag, solve, w.rhs,
+            w.out)
     else:
         sigma, manip, det, solved = _singular_and_factor(
-            w.Jt, m, dof, w.sv, w.G, w.LU, w.piv, w.y, w.rdiag, solve, w.rhs, w.out)
+            w.Jt, m, dof, w.sv, w.svp, predict, w.G, w.LU, w.piv, w.y, w.rdiag, solve, w.rhs,
+            w.out)
     detJ = det if m == dof else 0.0
     lam2 = 0.0
     if inv == DLS_ADAPTIVE:
@@ -513,7 +520,7 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
                     (fixed, axis, kind, coupling, offset), identity,
                     pos_rows, orient, iseq, rev, A, b,
                     law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
-                    sq, sqd, xref[rr], vref[rr], aref[rr], w, sx, se, sed)
+                    sq, sqd, xref[rr], vref[rr], aref[rr], w, sx, se, sed, not rk4)
                 if stage == 0:
                     sig, man, detT, detJ = sig_s, man_s, detT_s, detJ_s
             if stage == 0:

@@ -138,26 +138,46 @@ def init_singular_vector(J, m, n, G, v):
         _eigvec_start(G, gram_into(J, m, n, G), v)
 
 
-# Warm-started inverse-iteration steps per sample. Each step shrinks the vector's error by
-# (sigma_min / sigma_2)^2, so near a singularity one is exact; away from it, on the PUMA runs
-# and the passage tests, one step leaves sigma off by up to ~1e-4 relative, two by ~3e-7. The
-# second step costs ~3% of a 3-joint step and ~10% of a 6-joint pose step.
+# Warm-started inverse-iteration steps per sample, at most. Each step shrinks the vector's
+# error by rho = (sigma_min / sigma_2)^2. Started from the previous sample's vector, one step
+# left sigma off by up to ~1e-4 relative on the PUMA runs and the passage tests, two by ~3e-7;
+# started from the vector extrapolated linearly from the two previous samples (Euler: samples
+# equally spaced), one step is already better than that (<1e-10 on the PUMA runs), and the
+# second is taken only when the first moved the vector by more than SETTLED_CHANGE.
 INVERSE_STEPS = 2
+# Squared change of the unit vector in a step below which the iteration stops: sigma's
+# relative error is then about rho |change|^2 / (2 (1 - rho)), below 1e-14 unless sigma_min and
+# sigma_2 agree to 1e-2 (when sigma hardly depends on the vector).
+SETTLED_CHANGE = 1e-16
 
 
 @njit(cache=True, forceinline=True)
-def _normalise_into(y, k, v):
-    # v = y / |y|; False when y vanished or overflowed
+def _start_vector(v, vp, k, predict):
+    # With predict, v <- 2 v - vp (the linear extrapolation from the two previous samples) and
+    # vp <- the old v. An unstarted vp (zeros) gives 2 v, the same direction.
+    if predict:
+        for a in range(k):
+            t = 2.0 * v[a] - vp[a]
+            vp[a] = v[a]
+            v[a] = t
+
+
+@njit(cache=True, forceinline=True)
+def _normalise_change(y, k, v):
+    # v = y / |y|; returns |y / |y| - v|^2 (v before), or -1 when y vanished or overflowed
     ny = 0.0
     for a in range(k):
         ny += y[a] * y[a]
     ny = np.sqrt(ny)
     if ny < TINY or not np.isfinite(ny):
-        return False
+        return -1.0
     inv = 1.0 / ny
+    d2 = 0.0
     for a in range(k):
-        v[a] = y[a] * inv
-    return True
+        u = y[a] * inv
+        d2 += (u - v[a]) * (u - v[a])
+        v[a] = u
+    return d2
 
 
 @njit(cache=True, forceinline=True)
@@ -204,21 +224,27 @@ def _lu_apply_inverse_transposed(LU, k, piv, rdiag, b):
 
 
 @njit(cache=True, forceinline=True)
-def gram_singular(G, k, LU, piv, v, y, rdiag):
+def gram_singular(G, k, LU, piv, v, vp, y, rdiag, predict):
     """Smallest singular value of J from ``LU`` = :func:`lu_factor` of its Gram matrix ``G``.
 
-    :data:`INVERSE_STEPS` warm-started inverse-iteration steps update ``v`` (k,), the previous
-    estimate of the singular vector, then the Rayleigh quotient gives ``sqrt(lambda_min(G))``.
-    ``rdiag`` (k,) is scratch.
+    Up to :data:`INVERSE_STEPS` warm-started inverse-iteration steps update ``v`` (k,), the
+    previous estimate of the singular vector, then the Rayleigh quotient gives
+    ``sqrt(lambda_min(G))``. With ``predict`` (samples equally spaced) the iteration starts
+    from the extrapolation of ``v`` and ``vp`` (k,), the vector of the sample before, and
+    ``vp`` is updated. ``rdiag`` (k,) is scratch.
     """
     for a in range(k):
         rdiag[a] = 1.0 / LU[a, a]
+    _start_vector(v, vp, k, predict)
     for _ in range(INVERSE_STEPS):
         for a in range(k):
             y[a] = v[a]
         _lu_apply_inverse(LU, k, piv, rdiag, y)
-        if not _normalise_into(y, k, v):
+        change = _normalise_change(y, k, v)
+        if change < 0.0:
             return 0.0
+        if change <= SETTLED_CHANGE:
+            break
     lam = 0.0
     for a in range(k):
         s = 0.0
@@ -229,23 +255,27 @@ def gram_singular(G, k, LU, piv, v, y, rdiag):
 
 
 @njit(cache=True, forceinline=True)
-def square_singular(J, k, LU, piv, v, y, rdiag):
+def square_singular(J, k, LU, piv, v, vp, y, rdiag, predict):
     """Smallest singular value of a square ``J`` from ``LU`` = :func:`lu_factor` of ``J`` itself.
 
     The same warm-started inverse iteration on ``G = J J^T`` as :func:`gram_singular`, with
     ``G^-1 = J^-T J^-1`` applied by two triangular solves each, and the Rayleigh quotient as
     ``|J^T v|^2``: no Gram matrix, and ``sigma`` accurate to round-off relative to ``|J|`` rather
-    than to its square root. ``rdiag`` (k,) is scratch.
+    than to its square root. ``vp``, ``predict`` and ``rdiag`` as for :func:`gram_singular`.
     """
     for a in range(k):
         rdiag[a] = 1.0 / LU[a, a]
+    _start_vector(v, vp, k, predict)
     for _ in range(INVERSE_STEPS):
         for a in range(k):
             y[a] = v[a]
         _lu_apply_inverse(LU, k, piv, rdiag, y)
         _lu_apply_inverse_transposed(LU, k, piv, rdiag, y)
-        if not _normalise_into(y, k, v):
+        change = _normalise_change(y, k, v)
+        if change < 0.0:
             return 0.0
+        if change <= SETTLED_CHANGE:
+            break
     lam = 0.0
     for j in range(k):
         s = 0.0
@@ -270,7 +300,7 @@ def smallest_singular(G, k, v, LU, piv, y):
     if det == 0.0:
         return 0.0, 0.0
     _eigvec_start(G, k, v)
-    return gram_singular(G, k, LU, piv, v, y, np.empty(k)), manip
+    return gram_singular(G, k, LU, piv, v, v, y, np.empty(k), False), manip
 
 
 @njit(cache=True, forceinline=True)
