@@ -31,7 +31,7 @@ REVOLUTE = 0
 PRISMATIC = 1
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def joint_values(coupling, offset, q, theta):
     """Write ``theta = C q + theta0`` into ``theta`` (nj,)."""
     nj, dof = coupling.shape
@@ -42,7 +42,7 @@ def joint_values(coupling, offset, q, theta):
         theta[i] = s
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def joint_rates(coupling, qd, thetad):
     """Write ``thetad = C qd`` into ``thetad`` (nj,)."""
     nj, dof = coupling.shape
@@ -53,7 +53,7 @@ def joint_rates(coupling, qd, thetad):
         thetad[i] = s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath={"contract"}, inline="always")
 def _compose_fixed(R, p, fixed, i):
     # (R, p) <- (R, p) · fixed[i] (homogeneous 4x4); indexing instead of slicing avoids
     # creating (reference-counted) array views in the hot loop
@@ -83,7 +83,7 @@ def _compose_fixed(R, p, fixed, i):
     p[2] = p2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath={"contract"}, inline="always")
 def _compose_motion(R, p, axis, i, kind, value):
     # (R, p) <- (R, p) · M where M rotates by `value` about unit axis `a` (revolute) or
     # translates by `value` along it (prismatic).
@@ -114,7 +114,7 @@ def _compose_motion(R, p, axis, i, kind, value):
         R[r, 2] = b0 * m02 + b1 * m12 + b2 * m22
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def _row_times(b0, b1, b2, m00, m01, m02, m10, m11, m12, m20, m21, m22):
     # the row vector (b0, b1, b2) times the 3x3 matrix m
     return (b0 * m00 + b1 * m10 + b2 * m20, b0 * m01 + b1 * m11 + b2 * m21,
@@ -132,7 +132,7 @@ _C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015
 _C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def sincos(x):
     """``(sin x, cos x)``, within 1 ulp of libm's, without a call.
 
@@ -169,7 +169,7 @@ def sincos(x):
     return -cs, sn
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def _axis_angle(x, y, z, s, c):
     # rotation about the unit axis (x, y, z) by the angle of sine s and cosine c, row-major
     v = 1.0 - c
@@ -178,7 +178,7 @@ def _axis_angle(x, y, z, s, c):
             z * x * v - y * s, z * y * v + x * s, c + z * z * v)
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def frames_into(fixed, axis, kind, theta, z, o, R, p):
     """Joint axes and origins in the base frame, and the tool pose.
 
@@ -246,7 +246,7 @@ def frames_into(fixed, axis, kind, theta, z, o, R, p):
     R[2, 0], R[2, 1], R[2, 2], p[2] = r20, r21, r22, p2
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def joint_frames(fixed, axis, kind, theta):
     """Pose of every joint frame (before its motion) and of the tool, shape (nj + 1, 4, 4)."""
     nj = axis.shape[0]
@@ -269,7 +269,7 @@ def joint_frames(fixed, axis, kind, theta):
     return out
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def jacobian_theta_into(kind, z, o, p, Jt):
     """Geometric Jacobian w.r.t. the joint variables, (6, nj), linear rows first, at point ``p``."""
     nj = kind.shape[0]
@@ -289,7 +289,7 @@ def jacobian_theta_into(kind, z, o, p, Jt):
                 Jt[3 + r, i] = z[i, r]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def apply_coupling_into(Jt, coupling, J):
     """``J = Jt C`` for (6, nj) ``Jt`` and (nj, dof) ``C``."""
     nj, dof = coupling.shape
@@ -301,7 +301,7 @@ def apply_coupling_into(Jt, coupling, J):
             J[r, j] = s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath={"contract"}, inline="always")
 def _link_velocities(kind, z, o, p, thetad, wv):
     """Pass 1 of the drift: the link velocities into ``wv``; returns the tool point's velocity.
 
@@ -348,7 +348,7 @@ def _link_velocities(kind, z, o, p, thetad, wv):
     return vx, vy, vz
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath={"contract"}, inline="always")
 def _column_rate(prismatic, z, o, p, wv, i, vx, vy, vz):
     """Pass 2 of the drift: the six entries of ``dJ_theta[:, i]/dt``.
 
@@ -375,7 +375,7 @@ def _column_rate(prismatic, z, o, p, wv, i, vx, vy, vz):
             zd0, zd1, zd2)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def drift_theta_into(kind, z, o, p, thetad, Jdt, drift):
     """Time derivative of the joint-variable Jacobian and the drift ``Jdot thetad``.
 
@@ -403,7 +403,7 @@ def drift_theta_into(kind, z, o, p, thetad, Jdt, drift):
             drift[r] += c[r] * thetad[i]
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def drift_only_into(kind, z, o, p, thetad, wv, drift):
     """The drift ``Jdot_theta thetad`` (6,) alone, equal to :func:`drift_theta_into`'s.
 
@@ -433,7 +433,7 @@ def drift_only_into(kind, z, o, p, thetad, wv, drift):
     drift[5] = d5
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def evaluate_into(fixed, axis, kind, coupling, offset, q, qd, want_drift,
                   theta, thetad, z, o, R, p, Jt, J, Jdt, Jd, drift):
     """Everything a scheme needs at one sample, written into caller-owned buffers.
@@ -451,7 +451,7 @@ def evaluate_into(fixed, axis, kind, coupling, offset, q, qd, want_drift,
         apply_coupling_into(Jdt, coupling, Jd)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def is_identity(coupling):
     """True when the coupling matrix is the identity (``theta = q + theta0``)."""
     nj, dof = coupling.shape
@@ -464,7 +464,7 @@ def is_identity(coupling):
     return True
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def jacobian_into(fixed, axis, kind, coupling, offset, identity, q, theta, z, o, R, p, Jt, J):
     """Tool pose ``R, p`` and geometric Jacobian ``J`` (6, dof) at ``q``.
 
@@ -485,7 +485,7 @@ def jacobian_into(fixed, axis, kind, coupling, offset, identity, q, theta, z, o,
     apply_coupling_into(Jt, coupling, J)
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def tool_state_into(fixed, axis, kind, coupling, offset, identity, q, qd, want_drift,
                     theta, thetad, z, o, wv, R, p, Jt, J, drift):
     """The integration loop's per-sample kinematics: pose, Jacobian and drift, no ``Jdot``.
@@ -519,7 +519,7 @@ def pack_flat(fixed: np.ndarray, axis: np.ndarray, coupling: np.ndarray,
                            coupling.ravel(), offset.ravel()])
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def unpack_flat(flat):
     """Views ``fixed, axis, coupling, offset`` of a :func:`pack_flat` array."""
     nj = int(flat[0])
@@ -532,7 +532,7 @@ def unpack_flat(flat):
             flat[c:d].reshape((nj, dof)), flat[d:d + nj])
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def _all_finite(a):
     for v in a:
         if not np.isfinite(v):
@@ -540,7 +540,7 @@ def _all_finite(a):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def fk_one(flat, kind, q, T):
     """Tool pose at one configuration ``q`` (dof,) into ``T`` (4, 4), the chain packed flat.
 
@@ -568,7 +568,7 @@ def fk_one(flat, kind, q, T):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def jacobian_one(flat, kind, q, J):
     """Geometric Jacobian at ``q`` (dof,) into ``J`` (6, dof); False if ``q`` is not finite."""
     if not _all_finite(q):
@@ -581,7 +581,7 @@ def jacobian_one(flat, kind, q, J):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def drift_one(flat, kind, q, qd, drift):
     """``Jdot(q, qd) qd`` (6,) into ``drift``, without forming ``Jdot``.
 
@@ -605,7 +605,7 @@ def drift_one(flat, kind, q, qd, drift):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def jdot_one(flat, kind, q, qd, Jd):
     """``Jdot(q, qd)`` (6, dof) into ``Jd``; False if ``q`` or ``qd`` is not finite."""
     if not (_all_finite(q) and _all_finite(qd)):
@@ -628,7 +628,7 @@ def jdot_one(flat, kind, q, qd, Jd):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def fk_batch(fixed, axis, kind, coupling, offset, Q):
     """Tool poses for a batch of configurations: (N, dof) -> (N, 4, 4)."""
     nj = axis.shape[0]
@@ -638,7 +638,7 @@ def fk_batch(fixed, axis, kind, coupling, offset, Q):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def _fk_batch(chain, Q, out, theta, z, o, R, p):
     # the loop of fk_batch, over borrowed arrays (fk_batch and its caller own them)
     fixed, axis, kind, coupling, offset = borrowed(chain)
@@ -654,7 +654,7 @@ def _fk_batch(chain, Q, out, theta, z, o, R, p):
         out[k, 3, 3] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def jacobian_batch(fixed, axis, kind, coupling, offset, Q):
     """Geometric Jacobians at the tool for a batch: (N, dof) -> (N, 6, dof)."""
     N, dof = Q.shape
@@ -666,7 +666,7 @@ def jacobian_batch(fixed, axis, kind, coupling, offset, Q):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def _jacobian_batch(chain, Q, out, theta, z, o, R, p, Jt):
     # the loop of jacobian_batch, over borrowed arrays (see _fk_batch)
     fixed, axis, kind, coupling, offset = borrowed(chain)
@@ -679,7 +679,7 @@ def _jacobian_batch(chain, Q, out, theta, z, o, R, p, Jt):
         apply_coupling_into(Jt, coupling, out[k])
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def drift_batch(fixed, axis, kind, coupling, offset, Q, QD):
     """``Jdot(q, qd) qd`` (N, 6) and ``Jdot`` (N, 6, dof) for a batch of states."""
     N, dof = Q.shape
@@ -692,7 +692,7 @@ def drift_batch(fixed, axis, kind, coupling, offset, Q, QD):
     return drifts, jdots
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def _drift_batch(chain, Q, QD, drifts, jdots, theta, thetad, z, o, R, p, Jdt):
     # the loop of drift_batch, over borrowed arrays (see _fk_batch)
     fixed, axis, kind, coupling, offset = borrowed(chain)

@@ -82,7 +82,7 @@ FLAG_NO_ROOT = 32  # singular passage: no real root, the vertex was taken
 DIVERGE_RATE = 1e6  # |qd| (rad/s or m/s) beyond which the run is declared diverged
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def is_second_order(law):
     """True for the laws that output a joint acceleration."""
     return law >= SECOND_NO_FF
@@ -156,7 +156,7 @@ class Passage(NamedTuple):
     Jd: NDArray[np.float64]  # (6, dof)
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def _singular_and_factor(Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag, solve, rhs, out):
     """Smallest singular value, manipulability and determinant of the task Jacobian.
 
@@ -190,7 +190,7 @@ def _singular_and_factor(Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag, sol
     return square_singular(Jt, m, LU, piv, sv, svp, y, rdiag, predict), abs(det), det, solve
 
 
-@njit(cache=True, forceinline=False)
+@njit(cache=True, fastmath={"contract"}, forceinline=False)
 def _gram_singular_and_factor(Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag):
     # _singular_and_factor of a non-square Jacobian (a call: kept out of the inlined path)
     k = gram_into(Jt, m, dof, G)
@@ -200,7 +200,7 @@ def _gram_singular_and_factor(Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag
     return gram_singular(G, k, LU, piv, sv, svp, y, rdiag, predict), np.sqrt(abs(det)), det
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def _apply_factored_inverse(Jt, m, dof, inv, lam2, det, rhs, out, G, LU, piv, y):
     """``out = J^# rhs`` reusing the factors :func:`_singular_and_factor` left in ``LU``.
 
@@ -223,7 +223,7 @@ def _apply_factored_inverse(Jt, m, dof, inv, lam2, det, rhs, out, G, LU, piv, y)
     return apply_inverse(Jt, m, dof, inv, lam2, rhs, out, G, LU, piv, y)
 
 
-@njit(cache=True, forceinline=False)
+@njit(cache=True, fastmath={"contract"}, forceinline=False)
 def _first_order_qdd(chain, identity, pos_rows, orient, iseq, rev, A, b, law, inv, K, lam2,
                      q, xref, vref, aref, w, x, e):
     """``w.qdd = J^# (xdd_d + K edot - Jdot qd)``, the joint acceleration of a first-order law.
@@ -260,7 +260,7 @@ def _first_order_qdd(chain, identity, pos_rows, orient, iseq, rev, A, b, law, in
         apply_inverse(w.Jt, m, dof, inv, lam2, w.rhs, w.qdd, w.G, w.LU, w.piv, w.y)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath={"contract"}, inline="always")
 def _eval(chain, identity, pos_rows, orient, iseq, rev, A, b,
           law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
           q, qd, xref, vref, aref, w, x, e, edot, predict):
@@ -468,7 +468,7 @@ integrate = _Integrate()
 integrate.__doc__ = _Integrate.__call__.__doc__
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
          law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
          rk4, t, xref, vref, aref, q, qd, passage_m, K_band,
@@ -658,7 +658,7 @@ def task_batch(chain_fixed, chain_axis, chain_kind, coupling, offset,
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def _task_batch(chain, pos_rows, orient, iseq, rev, A, b, Q, QD, XREF, outputs, scratch,
                 want_drift):
     """The loop of :func:`task_batch` (``outputs`` = its results, ``scratch`` its buffers).

@@ -27,7 +27,7 @@ TINY = 1e-300
 RELATIVE_PIVOT = 1e-14
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def lu_factor(A, k, piv):
     """LU-factor the leading k x k block of ``A`` in place; return its determinant (0 if singular).
 
@@ -67,7 +67,7 @@ def lu_factor(A, k, piv):
     return det
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def lu_solve(LU, k, piv, b):
     """Solve with a factorisation from :func:`lu_factor`, overwriting ``b`` (k,)."""
     for c in range(k):
@@ -90,7 +90,7 @@ def lu_solve(LU, k, piv, b):
         b[r] = s * (1.0 / LU[r, r])
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def gram_into(J, m, n, G):
     """``G = J J^T`` (m x m) when m <= n, else ``J^T J`` (n x n); return its size."""
     if m <= n:
@@ -112,7 +112,7 @@ def gram_into(J, m, n, G):
     return n
 
 
-@njit(cache=True, forceinline=False)
+@njit(cache=True, fastmath={"contract"}, forceinline=False)
 def _eigvec_start(G, k, v):
     # v = the eigenvector of the smallest eigenvalue of G (k x k) unless v already holds a vector
     nv = 0.0
@@ -124,7 +124,7 @@ def _eigvec_start(G, k, v):
             v[a] = vecs[a, 0]
 
 
-@njit(cache=True, forceinline=False)
+@njit(cache=True, fastmath={"contract"}, forceinline=False)
 def init_singular_vector(J, m, n, G, v):
     """Start ``v`` at the smallest eigenvector of J's Gram matrix (into ``G``) unless it holds one.
 
@@ -151,7 +151,7 @@ INVERSE_STEPS = 2
 SETTLED_CHANGE = 1e-16
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def _start_vector(v, vp, k, predict):
     # With predict, v <- 2 v - vp (the linear extrapolation from the two previous samples) and
     # vp <- the old v. An unstarted vp (zeros) gives 2 v, the same direction.
@@ -162,7 +162,7 @@ def _start_vector(v, vp, k, predict):
             v[a] = t
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def _normalise_change(y, k, v):
     # v = y / |y|; returns |y / |y| - v|^2 (v before), or -1 when y vanished or overflowed
     ny = 0.0
@@ -180,7 +180,7 @@ def _normalise_change(y, k, v):
     return d2
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def _lu_apply_inverse(LU, k, piv, rdiag, b):
     # b <- A^-1 b for P A = L U, with rdiag = 1 / diag(U): multiplications only (for the
     # inverse iteration, whose vector is normalised anyway)
@@ -202,7 +202,7 @@ def _lu_apply_inverse(LU, k, piv, rdiag, b):
         b[r] = s * rdiag[r]
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def _lu_apply_inverse_transposed(LU, k, piv, rdiag, b):
     # b <- A^-T b for P A = L U (A^T = U^T L^T P), as _lu_apply_inverse
     for r in range(k):
@@ -223,7 +223,7 @@ def _lu_apply_inverse_transposed(LU, k, piv, rdiag, b):
             b[p] = tmp
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def gram_singular(G, k, LU, piv, v, vp, y, rdiag, predict):
     """Smallest singular value of J from ``LU`` = :func:`lu_factor` of its Gram matrix ``G``.
 
@@ -254,7 +254,7 @@ def gram_singular(G, k, LU, piv, v, vp, y, rdiag, predict):
     return np.sqrt(max(lam, 0.0))
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def square_singular(J, k, LU, piv, v, vp, y, rdiag, predict):
     """Smallest singular value of a square ``J`` from ``LU`` = :func:`lu_factor` of ``J`` itself.
 
@@ -285,7 +285,7 @@ def square_singular(J, k, LU, piv, v, vp, y, rdiag, predict):
     return np.sqrt(lam)
 
 
-@njit(cache=True, forceinline=False)
+@njit(cache=True, fastmath={"contract"}, forceinline=False)
 def smallest_singular(G, k, v, LU, piv, y):
     """Smallest singular value of J from its Gram matrix ``G`` by one warm-started inverse step.
 
@@ -303,7 +303,7 @@ def smallest_singular(G, k, v, LU, piv, y):
     return gram_singular(G, k, LU, piv, v, v, y, np.empty(k), False), manip
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def gram_solve(J, m, n, LU, piv, y, rhs, out):
     """``out (n,) = J^# rhs`` from ``LU``, the factors of ``J J^T (+ lam2 I)`` or ``J^T J (+ ...)``.
 
@@ -328,7 +328,7 @@ def gram_solve(J, m, n, LU, piv, y, rhs, out):
         lu_solve(LU, n, piv, out)
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def factor_gram(G, k, damp, LU, piv):
     """``LU`` = :func:`lu_factor` of ``G + damp I`` (k x k); returns the determinant."""
     for a in range(k):
@@ -338,7 +338,7 @@ def factor_gram(G, k, damp, LU, piv):
     return lu_factor(LU, k, piv)
 
 
-@njit(cache=True, forceinline=False)
+@njit(cache=True, fastmath={"contract"}, forceinline=False)
 def apply_inverse(J, m, n, mode, lam2, rhs, out, G, LU, piv, y):
     """``out (n,) = J^# rhs`` for the generalised inverse ``mode``; return False when singular.
 

@@ -22,7 +22,7 @@ NO_REAL_ROOT = 1  # the quadratic had no real root: the vertex -B/A was taken
 OTHER_ROOT_FINITE = 2  # a fold: the other root (the "bounce" branch) is finite
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def _task_drift(chain_fixed, chain_axis, chain_kind, coupling, offset,
                 pos_rows, orient, iseq, rev, A, b, q, a, xref,
                 W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd, W_drift,
@@ -39,7 +39,7 @@ def _task_drift(chain_fixed, chain_axis, chain_kind, coupling, offset,
     return s
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def solve_null_quadratic(A, B, c, alpha_prev):
     """Roots of ``A a^2 + 2 B a + c = 0`` without cancellation; the one nearest ``alpha_prev``.
 
@@ -65,7 +65,7 @@ def solve_null_quadratic(A, B, c, alpha_prev):
     return r1, r2, flags
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def passage_velocity(chain_fixed, chain_axis, chain_kind, coupling, offset,
                      pos_rows, orient, iseq, rev, A, b, K, q, xref, vref, aref,
                      u_prev, v_prev, have_prev, qd_prev, out, info,
