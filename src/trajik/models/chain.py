@@ -33,6 +33,14 @@ def _kernel_type(flags: Any) -> bool:
     return bool(flags.c_contiguous and flags.writeable)
 
 
+def _turn_z_to(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """A rotation (3, 3) whose third column is the unit vector ``a``: it takes z to ``a``."""
+    helper = np.array([1.0, 0.0, 0.0]) if abs(a[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    x = helper - (helper @ a) * a
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(a, x), a])
+
+
 @dataclass(frozen=True)
 class Joint:
     """One joint of a serial chain.
@@ -185,8 +193,22 @@ class Chain:
                          for c in range(self.dof)])
 
     @cached_property
+    def _axis_turns(self) -> NDArray[np.float64] | None:
+        # Per joint, the rotation T_i (3, 3) with T_i e_z = axis_i (the identity for a z axis);
+        # None when every axis is z.
+        if all(j.axis[0] == 0.0 and j.axis[1] == 0.0 and j.axis[2] == 1.0 for j in self.joints):
+            return None
+        return np.array([_turn_z_to(j.axis) for j in self.joints])
+
+    @cached_property
     def packed(self) -> PackedChain:
-        """The chain compiled to flat arrays, once."""
+        """The chain compiled to flat arrays, once.
+
+        Every joint frame is turned so that its axis is z (``T_i`` of :attr:`_axis_turns`: the
+        motion about or along ``a_i`` is ``T_i M_z T_i^T``, and ``T_i^T`` goes into the next
+        fixed transform): the kernels' fast path for z axes then serves every chain. Axes
+        already along z leave the transforms untouched.
+        """
         nj = self.n_joints
         fixed = np.empty((nj + 1, 4, 4))
         fixed[0] = self.base @ self.joints[0].origin
@@ -194,6 +216,14 @@ class Chain:
             fixed[i] = self.joints[i].origin
         fixed[nj] = self.tool
         axis = np.array([j.axis for j in self.joints])
+        turns = self._axis_turns
+        if turns is not None:
+            for i in range(nj):
+                H = np.eye(4)
+                H[:3, :3] = turns[i]
+                fixed[i] = fixed[i] @ H
+                fixed[i + 1] = H.T @ fixed[i + 1]
+            axis = np.tile([0.0, 0.0, 1.0], (nj, 1))
         kind = np.array([_KIND_CODE[j.kind] for j in self.joints], dtype=np.int64)
         assert self.coupling is not None and self.offset is not None
         return PackedChain(fixed, axis, kind, np.ascontiguousarray(self.coupling),
@@ -253,7 +283,12 @@ class Chain:
             return np.array([self.frames(row) for row in Q])
         P = self.packed
         theta = P.coupling @ Q[0] + P.offset
-        return _k.joint_frames(P.fixed, P.axis, P.kind, theta)
+        F = _k.joint_frames(P.fixed, P.axis, P.kind, theta)
+        turns = self._axis_turns
+        if turns is not None:
+            # the packed joint frames are turned so that their axes are z: turn them back
+            F[:-1, :3, :3] = F[:-1, :3, :3] @ turns.transpose(0, 2, 1)
+        return F
 
     def jacobian(self, q: ArrayLike) -> NDArray[np.float64]:
         """Geometric Jacobian at the tool point, world frame, linear rows first.
