@@ -174,8 +174,10 @@ def _singular_and_factor(Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag, sol
     rest of the loop instead of sitting on its critical path.
     """
     if m != dof:
-        sigma, manip, det = _gram_singular_and_factor(Jt, m, dof, sv, svp, predict, G, LU, piv,
-                                                      y, rdiag)
+        # (sizes as int64: the constant sizes of the square copies would compile the call for
+        # each, for nothing)
+        sigma, manip, det = _gram_singular_and_factor(Jt, np.int64(m), np.int64(dof), sv, svp,
+                                                      predict, G, LU, piv, y, rdiag)
         return sigma, manip, det, False
     for a in range(m):
         for c in range(m):
@@ -320,7 +322,9 @@ def _eval(chain, identity, pos_rows, orient, iseq, rev, A, b,
         init_singular_vector(w.Jt, m, dof, w.G, w.sv)
     # The square sizes of the 3-joint arm and the 6-joint pose task get their own inlined copy
     # with the size a constant: LLVM then unrolls the tiny loops of the LU factorisation, the
-    # inverse iteration and the solve (measured: the 6x6 sigma and factors in half the time).
+    # inverse iteration and the exact solve (measured: the 6x6 sigma and factors in half the
+    # time). Literal sizes: Numba compiles these few callees once per size, and each copy is
+    # optimised with its size known (int64 sizes, folded only after inlining, ran ~8% slower).
     if m == dof == 3:
         sigma, manip, det, solved = _singular_and_factor(
             w.Jt, 3, 3, w.sv, w.svp, predict, w.G, w.LU, w.piv, w.y, w.rdiag, solve, w.rhs,
@@ -353,17 +357,9 @@ def _eval(chain, identity, pos_rows, orient, iseq, rev, A, b,
             for j in range(dof):
                 w.out[j] -= Kv[j] * qd[j]
     else:
-        if solved:
-            ok = True
-        elif m == dof == 3:  # constant sizes, as for _singular_and_factor above
-            ok = _apply_factored_inverse(w.Jt, 3, 3, inv, lam2, det, w.rhs, w.out, w.G, w.LU,
-                                         w.piv, w.y)
-        elif m == dof == 6:
-            ok = _apply_factored_inverse(w.Jt, 6, 6, inv, lam2, det, w.rhs, w.out, w.G, w.LU,
-                                         w.piv, w.y)
-        else:
-            ok = _apply_factored_inverse(w.Jt, m, dof, inv, lam2, det, w.rhs, w.out, w.G, w.LU,
-                                         w.piv, w.y)
+        # (the exact inverse of a square J was solved with the factorisation)
+        ok = solved or _apply_factored_inverse(w.Jt, m, dof, inv, lam2, det, w.rhs, w.out, w.G,
+                                               w.LU, w.piv, w.y)
         if not ok:
             flags |= FLAG_SINGULAR
             for j in range(dof):
