@@ -31,7 +31,7 @@ REVOLUTE = 0
 PRISMATIC = 1
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def joint_values(coupling, offset, q, theta):
     """Write ``theta = C q + theta0`` into ``theta`` (nj,)."""
     nj, dof = coupling.shape
@@ -42,7 +42,7 @@ def joint_values(coupling, offset, q, theta):
         theta[i] = s
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def joint_rates(coupling, qd, thetad):
     """Write ``thetad = C qd`` into ``thetad`` (nj,)."""
     nj, dof = coupling.shape
@@ -53,7 +53,7 @@ def joint_rates(coupling, qd, thetad):
         thetad[i] = s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath={"contract"}, inline="always")
 def _compose_fixed(R, p, fixed, i):
     # (R, p) <- (R, p) · fixed[i] (homogeneous 4x4); indexing instead of slicing avoids
     # creating (reference-counted) array views in the hot loop
@@ -83,7 +83,7 @@ def _compose_fixed(R, p, fixed, i):
     p[2] = p2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath={"contract"}, inline="always")
 def _compose_motion(R, p, axis, i, kind, value):
     # (R, p) <- (R, p) · M where M rotates by `value` about unit axis `a` (revolute) or
     # translates by `value` along it (prismatic).
@@ -91,8 +91,7 @@ def _compose_motion(R, p, axis, i, kind, value):
         for r in range(3):
             p[r] += value * (R[r, 0] * axis[i, 0] + R[r, 1] * axis[i, 1] + R[r, 2] * axis[i, 2])
         return
-    c = np.cos(value)
-    s = np.sin(value)
+    s, c = sincos(value)
     v = 1.0 - c
     x = axis[i, 0]
     y = axis[i, 1]
@@ -115,25 +114,71 @@ def _compose_motion(R, p, axis, i, kind, value):
         R[r, 2] = b0 * m02 + b1 * m12 + b2 * m22
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def _row_times(b0, b1, b2, m00, m01, m02, m10, m11, m12, m20, m21, m22):
     # the row vector (b0, b1, b2) times the 3x3 matrix m
     return (b0 * m00 + b1 * m10 + b2 * m20, b0 * m01 + b1 * m11 + b2 * m21,
             b0 * m02 + b1 * m12 + b2 * m22)
 
 
-@njit(cache=True)
-def _axis_angle(x, y, z, value):
-    # rotation by `value` (rad) about the unit axis (x, y, z), row-major
-    c = np.cos(value)
-    s = np.sin(value)
+# sincos: fdlibm's argument reduction (pi/2 in a 33-bit head and a 53-bit tail; exact for the
+# multiples up to |x| < 1e5) and its kernels __kernel_sin, __kernel_cos (error < 1 ulp).
+_INV_PIO2 = 6.36619772367581382433e-01
+_PIO2_HEAD = 1.57079632673412561417e+00
+_PIO2_TAIL = 6.07710050650619224932e-11
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+
+
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
+def sincos(x):
+    """``(sin x, cos x)``, within 1 ulp of libm's, without a call.
+
+    Inlined polynomials instead of two libm calls: in the integration loop the calls cost about
+    as much as the rest of the forward kinematics (a 6-joint arm: ~95 ns of ~185), and each one
+    spills the registers of the frame recursion around it. Arguments beyond ``|x| < 1e5`` (and
+    inf, NaN) go to libm.
+    """
+    if not abs(x) < 1e5:
+        return np.sin(x), np.cos(x)
+    if abs(x) < 7.450580596923828e-09:  # 2**-27: sin x rounds to x, cos x to 1 (and -0 stays)
+        return x, 1.0
+    n = np.round(x * _INV_PIO2)
+    r = x - n * _PIO2_HEAD  # exact
+    t = n * _PIO2_TAIL
+    y0 = r - t  # the reduced argument y0 + y1, |y0| <= pi/4
+    y1 = (r - y0) - t
+    z = y0 * y0
+    v = z * y0
+    rs = _S2 + z * (_S3 + z * (_S4 + z * (_S5 + z * _S6)))
+    sn = y0 - ((z * (0.5 * y1 - v * rs) - y1) - v * _S1)
+    zz = z * z
+    rc = z * (_C1 + z * (_C2 + z * _C3)) + zz * zz * (_C4 + z * (_C5 + z * _C6))
+    hz = 0.5 * z
+    w = 1.0 - hz
+    cs = w + (((1.0 - w) - hz) + (z * rc - y0 * y1))
+    quadrant = int(n) & 3
+    if quadrant == 0:
+        return sn, cs
+    if quadrant == 1:
+        return cs, -sn
+    if quadrant == 2:
+        return -sn, -cs
+    return -cs, sn
+
+
+@njit(cache=True, fastmath={"contract"})
+def _axis_angle(x, y, z, s, c):
+    # rotation about the unit axis (x, y, z) by the angle of sine s and cosine c, row-major
     v = 1.0 - c
     return (c + x * x * v, x * y * v - z * s, x * z * v + y * s,
             y * x * v + z * s, c + y * y * v, y * z * v - x * s,
             z * x * v - y * s, z * y * v + x * s, c + z * z * v)
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def frames_into(fixed, axis, kind, theta, z, o, R, p):
     """Joint axes and origins in the base frame, and the tool pose.
 
@@ -145,6 +190,12 @@ def frames_into(fixed, axis, kind, theta, z, o, R, p):
     R, p : (3, 3), (3,) outputs: tool rotation and position (m).
     """
     nj = axis.shape[0]
+    # The sines and cosines first, parked in o (overwritten below, after they are read): each
+    # depends on its joint variable only, and computed up front they overlap one another, while
+    # inside the frame recursion each would wait behind the joints before it (the loop is one
+    # chain of dependent operations from q to the next step's q: latency is its cost).
+    for i in range(nj):
+        o[i, 0], o[i, 1] = sincos(theta[i])
     # The running frame (R, p) lives in scalars: the same products as _compose_motion and
     # _compose_fixed, without a memory round trip per joint.
     r00, r01, r02, p0 = fixed[0, 0, 0], fixed[0, 0, 1], fixed[0, 0, 2], fixed[0, 0, 3]
@@ -152,18 +203,31 @@ def frames_into(fixed, axis, kind, theta, z, o, R, p):
     r20, r21, r22, p2 = fixed[0, 2, 0], fixed[0, 2, 1], fixed[0, 2, 2], fixed[0, 2, 3]
     for i in range(nj):
         x, y, w = axis[i, 0], axis[i, 1], axis[i, 2]
-        z0 = r00 * x + r01 * y + r02 * w
-        z1 = r10 * x + r11 * y + r12 * w
-        z2 = r20 * x + r21 * y + r22 * w
+        # An axis along z (DH chains; Chain.packed turns every joint frame so) is the frame's
+        # third column, and its rotation turns the first two columns only: 12 products on the
+        # recursion's critical path instead of 27 (and the axis-angle matrix).
+        along_z = x == 0.0 and y == 0.0 and w == 1.0
+        if along_z:
+            z0, z1, z2 = r02, r12, r22
+        else:
+            z0 = r00 * x + r01 * y + r02 * w
+            z1 = r10 * x + r11 * y + r12 * w
+            z2 = r20 * x + r21 * y + r22 * w
+        sn = o[i, 0]
+        cs = o[i, 1]
         o[i, 0], o[i, 1], o[i, 2] = p0, p1, p2
         z[i, 0], z[i, 1], z[i, 2] = z0, z1, z2
-        value = theta[i]
         if kind[i] == PRISMATIC:
+            value = theta[i]
             p0 += value * z0
             p1 += value * z1
             p2 += value * z2
+        elif along_z:
+            r00, r01 = cs * r00 + sn * r01, cs * r01 - sn * r00
+            r10, r11 = cs * r10 + sn * r11, cs * r11 - sn * r10
+            r20, r21 = cs * r20 + sn * r21, cs * r21 - sn * r20
         else:
-            m00, m01, m02, m10, m11, m12, m20, m21, m22 = _axis_angle(x, y, w, value)
+            m00, m01, m02, m10, m11, m12, m20, m21, m22 = _axis_angle(x, y, w, sn, cs)
             r00, r01, r02 = _row_times(r00, r01, r02, m00, m01, m02, m10, m11, m12, m20, m21, m22)
             r10, r11, r12 = _row_times(r10, r11, r12, m00, m01, m02, m10, m11, m12, m20, m21, m22)
             r20, r21, r22 = _row_times(r20, r21, r22, m00, m01, m02, m10, m11, m12, m20, m21, m22)
@@ -182,7 +246,7 @@ def frames_into(fixed, axis, kind, theta, z, o, R, p):
     R[2, 0], R[2, 1], R[2, 2], p[2] = r20, r21, r22, p2
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def joint_frames(fixed, axis, kind, theta):
     """Pose of every joint frame (before its motion) and of the tool, shape (nj + 1, 4, 4)."""
     nj = axis.shape[0]
@@ -205,7 +269,7 @@ def joint_frames(fixed, axis, kind, theta):
     return out
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def jacobian_theta_into(kind, z, o, p, Jt):
     """Geometric Jacobian w.r.t. the joint variables, (6, nj), linear rows first, at point ``p``."""
     nj = kind.shape[0]
@@ -225,7 +289,7 @@ def jacobian_theta_into(kind, z, o, p, Jt):
                 Jt[3 + r, i] = z[i, r]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def apply_coupling_into(Jt, coupling, J):
     """``J = Jt C`` for (6, nj) ``Jt`` and (nj, dof) ``C``."""
     nj, dof = coupling.shape
@@ -237,7 +301,7 @@ def apply_coupling_into(Jt, coupling, J):
             J[r, j] = s
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath={"contract"}, inline="always")
 def _link_velocities(kind, z, o, p, thetad, wv):
     """Pass 1 of the drift: the link velocities into ``wv``; returns the tool point's velocity.
 
@@ -284,7 +348,7 @@ def _link_velocities(kind, z, o, p, thetad, wv):
     return vx, vy, vz
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath={"contract"}, inline="always")
 def _column_rate(prismatic, z, o, p, wv, i, vx, vy, vz):
     """Pass 2 of the drift: the six entries of ``dJ_theta[:, i]/dt``.
 
@@ -311,7 +375,7 @@ def _column_rate(prismatic, z, o, p, wv, i, vx, vy, vz):
             zd0, zd1, zd2)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def drift_theta_into(kind, z, o, p, thetad, Jdt, drift):
     """Time derivative of the joint-variable Jacobian and the drift ``Jdot thetad``.
 
@@ -339,7 +403,7 @@ def drift_theta_into(kind, z, o, p, thetad, Jdt, drift):
             drift[r] += c[r] * thetad[i]
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def drift_only_into(kind, z, o, p, thetad, wv, drift):
     """The drift ``Jdot_theta thetad`` (6,) alone, equal to :func:`drift_theta_into`'s.
 
@@ -369,7 +433,7 @@ def drift_only_into(kind, z, o, p, thetad, wv, drift):
     drift[5] = d5
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def evaluate_into(fixed, axis, kind, coupling, offset, q, qd, want_drift,
                   theta, thetad, z, o, R, p, Jt, J, Jdt, Jd, drift):
     """Everything a scheme needs at one sample, written into caller-owned buffers.
@@ -387,7 +451,7 @@ def evaluate_into(fixed, axis, kind, coupling, offset, q, qd, want_drift,
         apply_coupling_into(Jdt, coupling, Jd)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def is_identity(coupling):
     """True when the coupling matrix is the identity (``theta = q + theta0``)."""
     nj, dof = coupling.shape
@@ -400,7 +464,7 @@ def is_identity(coupling):
     return True
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def jacobian_into(fixed, axis, kind, coupling, offset, identity, q, theta, z, o, R, p, Jt, J):
     """Tool pose ``R, p`` and geometric Jacobian ``J`` (6, dof) at ``q``.
 
@@ -421,7 +485,7 @@ def jacobian_into(fixed, axis, kind, coupling, offset, identity, q, theta, z, o,
     apply_coupling_into(Jt, coupling, J)
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def tool_state_into(fixed, axis, kind, coupling, offset, identity, q, qd, want_drift,
                     theta, thetad, z, o, wv, R, p, Jt, J, drift):
     """The integration loop's per-sample kinematics: pose, Jacobian and drift, no ``Jdot``.
@@ -455,7 +519,7 @@ def pack_flat(fixed: np.ndarray, axis: np.ndarray, coupling: np.ndarray,
                            coupling.ravel(), offset.ravel()])
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def unpack_flat(flat):
     """Views ``fixed, axis, coupling, offset`` of a :func:`pack_flat` array."""
     nj = int(flat[0])
@@ -468,7 +532,7 @@ def unpack_flat(flat):
             flat[c:d].reshape((nj, dof)), flat[d:d + nj])
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def _all_finite(a):
     for v in a:
         if not np.isfinite(v):
@@ -476,7 +540,7 @@ def _all_finite(a):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def fk_one(flat, kind, q, T):
     """Tool pose at one configuration ``q`` (dof,) into ``T`` (4, 4), the chain packed flat.
 
@@ -504,7 +568,7 @@ def fk_one(flat, kind, q, T):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def jacobian_one(flat, kind, q, J):
     """Geometric Jacobian at ``q`` (dof,) into ``J`` (6, dof); False if ``q`` is not finite."""
     if not _all_finite(q):
@@ -517,7 +581,7 @@ def jacobian_one(flat, kind, q, J):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def drift_one(flat, kind, q, qd, drift):
     """``Jdot(q, qd) qd`` (6,) into ``drift``, without forming ``Jdot``.
 
@@ -541,7 +605,7 @@ def drift_one(flat, kind, q, qd, drift):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def jdot_one(flat, kind, q, qd, Jd):
     """``Jdot(q, qd)`` (6, dof) into ``Jd``; False if ``q`` or ``qd`` is not finite."""
     if not (_all_finite(q) and _all_finite(qd)):
@@ -564,7 +628,7 @@ def jdot_one(flat, kind, q, qd, Jd):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def fk_batch(fixed, axis, kind, coupling, offset, Q):
     """Tool poses for a batch of configurations: (N, dof) -> (N, 4, 4)."""
     nj = axis.shape[0]
@@ -574,7 +638,7 @@ def fk_batch(fixed, axis, kind, coupling, offset, Q):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def _fk_batch(chain, Q, out, theta, z, o, R, p):
     # the loop of fk_batch, over borrowed arrays (fk_batch and its caller own them)
     fixed, axis, kind, coupling, offset = borrowed(chain)
@@ -590,7 +654,7 @@ def _fk_batch(chain, Q, out, theta, z, o, R, p):
         out[k, 3, 3] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def jacobian_batch(fixed, axis, kind, coupling, offset, Q):
     """Geometric Jacobians at the tool for a batch: (N, dof) -> (N, 6, dof)."""
     N, dof = Q.shape
@@ -602,7 +666,7 @@ def jacobian_batch(fixed, axis, kind, coupling, offset, Q):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def _jacobian_batch(chain, Q, out, theta, z, o, R, p, Jt):
     # the loop of jacobian_batch, over borrowed arrays (see _fk_batch)
     fixed, axis, kind, coupling, offset = borrowed(chain)
@@ -615,7 +679,7 @@ def _jacobian_batch(chain, Q, out, theta, z, o, R, p, Jt):
         apply_coupling_into(Jt, coupling, out[k])
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def drift_batch(fixed, axis, kind, coupling, offset, Q, QD):
     """``Jdot(q, qd) qd`` (N, 6) and ``Jdot`` (N, 6, dof) for a batch of states."""
     N, dof = Q.shape
@@ -628,7 +692,7 @@ def drift_batch(fixed, axis, kind, coupling, offset, Q, QD):
     return drifts, jdots
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def _drift_batch(chain, Q, QD, drifts, jdots, theta, thetad, z, o, R, p, Jdt):
     # the loop of drift_batch, over borrowed arrays (see _fk_batch)
     fixed, axis, kind, coupling, offset = borrowed(chain)

@@ -82,7 +82,7 @@ FLAG_NO_ROOT = 32  # singular passage: no real root, the vertex was taken
 DIVERGE_RATE = 1e6  # |qd| (rad/s or m/s) beyond which the run is declared diverged
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def is_second_order(law):
     """True for the laws that output a joint acceleration."""
     return law >= SECOND_NO_FF
@@ -113,6 +113,7 @@ class Work(NamedTuple):
     y: NDArray[np.float64]  # (k,)
     rdiag: NDArray[np.float64]  # (k,) reciprocal pivots
     sv: NDArray[np.float64]  # (k,) smallest singular vector, carried between samples
+    svp: NDArray[np.float64]  # (k,) its value at the sample before (for the extrapolation)
     nz: NDArray[np.float64]  # (dof,) null-space pull
     Jz: NDArray[np.float64]  # (m,)
     proj: NDArray[np.float64]  # (dof,)
@@ -127,8 +128,8 @@ def work_buffers(nj: int, dof: int, m: int) -> Work:
                 R=e((3, 3)), p=e(3), Jt6=e((6, nj)), J=e((6, dof)), drift=e(6),
                 tw=e(TASK_SCRATCH), tpiv=e(3, dtype=np.int64), Jt=e((m, dof)), dr=e(m),
                 rhs=e(m), out=e(dof), G=e((k, k)), LU=e((k, k)), piv=e(k, dtype=np.int64),
-                y=e(k), rdiag=e(k), sv=np.zeros(k), nz=e(dof), Jz=e(m), proj=e(dof),
-                qdd=e(dof))
+                y=e(k), rdiag=e(k), sv=np.zeros(k), svp=np.zeros(k), nz=e(dof), Jz=e(m),
+                proj=e(dof), qdd=e(dof))
 
 
 class Stages(NamedTuple):
@@ -155,39 +156,53 @@ class Passage(NamedTuple):
     Jd: NDArray[np.float64]  # (6, dof)
 
 
-@njit(cache=True, forceinline=True)
-def _singular_and_factor(Jt, m, dof, sv, G, LU, piv, y, rdiag):
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
+def _singular_and_factor(Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag, solve, rhs, out):
     """Smallest singular value, manipulability and determinant of the task Jacobian.
 
     A square ``Jt`` is LU-factored once into ``LU``: the determinant gives the manipulability
     ``|det J|`` and the sign of sigma, the same factors serve the inverse iteration (through
     ``J`` and ``J^T``) and, for the exact inverse, the solve. Otherwise the Gram matrix goes
     into ``G`` and its factors into ``LU`` (:func:`_gram_singular_and_factor`). Returns
-    ``(sigma, manip, det)`` with ``det`` the determinant of the factored matrix (``J`` or
-    ``G``), 0 when it is singular.
+    ``(sigma, manip, det, solved)`` with ``det`` the determinant of the factored matrix (``J``
+    or ``G``), 0 when it is singular. ``sv``, ``svp`` and ``predict`` are the inverse
+    iteration's (:func:`~trajik._kernels.linalg.square_singular`).
+
+    With ``solve`` (the exact inverse of a square ``J``) ``out = J^-1 rhs`` is solved right
+    after the factorisation, before the inverse iteration, and ``solved`` is True: the next
+    step's state depends on the solve, not on sigma, so the iteration's latency can overlap the
+    rest of the loop instead of sitting on its critical path.
     """
     if m != dof:
-        return _gram_singular_and_factor(Jt, m, dof, sv, G, LU, piv, y, rdiag)
+        # (sizes as int64: the constant sizes of the square copies would compile the call for
+        # each, for nothing)
+        sigma, manip, det = _gram_singular_and_factor(Jt, np.int64(m), np.int64(dof), sv, svp,
+                                                      predict, G, LU, piv, y, rdiag)
+        return sigma, manip, det, False
     for a in range(m):
         for c in range(m):
             LU[a, c] = Jt[a, c]
     det = lu_factor(LU, m, piv)
     if det == 0.0:
-        return 0.0, 0.0, 0.0
-    return square_singular(Jt, m, LU, piv, sv, y, rdiag), abs(det), det
+        return 0.0, 0.0, 0.0, False
+    if solve:
+        for a in range(m):
+            out[a] = rhs[a]
+        lu_solve(LU, m, piv, out)
+    return square_singular(Jt, m, LU, piv, sv, svp, y, rdiag, predict), abs(det), det, solve
 
 
-@njit(cache=True, forceinline=False)
-def _gram_singular_and_factor(Jt, m, dof, sv, G, LU, piv, y, rdiag):
+@njit(cache=True, fastmath={"contract"}, forceinline=False)
+def _gram_singular_and_factor(Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag):
     # _singular_and_factor of a non-square Jacobian (a call: kept out of the inlined path)
     k = gram_into(Jt, m, dof, G)
     det = factor_gram(G, k, 0.0, LU, piv)
     if det == 0.0:
         return 0.0, 0.0, 0.0
-    return gram_singular(G, k, LU, piv, sv, y, rdiag), np.sqrt(abs(det)), det
+    return gram_singular(G, k, LU, piv, sv, svp, y, rdiag, predict), np.sqrt(abs(det)), det
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def _apply_factored_inverse(Jt, m, dof, inv, lam2, det, rhs, out, G, LU, piv, y):
     """``out = J^# rhs`` reusing the factors :func:`_singular_and_factor` left in ``LU``.
 
@@ -210,7 +225,7 @@ def _apply_factored_inverse(Jt, m, dof, inv, lam2, det, rhs, out, G, LU, piv, y)
     return apply_inverse(Jt, m, dof, inv, lam2, rhs, out, G, LU, piv, y)
 
 
-@njit(cache=True, forceinline=False)
+@njit(cache=True, fastmath={"contract"}, forceinline=False)
 def _first_order_qdd(chain, identity, pos_rows, orient, iseq, rev, A, b, law, inv, K, lam2,
                      q, xref, vref, aref, w, x, e):
     """``w.qdd = J^# (xdd_d + K edot - Jdot qd)``, the joint acceleration of a first-order law.
@@ -247,10 +262,10 @@ def _first_order_qdd(chain, identity, pos_rows, orient, iseq, rev, A, b, law, in
         apply_inverse(w.Jt, m, dof, inv, lam2, w.rhs, w.qdd, w.G, w.LU, w.piv, w.y)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, fastmath={"contract"}, inline="always")
 def _eval(chain, identity, pos_rows, orient, iseq, rev, A, b,
           law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
-          q, qd, xref, vref, aref, w, x, e, edot):
+          q, qd, xref, vref, aref, w, x, e, edot, predict):
     """Evaluate the law at the state ``q, qd``. Returns ``(flags, sigma, manip, detT, detJ)``.
 
     ``xref, vref, aref`` are the reference rows; the task value, error and error rate go into
@@ -258,8 +273,9 @@ def _eval(chain, identity, pos_rows, orient, iseq, rev, A, b,
     joint velocity into ``w.out``, second-order laws the joint acceleration; ``w.qdd`` receives,
     for first-order inverse laws, the analytic time derivative of the commanded velocity along
     the solution. ``detJ`` is the determinant of a square task Jacobian (0 otherwise).
-    Allocation-free. (At most 30 arguments: CPython passes more as ``*args``, which Numba
-    cannot inline.)
+    ``predict``: the evaluations are equally spaced in time (Euler), so the inverse iteration
+    for sigma may start from the extrapolated singular vector. Allocation-free. (At most 30
+    arguments: CPython passes more as ``*args``, which Numba cannot inline.)
     """
     chain_fixed, chain_axis, chain_kind, coupling, offset = chain
     dof = q.shape[0]
@@ -274,24 +290,6 @@ def _eval(chain, identity, pos_rows, orient, iseq, rev, A, b,
         for j in range(dof):
             s += w.Jt[a, j] * qd[j]
         edot[a] = vref[a] - s
-    flags = 0
-    if detT < 1e-9 and orient == 2:
-        flags |= FLAG_GIMBAL
-    if w.sv[0] == 0.0:
-        # sv is zero until started: at the first sample, start at the exact singular vector
-        # (an eigh; the call returns at once for a started vector whose first entry is 0)
-        init_singular_vector(w.Jt, m, dof, w.G, w.sv)
-    sigma, manip, det = _singular_and_factor(w.Jt, m, dof, w.sv, w.G, w.LU, w.piv, w.y, w.rdiag)
-    detJ = det if m == dof else 0.0
-    lam2 = 0.0
-    if inv == DLS_ADAPTIVE:
-        if sigma < eps:
-            lam2 = lam_max * lam_max * (1.0 - (sigma / eps) ** 2)
-            flags |= FLAG_NEAR_SINGULAR
-    else:
-        lam2 = lam_max * lam_max
-        if sigma < eps:
-            flags |= FLAG_NEAR_SINGULAR
     transpose = law == FIRST_TRANSPOSE or law == SECOND_TRANSPOSE
     if law == RESOLVED_RATE:
         for a in range(m):
@@ -314,6 +312,41 @@ def _eval(chain, identity, pos_rows, orient, iseq, rev, A, b,
     else:
         for a in range(m):
             w.rhs[a] = aref[a] - w.dr[a] + Kd[a] * edot[a] + Kp[a] * e[a]
+    solve = inv == EXACT and not transpose
+    flags = 0
+    if detT < 1e-9 and orient == 2:
+        flags |= FLAG_GIMBAL
+    if w.sv[0] == 0.0:
+        # sv is zero until started: at the first sample, start at the exact singular vector
+        # (an eigh; the call returns at once for a started vector whose first entry is 0)
+        init_singular_vector(w.Jt, m, dof, w.G, w.sv)
+    # The square sizes of the 3-joint arm and the 6-joint pose task get their own inlined copy
+    # with the size a constant: LLVM then unrolls the tiny loops of the LU factorisation, the
+    # inverse iteration and the exact solve (measured: the 6x6 sigma and factors in half the
+    # time). Literal sizes: Numba compiles these few callees once per size, and each copy is
+    # optimised with its size known (int64 sizes, folded only after inlining, ran ~8% slower).
+    if m == dof == 3:
+        sigma, manip, det, solved = _singular_and_factor(
+            w.Jt, 3, 3, w.sv, w.svp, predict, w.G, w.LU, w.piv, w.y, w.rdiag, solve, w.rhs,
+            w.out)
+    elif m == dof == 6:
+        sigma, manip, det, solved = _singular_and_factor(
+            w.Jt, 6, 6, w.sv, w.svp, predict, w.G, w.LU, w.piv, w.y, w.rdiag, solve, w.rhs,
+            w.out)
+    else:
+        sigma, manip, det, solved = _singular_and_factor(
+            w.Jt, m, dof, w.sv, w.svp, predict, w.G, w.LU, w.piv, w.y, w.rdiag, solve, w.rhs,
+            w.out)
+    detJ = det if m == dof else 0.0
+    lam2 = 0.0
+    if inv == DLS_ADAPTIVE:
+        if sigma < eps:
+            lam2 = lam_max * lam_max * (1.0 - (sigma / eps) ** 2)
+            flags |= FLAG_NEAR_SINGULAR
+    else:
+        lam2 = lam_max * lam_max
+        if sigma < eps:
+            flags |= FLAG_NEAR_SINGULAR
     if transpose:
         for j in range(dof):
             s = 0.0
@@ -324,8 +357,10 @@ def _eval(chain, identity, pos_rows, orient, iseq, rev, A, b,
             for j in range(dof):
                 w.out[j] -= Kv[j] * qd[j]
     else:
-        if not _apply_factored_inverse(w.Jt, m, dof, inv, lam2, det, w.rhs, w.out, w.G, w.LU,
-                                       w.piv, w.y):
+        # (the exact inverse of a square J was solved with the factorisation)
+        ok = solved or _apply_factored_inverse(w.Jt, m, dof, inv, lam2, det, w.rhs, w.out, w.G,
+                                               w.LU, w.piv, w.y)
+        if not ok:
             flags |= FLAG_SINGULAR
             for j in range(dof):
                 w.out[j] = np.nan
@@ -429,7 +464,7 @@ integrate = _Integrate()
 integrate.__doc__ = _Integrate.__call__.__doc__
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
          law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
          rk4, t, xref, vref, aref, q, qd, passage_m, K_band,
@@ -481,7 +516,7 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
                     (fixed, axis, kind, coupling, offset), identity,
                     pos_rows, orient, iseq, rev, A, b,
                     law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
-                    sq, sqd, xref[rr], vref[rr], aref[rr], w, sx, se, sed)
+                    sq, sqd, xref[rr], vref[rr], aref[rr], w, sx, se, sed, not rk4)
                 if stage == 0:
                     sig, man, detT, detJ = sig_s, man_s, detT_s, detJ_s
             if stage == 0:
@@ -619,7 +654,7 @@ def task_batch(chain_fixed, chain_axis, chain_kind, coupling, offset,
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"contract"})
 def _task_batch(chain, pos_rows, orient, iseq, rev, A, b, Q, QD, XREF, outputs, scratch,
                 want_drift):
     """The loop of :func:`task_batch` (``outputs`` = its results, ``scratch`` its buffers).

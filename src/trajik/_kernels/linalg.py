@@ -4,9 +4,10 @@ A hand-written partially pivoted LU beats ``np.linalg.solve`` inside Numba for 3
 2x (SPEC section 6) and lets the loop reuse one factorisation for a solve, a determinant and the
 inverse iteration that tracks the smallest singular value: for a square ``J``,
 :func:`square_singular` iterates on ``G = J J^T`` through the factors of ``J`` itself (two
-triangular solves with ``J``, two with ``J^T``), without forming ``G``. The iteration multiplies
-by reciprocal pivots (its vector is normalised anyway); the solves whose result is the answer
-(:func:`lu_solve`) divide, as before.
+triangular solves with ``J``, two with ``J^T``), without forming ``G``. The factorisation and
+the solves multiply by reciprocal pivots: a division whose operand does not wait for the
+running sum leaves the chain of dependent operations that sets the integration loop's cost
+(round-off: within an ulp of dividing).
 
 The kernels the loop calls per step are ``forceinline``: inlined by LLVM into the loop, so that
 their array arguments are not passed through a call.
@@ -26,7 +27,7 @@ TINY = 1e-300
 RELATIVE_PIVOT = 1e-14
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def lu_factor(A, k, piv):
     """LU-factor the leading k x k block of ``A`` in place; return its determinant (0 if singular).
 
@@ -57,15 +58,16 @@ def lu_factor(A, k, piv):
         det *= d
         if abs(d) < tol:
             return 0.0
+        rd = 1.0 / d  # one division per column, not one per row
         for r in range(c + 1, k):
-            f = A[r, c] / d
+            f = A[r, c] * rd
             A[r, c] = f
             for j in range(c + 1, k):
                 A[r, j] -= f * A[c, j]
     return det
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def lu_solve(LU, k, piv, b):
     """Solve with a factorisation from :func:`lu_factor`, overwriting ``b`` (k,)."""
     for c in range(k):
@@ -83,10 +85,12 @@ def lu_solve(LU, k, piv, b):
         s = b[r]
         for j in range(r + 1, k):
             s -= LU[r, j] * b[j]
-        b[r] = s / LU[r, r]
+        # times the reciprocal: the division does not wait for s, so it leaves the
+        # substitution's chain of dependent operations (the loop's critical path)
+        b[r] = s * (1.0 / LU[r, r])
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def gram_into(J, m, n, G):
     """``G = J J^T`` (m x m) when m <= n, else ``J^T J`` (n x n); return its size."""
     if m <= n:
@@ -108,7 +112,7 @@ def gram_into(J, m, n, G):
     return n
 
 
-@njit(cache=True, forceinline=False)
+@njit(cache=True, fastmath={"contract"}, forceinline=False)
 def _eigvec_start(G, k, v):
     # v = the eigenvector of the smallest eigenvalue of G (k x k) unless v already holds a vector
     nv = 0.0
@@ -120,7 +124,7 @@ def _eigvec_start(G, k, v):
             v[a] = vecs[a, 0]
 
 
-@njit(cache=True, forceinline=False)
+@njit(cache=True, fastmath={"contract"}, forceinline=False)
 def init_singular_vector(J, m, n, G, v):
     """Start ``v`` at the smallest eigenvector of J's Gram matrix (into ``G``) unless it holds one.
 
@@ -134,29 +138,49 @@ def init_singular_vector(J, m, n, G, v):
         _eigvec_start(G, gram_into(J, m, n, G), v)
 
 
-# Warm-started inverse-iteration steps per sample. Each step shrinks the vector's error by
-# (sigma_min / sigma_2)^2, so near a singularity one is exact; away from it, on the PUMA runs
-# and the passage tests, one step leaves sigma off by up to ~1e-4 relative, two by ~3e-7. The
-# second step costs ~3% of a 3-joint step and ~10% of a 6-joint pose step.
+# Warm-started inverse-iteration steps per sample, at most. Each step shrinks the vector's
+# error by rho = (sigma_min / sigma_2)^2. Started from the previous sample's vector, one step
+# left sigma off by up to ~1e-4 relative on the PUMA runs and the passage tests, two by ~3e-7;
+# started from the vector extrapolated linearly from the two previous samples (Euler: samples
+# equally spaced), one step is already better than that (<1e-10 on the PUMA runs), and the
+# second is taken only when the first moved the vector by more than SETTLED_CHANGE.
 INVERSE_STEPS = 2
+# Squared change of the unit vector in a step below which the iteration stops: sigma's
+# relative error is then about rho |change|^2 / (2 (1 - rho)), below 1e-14 unless sigma_min and
+# sigma_2 agree to 1e-2 (when sigma hardly depends on the vector).
+SETTLED_CHANGE = 1e-16
 
 
-@njit(cache=True, forceinline=True)
-def _normalise_into(y, k, v):
-    # v = y / |y|; False when y vanished or overflowed
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
+def _start_vector(v, vp, k, predict):
+    # With predict, v <- 2 v - vp (the linear extrapolation from the two previous samples) and
+    # vp <- the old v. An unstarted vp (zeros) gives 2 v, the same direction.
+    if predict:
+        for a in range(k):
+            t = 2.0 * v[a] - vp[a]
+            vp[a] = v[a]
+            v[a] = t
+
+
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
+def _normalise_change(y, k, v):
+    # v = y / |y|; returns |y / |y| - v|^2 (v before), or -1 when y vanished or overflowed
     ny = 0.0
     for a in range(k):
         ny += y[a] * y[a]
     ny = np.sqrt(ny)
     if ny < TINY or not np.isfinite(ny):
-        return False
+        return -1.0
     inv = 1.0 / ny
+    d2 = 0.0
     for a in range(k):
-        v[a] = y[a] * inv
-    return True
+        u = y[a] * inv
+        d2 += (u - v[a]) * (u - v[a])
+        v[a] = u
+    return d2
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def _lu_apply_inverse(LU, k, piv, rdiag, b):
     # b <- A^-1 b for P A = L U, with rdiag = 1 / diag(U): multiplications only (for the
     # inverse iteration, whose vector is normalised anyway)
@@ -178,7 +202,7 @@ def _lu_apply_inverse(LU, k, piv, rdiag, b):
         b[r] = s * rdiag[r]
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def _lu_apply_inverse_transposed(LU, k, piv, rdiag, b):
     # b <- A^-T b for P A = L U (A^T = U^T L^T P), as _lu_apply_inverse
     for r in range(k):
@@ -199,22 +223,28 @@ def _lu_apply_inverse_transposed(LU, k, piv, rdiag, b):
             b[p] = tmp
 
 
-@njit(cache=True, forceinline=True)
-def gram_singular(G, k, LU, piv, v, y, rdiag):
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
+def gram_singular(G, k, LU, piv, v, vp, y, rdiag, predict):
     """Smallest singular value of J from ``LU`` = :func:`lu_factor` of its Gram matrix ``G``.
 
-    :data:`INVERSE_STEPS` warm-started inverse-iteration steps update ``v`` (k,), the previous
-    estimate of the singular vector, then the Rayleigh quotient gives ``sqrt(lambda_min(G))``.
-    ``rdiag`` (k,) is scratch.
+    Up to :data:`INVERSE_STEPS` warm-started inverse-iteration steps update ``v`` (k,), the
+    previous estimate of the singular vector, then the Rayleigh quotient gives
+    ``sqrt(lambda_min(G))``. With ``predict`` (samples equally spaced) the iteration starts
+    from the extrapolation of ``v`` and ``vp`` (k,), the vector of the sample before, and
+    ``vp`` is updated. ``rdiag`` (k,) is scratch.
     """
     for a in range(k):
         rdiag[a] = 1.0 / LU[a, a]
+    _start_vector(v, vp, k, predict)
     for _ in range(INVERSE_STEPS):
         for a in range(k):
             y[a] = v[a]
         _lu_apply_inverse(LU, k, piv, rdiag, y)
-        if not _normalise_into(y, k, v):
+        change = _normalise_change(y, k, v)
+        if change < 0.0:
             return 0.0
+        if change <= SETTLED_CHANGE:
+            break
     lam = 0.0
     for a in range(k):
         s = 0.0
@@ -224,24 +254,28 @@ def gram_singular(G, k, LU, piv, v, y, rdiag):
     return np.sqrt(max(lam, 0.0))
 
 
-@njit(cache=True, forceinline=True)
-def square_singular(J, k, LU, piv, v, y, rdiag):
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
+def square_singular(J, k, LU, piv, v, vp, y, rdiag, predict):
     """Smallest singular value of a square ``J`` from ``LU`` = :func:`lu_factor` of ``J`` itself.
 
     The same warm-started inverse iteration on ``G = J J^T`` as :func:`gram_singular`, with
     ``G^-1 = J^-T J^-1`` applied by two triangular solves each, and the Rayleigh quotient as
     ``|J^T v|^2``: no Gram matrix, and ``sigma`` accurate to round-off relative to ``|J|`` rather
-    than to its square root. ``rdiag`` (k,) is scratch.
+    than to its square root. ``vp``, ``predict`` and ``rdiag`` as for :func:`gram_singular`.
     """
     for a in range(k):
         rdiag[a] = 1.0 / LU[a, a]
+    _start_vector(v, vp, k, predict)
     for _ in range(INVERSE_STEPS):
         for a in range(k):
             y[a] = v[a]
         _lu_apply_inverse(LU, k, piv, rdiag, y)
         _lu_apply_inverse_transposed(LU, k, piv, rdiag, y)
-        if not _normalise_into(y, k, v):
+        change = _normalise_change(y, k, v)
+        if change < 0.0:
             return 0.0
+        if change <= SETTLED_CHANGE:
+            break
     lam = 0.0
     for j in range(k):
         s = 0.0
@@ -251,7 +285,7 @@ def square_singular(J, k, LU, piv, v, y, rdiag):
     return np.sqrt(lam)
 
 
-@njit(cache=True, forceinline=False)
+@njit(cache=True, fastmath={"contract"}, forceinline=False)
 def smallest_singular(G, k, v, LU, piv, y):
     """Smallest singular value of J from its Gram matrix ``G`` by one warm-started inverse step.
 
@@ -266,10 +300,10 @@ def smallest_singular(G, k, v, LU, piv, y):
     if det == 0.0:
         return 0.0, 0.0
     _eigvec_start(G, k, v)
-    return gram_singular(G, k, LU, piv, v, y, np.empty(k)), manip
+    return gram_singular(G, k, LU, piv, v, v, y, np.empty(k), False), manip
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def gram_solve(J, m, n, LU, piv, y, rhs, out):
     """``out (n,) = J^# rhs`` from ``LU``, the factors of ``J J^T (+ lam2 I)`` or ``J^T J (+ ...)``.
 
@@ -294,7 +328,7 @@ def gram_solve(J, m, n, LU, piv, y, rhs, out):
         lu_solve(LU, n, piv, out)
 
 
-@njit(cache=True, forceinline=True)
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def factor_gram(G, k, damp, LU, piv):
     """``LU`` = :func:`lu_factor` of ``G + damp I`` (k x k); returns the determinant."""
     for a in range(k):
@@ -304,7 +338,7 @@ def factor_gram(G, k, damp, LU, piv):
     return lu_factor(LU, k, piv)
 
 
-@njit(cache=True, forceinline=False)
+@njit(cache=True, fastmath={"contract"}, forceinline=False)
 def apply_inverse(J, m, n, mode, lam2, rhs, out, G, LU, piv, y):
     """``out (n,) = J^# rhs`` for the generalised inverse ``mode``; return False when singular.
 
