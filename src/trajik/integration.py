@@ -177,6 +177,9 @@ def integrate(chain: Chain, task: Task, scheme: Scheme, t: NDArray[np.float64],
     FLAGS = np.zeros(N, dtype=np.int64)
     SIGNED = np.empty(N)
     ALPHA = np.empty((N, 2))
+    lim_lo, lim_hi, lim_C = chain.limits.packed
+    SLACK = np.empty((N, lim_lo.size))
+    STOP = np.zeros(1)
     K_band = np.zeros(task.m)
     if window > 0 and scheme.law == "inverse":
         K_band = S.K
@@ -191,23 +194,11 @@ def integrate(chain: Chain, task: Task, scheme: Scheme, t: NDArray[np.float64],
                         S.q_rest, S.vmax, INTEGRATORS[integrator], t,
                         np.ascontiguousarray(ref.x), np.ascontiguousarray(ref.xd),
                         np.ascontiguousarray(ref.xdd), q_start, qd_start, float(window), K_band,
-                        Q, QD, QDD, X, E, ED, SIG, MAN, DETT, FLAGS, SIGNED, ALPHA)
+                        lim_lo, lim_hi, lim_C, error_tolerance,
+                        Q, QD, QDD, X, E, ED, SIG, MAN, DETT, FLAGS, SIGNED, ALPHA, SLACK, STOP)
     loop_s = time.perf_counter() - tic
     _loop_loaded = True
     status = "ok"
-    jump_reason = ""
-    if n > 1:
-        # An RK4 stage that lands on a singularity can throw q within one step while the
-        # sampled velocities stay moderate: the position increments tell. (One test over the
-        # whole run first: the per-step speeds are only needed when it fails.)
-        steps = np.abs(np.diff(Q[:n], axis=0))
-        if not steps.max() <= _clik.DIVERGE_RATE * float(np.min(np.diff(t[:n]))):
-            step_speed = steps.max(axis=1) / np.diff(t[:n])
-            bad_step = np.flatnonzero(~(step_speed <= _clik.DIVERGE_RATE))
-            if bad_step.size:
-                n = int(bad_step[0]) + 1
-                jump_reason = (f"the joints jumped at {step_speed[n - 1]:.3g} per second "
-                               "within one step (an integration stage hit a singularity)")
     if n < N:
         if n == 0:
             raise SingularityError(
@@ -215,36 +206,43 @@ def integrate(chain: Chain, task: Task, scheme: Scheme, t: NDArray[np.float64],
                 f"configuration (smallest singular value {SIG[0]:.3g}); start away from the "
                 "singularity, or use inverse='dls-adaptive' or a transpose law")
         status = "diverged"
-        reason = jump_reason or (
-            "the generalised inverse failed (singular task Jacobian)"
-            if FLAGS[n] & _clik.FLAG_SINGULAR else
-            f"joint speeds exceeded {_clik.DIVERGE_RATE:g} or became non-finite")
+        value = float(SIG[n])
+        if FLAGS[n] & _clik.FLAG_JUMP:
+            value = float(STOP[0])
+            reason = (f"the joints jumped at {value:.3g} per second within one step (an "
+                      "integration stage hit a singularity)")
+        elif FLAGS[n] & _clik.FLAG_SINGULAR:
+            reason = "the generalised inverse failed (singular task Jacobian)"
+        else:
+            reason = f"joint speeds exceeded {_clik.DIVERGE_RATE:g} or became non-finite"
         events.append(Event("diverged", f"{reason}; the trajectory stops at the sample before",
-                            float(t[n]), float(t[n]), n, n, float(SIG[n])))
+                            float(t[n]), float(t[n]), n, n, value))
         sl = slice(0, n)
         t, Q, QD, QDD, X, E, ED = t[sl], Q[sl], QD[sl], QDD[sl], X[sl], E[sl], ED[sl]
         SIG, MAN, DETT, FLAGS = SIG[sl], MAN[sl], DETT[sl], FLAGS[sl]
-        SIGNED, ALPHA = SIGNED[sl], ALPHA[sl]
+        SIGNED, ALPHA, SLACK = SIGNED[sl], ALPHA[sl], SLACK[sl]
     if not np.isfinite(QDD).all():
         # The transpose law and the passage band have no closed form for qdd there:
         # differentiate the velocity (central differences).
         missing = ~np.all(np.isfinite(QDD), axis=1)
         fd = np.asarray(np.gradient(QD, t, axis=0)) if len(t) > 1 else np.zeros_like(QD)
         QDD = np.where(missing[:, None], fd, QDD)
-    slack = chain.limits.slack(Q)
-    events += _flag_events(t, FLAGS, SIG, scheme, passage_on=window > 0)
-    events += _error_events(t, E, error_tolerance)
+    bits = int(np.bitwise_or.reduce(FLAGS)) if len(FLAGS) else 0  # what to look for
+    events += _flag_events(t, FLAGS, SIG, scheme, bits, passage_on=window > 0)
+    if bits & _clik.FLAG_TASK_ERROR:
+        events += _error_events(t, E, FLAGS, error_tolerance)
     if window > 0:
         events += _crossing_events(t, FLAGS, SIGNED, ALPHA)
-    events += limit_events(t, slack, chain.limits.limit_names, QD, chain.limits.velocity,
-                            chain.coordinates or ())
+    if bits & (_clik.FLAG_LIMIT | _clik.FLAG_OVERSPEED):
+        events += limit_events(t, SLACK, chain.limits.limit_names, QD, chain.limits.velocity,
+                                chain.coordinates or ())
     events.sort(key=lambda ev: (ev.index_start, ev.index_end))
     status = status_of(events, diverged=status == "diverged")
     info = {**info, "timings": {"loop_s": loop_s, "us_per_step": 1e6 * loop_s / max(N, 1),
                                 "includes_jit_compile_or_cache_load": not warm}}
     return JointTrajectory(
         t=t, q=Q, qd=QD, qdd=QDD, x=X, e=E, edot=ED, sigma=SIG, manipulability=MAN,
-        limit_slack=slack, flags=FLAGS, coordinates=tuple(chain.coordinates or ()),
+        limit_slack=SLACK, flags=FLAGS, coordinates=tuple(chain.coordinates or ()),
         prismatic=tuple(bool(b) for b in chain.is_prismatic),
         task_coordinates=task.coordinate_names, limit_names=chain.limits.limit_names,
         status=status, events=tuple(events), info=info,
@@ -319,14 +317,11 @@ def _check_reference(ref: TaskReference) -> None:
                                    expected="a reference defined over the whole horizon")
 
 
-def _error_events(t: NDArray[np.float64], e: NDArray[np.float64],
+def _error_events(t: NDArray[np.float64], e: NDArray[np.float64], flags: NDArray[np.int64],
                   tolerance: float) -> list[Event]:
     out: list[Event] = []
-    if e.size == 0 or np.abs(e).max() * np.sqrt(e.shape[1]) <= tolerance:
-        return out  # ||e|| <= sqrt(m) max|e_i|: no sample can exceed the tolerance
-    norm = np.sqrt(np.einsum("ij,ij->i", e, e))
-    for a, b in runs(norm > tolerance, EVENT_GAP):
-        worst = float(norm[a:b + 1].max())
+    for a, b in runs((flags & _clik.FLAG_TASK_ERROR) != 0, EVENT_GAP):
+        worst = float(np.sqrt(np.einsum("ij,ij->i", e[a:b + 1], e[a:b + 1])).max())
         out.append(Event("task-error", f"||e|| above {tolerance:g} (max {worst:.3g}): the "
                          "reference may leave the workspace, or the scheme cannot keep up",
                          float(t[a]), float(t[b]), a, b, worst))
@@ -334,7 +329,7 @@ def _error_events(t: NDArray[np.float64], e: NDArray[np.float64],
 
 
 def _flag_events(t: NDArray[np.float64], flags: NDArray[np.int64], sigma: NDArray[np.float64],
-                 scheme: Scheme, passage_on: bool) -> list[Event]:
+                 scheme: Scheme, bits: int, passage_on: bool) -> list[Event]:
     out: list[Event] = []
     table = (
         (_clik.FLAG_SINGULAR, "singular", "the generalised inverse failed"),
@@ -345,6 +340,8 @@ def _flag_events(t: NDArray[np.float64], flags: NDArray[np.int64], sigma: NDArra
          "joint velocity scaled down to honour its limit"),
     )
     for bit, kind, text in table:
+        if not bits & bit:
+            continue
         for a, b in runs((flags & bit) != 0, EVENT_GAP):
             smin = float(sigma[a:b + 1].min())
             # With the passage on, near-singular stretches are the passage's business: the

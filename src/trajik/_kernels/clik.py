@@ -78,6 +78,10 @@ FLAG_GIMBAL = 4  # Euler-angle representation singular
 FLAG_VELOCITY_LIMIT = 8  # joint velocity scaled to honour its limit
 FLAG_BAND = 16  # integrated with the singular-passage velocity
 FLAG_NO_ROOT = 32  # singular passage: no real root, the vertex was taken
+FLAG_LIMIT = 64  # some joint or linear limit violated (negative slack)
+FLAG_OVERSPEED = 128  # some |qd| above its velocity limit
+FLAG_TASK_ERROR = 256  # ||e|| above the run's error tolerance
+FLAG_JUMP = 512  # (at the first sample not written) the step to it threw the joints
 
 DIVERGE_RATE = 1e6  # |qd| (rad/s or m/s) beyond which the run is declared diverged
 
@@ -416,7 +420,8 @@ class _Integrate:
                  pos_rows, orient, iseq, rev, A, b,
                  law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
                  integrator, t, xref, vref, aref, q0, qd0, passage_m, K_band,
-                 Q, QD, QDD, X, E, ED, SIG, MAN, DETT, FLAGS, SIGNED, ALPHA):
+                 lim_lo, lim_hi, lim_C, err_tol,
+                 Q, QD, QDD, X, E, ED, SIG, MAN, DETT, FLAGS, SIGNED, ALPHA, SLACK, STOP):
         """Integrate the scheme over the time grid ``t`` (N,).
 
         The reference arrays have one row per sample (Euler) or per half step (RK4: rows ``2k``
@@ -428,6 +433,15 @@ class _Integrate:
         ``K_band``); a second-order scheme then has its velocity state overwritten with it.
         ``SIGNED`` receives the signed smallest singular value, ``ALPHA`` (N, 2) the chosen and
         the other root in the band.
+
+        Each sample is also measured against the limits: ``SLACK`` (N, n_limits) receives the
+        distance of every limit to its nearer bound (``lim_lo``, ``lim_hi`` (n_limits,): the
+        joints' bounds, then those of the linear limits with coefficient rows ``lim_C``
+        (n_limits - dof, dof)), and ``FLAGS`` the bits :data:`FLAG_LIMIT`,
+        :data:`FLAG_OVERSPEED` (``|qd| > vmax``) and :data:`FLAG_TASK_ERROR`
+        (``||e|| > err_tol``). A step whose joint increments exceed :data:`DIVERGE_RATE` times
+        the step ends the run: ``FLAGS[n] = FLAG_JUMP`` at the sample it would have reached and
+        ``STOP[0]`` the joint speed it implied.
 
         Returns
         -------
@@ -455,8 +469,9 @@ class _Integrate:
                     law, inv, c(K), c(Kp), c(Kd), c(Kv), lam_max, eps, null_gain, c(q_rest),
                     c(vmax), integrator == RK4, c(t), c(xref), c(vref), c(aref),
                     np.array(q0, dtype=np.float64), np.array(qd0, dtype=np.float64),
-                    float(passage_m), c(K_band),
-                    (Q, QD, QDD, X, E, ED, SIG, MAN, DETT, SIGNED, ALPHA), FLAGS,
+                    float(passage_m), c(K_band), (c(lim_lo), c(lim_hi), c(lim_C)),
+                    float(err_tol) ** 2,
+                    (Q, QD, QDD, X, E, ED, SIG, MAN, DETT, SIGNED, ALPHA, SLACK, STOP), FLAGS,
                     work_buffers(nj, dof, m), e(nx), e(m), e(m), stages, passage)
 
 
@@ -467,7 +482,7 @@ integrate.__doc__ = _Integrate.__call__.__doc__
 @njit(cache=True, fastmath={"contract"})
 def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
          law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
-         rk4, t, xref, vref, aref, q, qd, passage_m, K_band,
+         rk4, t, xref, vref, aref, q, qd, passage_m, K_band, limits, err_tol2,
          outputs, FLAGS, work, x, e, edot, stages, passage):
     """The loop of :data:`integrate`; ``q``, ``qd`` (the state) are updated in place.
 
@@ -485,7 +500,8 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
     q_rest, vmax, t = borrowed(q_rest), borrowed(vmax), borrowed(t)
     xref, vref, aref = borrowed(xref), borrowed(vref), borrowed(aref)
     q, qd, K_band = borrowed(q), borrowed(qd), borrowed(K_band)
-    Q, QD, QDD, X, E, ED, SIG, MAN, DETT, SIGNED, ALPHA = borrowed(outputs)
+    Q, QD, QDD, X, E, ED, SIG, MAN, DETT, SIGNED, ALPHA, SLACK, STOP = borrowed(outputs)
+    lim_lo, lim_hi, lim_C = borrowed(limits)
     FLAGS, w, st, ps = borrowed(FLAGS), borrowed(work), borrowed(stages), borrowed(passage)
     x, e, edot = borrowed(x), borrowed(e), borrowed(edot)
     N = t.shape[0]
@@ -590,6 +606,27 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
             SIGNED[n] = signed
             MAN[n] = man
             DETT[n] = detT
+            # limits, speeds and the task error, measured here: the result's events then need
+            # no pass over the samples unless a bit is set
+            for lim in range(lim_lo.shape[0]):
+                if lim < dof:
+                    v = q[lim]
+                else:
+                    v = 0.0
+                    for j in range(dof):
+                        v += lim_C[lim - dof, j] * q[j]
+                slack = min(v - lim_lo[lim], lim_hi[lim] - v)
+                SLACK[n, lim] = slack
+                if slack < 0.0:
+                    fl |= FLAG_LIMIT
+            for j in range(dof):
+                if abs(QD[n, j]) > vmax[j]:
+                    fl |= FLAG_OVERSPEED
+            e2 = 0.0
+            for a in range(m):
+                e2 += e[a] * e[a]
+            if e2 > err_tol2:
+                fl |= FLAG_TASK_ERROR
             FLAGS[n] = fl
             bad = (fl & FLAG_SINGULAR) != 0
             for j in range(dof):
@@ -629,6 +666,17 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
                              xref[rr], vref[rr], aref[rr], ps.u_prev, ps.v_prev, ps.have_prev,
                              ps.qd_last, qd, ps.info, w.theta, w.thetad, w.z, w.o, w.R, w.p,
                              w.Jt6, w.J, ps.Jdt, ps.Jd, w.drift, st.x, st.e, w.Jt, w.dr)
+        # An RK4 stage that lands on a singularity can throw q within one step while the
+        # sampled velocities stay moderate: the position increment tells (NaN included).
+        jump = 0.0
+        for j in range(dof):
+            d = abs(q[j] - Q[n, j])
+            if not d <= jump:
+                jump = d
+        if not jump <= DIVERGE_RATE * h:
+            FLAGS[n + 1] = FLAG_JUMP
+            STOP[0] = jump / h
+            return n + 1
     return N
 
 

@@ -136,6 +136,19 @@ class JointLimits:
         """Names of every limit, bounds first, in the column order of :meth:`slack`."""
         return self.names + tuple(lim.name for lim in self.linear)
 
+    @property
+    def packed(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """``(lower, upper, C)`` for the integration loop.
+
+        The bounds of every limit, shape (n_limits,), in the order of :attr:`limit_names`, and
+        the coefficient rows of the linear ones, shape (n_limits - dof, dof).
+        """
+        C = np.array([lim.coefficients for lim in self.linear], dtype=np.float64).reshape(
+            len(self.linear), self.dof)
+        lo = np.concatenate([self.lower, [lim.lower for lim in self.linear]])
+        hi = np.concatenate([self.upper, [lim.upper for lim in self.linear]])
+        return lo, hi, C
+
     def _values(self, Q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64],
                                                         NDArray[np.float64]]:
         if not self.linear:

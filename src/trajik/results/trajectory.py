@@ -46,6 +46,10 @@ class JointTrajectory:
         ``sqrt(det(J J^T))`` of the task Jacobian.
     limit_slack : ndarray, shape (N, n_limits)
         Distance to the nearer bound of each joint limit (negative when violated).
+    flags : ndarray of int64, shape (N,)
+        Per-sample condition bits (``trajik._kernels.clik.FLAG_*``: singular, near-singular,
+        gimbal lock, velocity scaled, passage band, no real root, limit violated, speed over its
+        limit, task error over the tolerance); the events summarise them.
     status : str
         ``"ok"``, ``"events"`` (solved, with events to see), ``"diverged"`` or ``"failed"``.
     events : tuple of Event
