@@ -116,10 +116,20 @@ def sample_reference(reference: Any, task: Task | None, dt: float, t_start: floa
     return t, task, ref
 
 
+# A smallest singular value above this (task units) at the start cannot be 1e-10 of the largest
+# for any chain of sane size (largest < 1e4): the run's own first sample settles the start.
+_SURELY_REGULAR = 1e-6
+
+
 def start_events(chain: Chain, task: Task, scheme: Scheme, q_start: NDArray[np.float64],
                  x_start: NDArray[np.float64], t0: float, tolerance: float,
-                 allow_error: bool) -> tuple[float, list[Event]]:
+                 allow_error: bool, first: tuple[NDArray[np.float64], float] | None = None
+                 ) -> tuple[float, list[Event]]:
     """Check the start: ``(||x_d(t0) − f(q0)||, [a start-error event when allowed])``.
+
+    ``first``: the task error (m,) and smallest singular value at the first sample of a run
+    already made from ``q_start``; the start is then evaluated again only when that singular
+    value is small.
 
     Raises
     ------
@@ -128,8 +138,13 @@ def start_events(chain: Chain, task: Task, scheme: Scheme, q_start: NDArray[np.f
     SingularityError
         The task Jacobian is singular at ``q_start`` for a law that inverts it exactly.
     """
-    start = task.evaluate(chain, q_start, x_ref=x_start)
-    start_err = float(np.linalg.norm(start.e))
+    J = None
+    if first is not None and first[1] > _SURELY_REGULAR:
+        e0 = first[0]
+    else:
+        start = task.evaluate(chain, q_start, x_ref=x_start)
+        e0, J = start.e, start.J
+    start_err = float(np.linalg.norm(e0))
     events: list[Event] = []
     if start_err > tolerance:
         msg = (f"f(q0) is {start_err:.3g} from x_d({t0:g} s) (tolerance {tolerance:g})")
@@ -138,8 +153,8 @@ def start_events(chain: Chain, task: Task, scheme: Scheme, q_start: NDArray[np.f
                                 "pass allow_start_error=True to let the loop close the gap")
         events.append(Event("start-error", msg, t0, t0, 0, 0, start_err))
     uses_inverse = scheme.law not in ("transpose", "second-order-transpose")
-    if uses_inverse and scheme.inverse in ("exact", "pinv"):
-        sv = np.linalg.svd(start.J, compute_uv=False)
+    if J is not None and uses_inverse and scheme.inverse in ("exact", "pinv"):
+        sv = np.linalg.svd(J, compute_uv=False)
         if sv[-1] <= 1e-10 * max(sv[0], 1e-300):
             raise SingularityError(
                 f"q0: the task Jacobian is singular at the start configuration (smallest "

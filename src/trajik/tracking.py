@@ -139,8 +139,12 @@ def track(
     q_start = chain._q(q0, "q0")[0][0].copy()
     qd_start = np.zeros(chain.dof) if qd0 is None else chain._q(qd0, "qd0")[0][0].copy()
     window = passage_steps(scheme, task, chain.dof, integrator, passage, passage_window)
-    start_err, events = start_events(chain, task, scheme, q_start, ref.x[0], float(t[0]),
-                                     start_tolerance, allow_start_error)
+    start = (chain, task, scheme, q_start, ref.x[0], float(t[0]), start_tolerance,
+             allow_start_error)
+    start_err: float | None = None
+    events: list[Event] = []
+    if passage:  # the analysis needs a checked start; otherwise the run's first sample tells
+        start_err, events = start_events(*start)
     info: dict[str, Any] = {"trajik_version": __version__, "chain": chain.name}
     extra_events: list[Event] = []
     report = None
@@ -174,14 +178,21 @@ def track(
                 start_error=start_err, passage_window=window)
     traj = integrate(chain, task, scheme, t, ref, q_start, qd_start, integrator, window,
                      error_tolerance, events + extra_events, info)
+    if start_err is None:
+        start_err, start_ev = start_events(*start, first=(traj.e[0], float(traj.sigma[0])))
+        traj = _amended(traj, start_ev, start_error=start_err)
     if window > 0 and report is not None:
-        missed = _missed_crossings(traj, report.crossings, dt, integrator, scheme)
-        if missed:
-            events = sorted(traj.events + tuple(missed),
-                            key=lambda ev: (ev.index_start, ev.index_end))
-            traj = dataclasses.replace(traj, events=tuple(events),
-                                       status=status_of(events, traj.status == "diverged"))
+        traj = _amended(traj, _missed_crossings(traj, report.crossings, dt, integrator, scheme))
     return traj
+
+
+def _amended(traj: JointTrajectory, events: list[Event], **info: Any) -> JointTrajectory:
+    # traj with more events (in time order, the status updated) and info entries
+    if not events and not info:
+        return traj
+    merged = sorted(traj.events + tuple(events), key=lambda ev: (ev.index_start, ev.index_end))
+    return dataclasses.replace(traj, events=tuple(merged), info={**traj.info, **info},
+                               status=status_of(merged, traj.status == "diverged"))
 
 
 # How far from the analysed crossing time the run's own crossing may be (s, or steps of dt):
