@@ -283,7 +283,11 @@ class Task:
             raise InvalidReference("reference", "a chart task needs a vector reference of its "
                                    "coordinates, not a pose", expected=f"{self.m} components")
         rows = [_AXES[c] for c in self.position]
-        p, v, a = (np.asarray(s.p)[:, rows], np.asarray(s.v)[:, rows], np.asarray(s.a)[:, rows])
+        if rows == [0, 1, 2]:  # every axis in order: no copy (the stacking below copies)
+            p, v, a = np.asarray(s.p), np.asarray(s.v), np.asarray(s.a)
+        else:
+            p, v, a = (np.asarray(s.p)[:, rows], np.asarray(s.v)[:, rows],
+                       np.asarray(s.a)[:, rows])
         if self.orientation == "none":
             return TaskReference(p, v, a)
         if self.orientation == "matrix":
