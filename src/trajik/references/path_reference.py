@@ -96,7 +96,7 @@ class PathReference(VectorReference):
         """
         times = as_times(t)
         s, sd, sdd, sddd = self.profile.timing(times, self.duration, self.t_start)
-        p, dp, ddp, dddp = self.path.evaluate(s)
+        p, dp, ddp, dddp = self.path._points(s)  # s from the timing law: finite, 1-D
         sd_, sdd_, sddd_ = sd[:, None], sdd[:, None], sddd[:, None]
         return Samples(
             t=times,

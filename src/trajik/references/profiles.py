@@ -95,7 +95,10 @@ class Profile(ABC):
         Timing
             ``s``, ``ds/dτ``, ``d²s/dτ²``, ``d³s/dτ³``, each shape (N,).
         """
-        tau_arr = as_times(tau, "tau")
+        return self._law(as_times(tau, "tau"))
+
+    def _law(self, tau_arr: Array) -> Timing:
+        # law() on a validated tau
         inside = (tau_arr >= 0.0) & (tau_arr <= 1.0)
         s, ds, dds, ddds = self._inside(np.clip(tau_arr, 0.0, 1.0))
         s = np.where(tau_arr > 1.0, 1.0, np.where(tau_arr < 0.0, 0.0, s))
@@ -122,7 +125,7 @@ class Profile(ABC):
         """
         T = as_float(duration, "duration", positive=True)
         t0 = as_float(t_start, "t_start")
-        g = self.law((as_times(t) - t0) / T)
+        g = self._law((as_times(t) - t0) / T)
         return Timing(g.s, g.sd / T, g.sdd / T**2, g.sddd / T**3)
 
 
