@@ -181,30 +181,8 @@ def _normalise_change(y, k, v):
 
 
 @njit(cache=True, fastmath={"contract"}, forceinline=True)
-def _lu_apply_inverse(LU, k, piv, rdiag, b):
-    # b <- A^-1 b for P A = L U, with rdiag = 1 / diag(U): multiplications only (for the
-    # inverse iteration, whose vector is normalised anyway)
-    for c in range(k):
-        p = piv[c]
-        if p != c:
-            tmp = b[c]
-            b[c] = b[p]
-            b[p] = tmp
-    for r in range(k):
-        s = b[r]
-        for j in range(r):
-            s -= LU[r, j] * b[j]
-        b[r] = s
-    for r in range(k - 1, -1, -1):
-        s = b[r]
-        for j in range(r + 1, k):
-            s -= LU[r, j] * b[j]
-        b[r] = s * rdiag[r]
-
-
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def _lu_apply_inverse_transposed(LU, k, piv, rdiag, b):
-    # b <- A^-T b for P A = L U (A^T = U^T L^T P), as _lu_apply_inverse
+    # b <- A^-T b for P A = L U (A^T = U^T L^T P), with rdiag = 1 / diag(U), as lu_solve
     for r in range(k):
         s = b[r]
         for j in range(r):
@@ -224,6 +202,27 @@ def _lu_apply_inverse_transposed(LU, k, piv, rdiag, b):
 
 
 @njit(cache=True, fastmath={"contract"}, forceinline=True)
+def _inverse_iteration(LU, k, piv, v, vp, y, rdiag, predict, square):
+    # Up to INVERSE_STEPS steps on v with the factors in LU: of G itself, or (square) of J,
+    # applying G^-1 = J^-T J^-1. False when the iterate vanished or overflowed.
+    for a in range(k):
+        rdiag[a] = 1.0 / LU[a, a]
+    _start_vector(v, vp, k, predict)
+    for _ in range(INVERSE_STEPS):
+        for a in range(k):
+            y[a] = v[a]
+        lu_solve(LU, k, piv, y)  # (its reciprocal pivots are rdiag's values)
+        if square:
+            _lu_apply_inverse_transposed(LU, k, piv, rdiag, y)
+        change = _normalise_change(y, k, v)
+        if change < 0.0:
+            return False
+        if change <= SETTLED_CHANGE:
+            break
+    return True
+
+
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def gram_singular(G, k, LU, piv, v, vp, y, rdiag, predict):
     """Smallest singular value of J from ``LU`` = :func:`lu_factor` of its Gram matrix ``G``.
 
@@ -233,18 +232,8 @@ def gram_singular(G, k, LU, piv, v, vp, y, rdiag, predict):
     from the extrapolation of ``v`` and ``vp`` (k,), the vector of the sample before, and
     ``vp`` is updated. ``rdiag`` (k,) is scratch.
     """
-    for a in range(k):
-        rdiag[a] = 1.0 / LU[a, a]
-    _start_vector(v, vp, k, predict)
-    for _ in range(INVERSE_STEPS):
-        for a in range(k):
-            y[a] = v[a]
-        _lu_apply_inverse(LU, k, piv, rdiag, y)
-        change = _normalise_change(y, k, v)
-        if change < 0.0:
-            return 0.0
-        if change <= SETTLED_CHANGE:
-            break
+    if not _inverse_iteration(LU, k, piv, v, vp, y, rdiag, predict, False):
+        return 0.0
     lam = 0.0
     for a in range(k):
         s = 0.0
@@ -263,19 +252,8 @@ def square_singular(J, k, LU, piv, v, vp, y, rdiag, predict):
     ``|J^T v|^2``: no Gram matrix, and ``sigma`` accurate to round-off relative to ``|J|`` rather
     than to its square root. ``vp``, ``predict`` and ``rdiag`` as for :func:`gram_singular`.
     """
-    for a in range(k):
-        rdiag[a] = 1.0 / LU[a, a]
-    _start_vector(v, vp, k, predict)
-    for _ in range(INVERSE_STEPS):
-        for a in range(k):
-            y[a] = v[a]
-        _lu_apply_inverse(LU, k, piv, rdiag, y)
-        _lu_apply_inverse_transposed(LU, k, piv, rdiag, y)
-        change = _normalise_change(y, k, v)
-        if change < 0.0:
-            return 0.0
-        if change <= SETTLED_CHANGE:
-            break
+    if not _inverse_iteration(LU, k, piv, v, vp, y, rdiag, predict, True):
+        return 0.0
     lam = 0.0
     for j in range(k):
         s = 0.0
