@@ -109,9 +109,11 @@ def sample_reference(reference: Any, task: Task | None, dt: float, t_start: floa
     assert t0 is not None
     t = time_grid(t0, t1, dt)
     t_ref = t if integrator == "euler" else t0 + 0.5 * dt * np.arange(2 * len(t) - 1)
-    samples = reference.sample(t_ref)
-    task = default_task(samples) if task is None else task
-    ref = task.adapt(samples)
+    if task is None:
+        task = default_task(reference.sample(t_ref[:1]))
+    held = getattr(reference, "sample_adapted", None)
+    # a hold adapts its moving span only, then holds the task's rows (fewer, smaller copies)
+    ref = held(t_ref, task.adapt) if held else task.adapt(reference.sample(t_ref))
     _check_reference(ref)
     return t, task, ref
 

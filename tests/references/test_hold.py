@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from trajik.exceptions import InvalidReference
+from trajik.kinematics import Task
 from trajik.references import (
     ConstantOrientation,
     FormulaReference,
@@ -94,3 +95,18 @@ def test_hold_pose_holds_position_and_rotation_with_rates_zero():
         np.testing.assert_allclose(got[moving], want[moving], rtol=0, atol=1e-15)
         np.testing.assert_array_equal(got[~moving], 0.0)
     np.testing.assert_allclose(s.R[-1], turn.R1, atol=1e-15)
+
+
+@pytest.mark.parametrize("task", [Task.position_only(), Task.position_only("xz"), Task.pose(),
+                                  Task.euler("ZYX")], ids=lambda task: task.name)
+def test_sample_adapted_equals_adapting_the_samples(task):
+    # the hold applied after the task's adapt (what track does) gives the very same rows
+    line = PathReference(Line([0.4, 0.0, 0.3], [0.5, 0.1, 0.2]), Sinusoidal(), 1.0)
+    turn = Slerp(np.eye(3), np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]),
+                 Sinusoidal(), duration=1.0)
+    ref = HoldPose(PoseFromParts(line, turn), until=3.0) if task.orientation != "none" else \
+        Hold(line, until=3.0)
+    t = np.linspace(0.0, 3.0, 301)
+    got, want = ref.sample_adapted(t, task.adapt), task.adapt(ref.sample(t))
+    for a, b in zip(got, want, strict=True):
+        np.testing.assert_array_equal(a, b)

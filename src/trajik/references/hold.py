@@ -7,6 +7,7 @@ while after 0.5 s) and for formula references, which do not hold by themselves.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from numpy.typing import ArrayLike
@@ -16,6 +17,7 @@ from trajik.references._validate import as_float, as_times
 from trajik.references.base import (
     PoseReference,
     PoseSamples,
+    S,
     Samples,
     VectorReference,
     hold_outside,
@@ -92,6 +94,16 @@ class Hold(VectorReference):
         """
         return hold_outside(self.reference.sample, as_times(t), -math.inf, self.reference.t_end)
 
+    def sample_adapted(self, t: ArrayLike, adapt: Callable[[Samples], S]) -> S:
+        """``adapt(self.sample(t))``, the hold applied after ``adapt``: the same rows, cheaper.
+
+        ``adapt`` maps samples to per-sample arrays (a named tuple whose field ``x`` is the
+        held value, every other field a derivative), e.g. :meth:`trajik.Task.adapt`; it sees
+        only the moving span and the end.
+        """
+        return hold_outside(lambda tt: adapt(self.reference.sample(tt)), as_times(t),
+                            -math.inf, self.reference.t_end, values=("x",))
+
 
 @dataclass(frozen=True, eq=False)
 class HoldPose(PoseReference):
@@ -138,3 +150,11 @@ class HoldPose(PoseReference):
         """
         return hold_outside(self.reference.sample, as_times(t), -math.inf,
                             self.reference.t_end, values=("p", "R"))
+
+    def sample_adapted(self, t: ArrayLike, adapt: Callable[[PoseSamples], S]) -> S:
+        """``adapt(self.sample(t))``, the hold applied after ``adapt``.
+
+        See :meth:`Hold.sample_adapted`.
+        """
+        return hold_outside(lambda tt: adapt(self.reference.sample(tt)), as_times(t),
+                            -math.inf, self.reference.t_end, values=("x",))
