@@ -100,6 +100,8 @@ class Profile(ABC):
     def _law(self, tau_arr: Array) -> Timing:
         # law() on a validated tau
         inside = (tau_arr >= 0.0) & (tau_arr <= 1.0)
+        if inside.all():  # (a hold evaluates the motion only: the common case)
+            return Timing(*self._inside(tau_arr))
         s, ds, dds, ddds = self._inside(np.clip(tau_arr, 0.0, 1.0))
         s = np.where(tau_arr > 1.0, 1.0, np.where(tau_arr < 0.0, 0.0, s))
         return Timing(
@@ -147,12 +149,8 @@ class Sinusoidal(Profile):
 
     def _inside(self, tau: Array) -> tuple[Array, Array, Array, Array]:
         a = _TWO_PI * tau
-        return (
-            tau - np.sin(a) / _TWO_PI,
-            1.0 - np.cos(a),
-            _TWO_PI * np.sin(a),
-            _TWO_PI**2 * np.cos(a),
-        )
+        sin, cos = np.sin(a), np.cos(a)
+        return tau - sin / _TWO_PI, 1.0 - cos, _TWO_PI * sin, _TWO_PI**2 * cos
 
 
 @dataclass(frozen=True)
@@ -171,12 +169,9 @@ class HalfSine(Profile):
 
     def _inside(self, tau: Array) -> tuple[Array, Array, Array, Array]:
         a = math.pi * tau
-        return (
-            0.5 * (1.0 - np.cos(a)),
-            0.5 * math.pi * np.sin(a),
-            0.5 * math.pi**2 * np.cos(a),
-            -0.5 * math.pi**3 * np.sin(a),
-        )
+        sin, cos = np.sin(a), np.cos(a)
+        return (0.5 * (1.0 - cos), 0.5 * math.pi * sin, 0.5 * math.pi**2 * cos,
+                -0.5 * math.pi**3 * sin)
 
 
 @dataclass(frozen=True)
