@@ -188,7 +188,8 @@ def track(
 
 def _amended(traj: JointTrajectory, events: list[Event], **info: Any) -> JointTrajectory:
     # traj with more events (in time order, the status updated) and info entries
-    if not events and not info:
+    if not events:
+        traj.info.update(info)  # a result of this call: nobody else holds its info yet
         return traj
     merged = sorted(traj.events + tuple(events), key=lambda ev: (ev.index_start, ev.index_end))
     return dataclasses.replace(traj, events=tuple(merged), info={**traj.info, **info},

@@ -18,7 +18,7 @@ from numpy.typing import ArrayLike
 from trajik.exceptions import InvalidReference
 from trajik.references._validate import as_float, as_times
 from trajik.references.base import Samples, VectorReference
-from trajik.references.paths import Path
+from trajik.references.paths import Line, Path
 from trajik.references.profiles import Profile
 
 __all__ = ["PathReference"]
@@ -98,6 +98,8 @@ class PathReference(VectorReference):
         s, sd, sdd, sddd = self.profile.timing(times, self.duration, self.t_start)
         p, dp, ddp, dddp = self.path._points(s)  # s from the timing law: finite, 1-D
         sd_, sdd_, sddd_ = sd[:, None], sdd[:, None], sddd[:, None]
+        if isinstance(self.path, Line):  # no curvature: the chain rule's other terms vanish
+            return Samples(t=times, x=p, xd=dp * sd_, xdd=dp * sdd_, xddd=dp * sddd_)
         return Samples(
             t=times,
             x=p,
