@@ -328,7 +328,9 @@ def _crossing_events(t: NDArray[np.float64], flags: NDArray[np.int64],
 
 def _check_reference(ref: TaskReference) -> None:
     for name, arr in (("x", ref.x), ("xd", ref.xd), ("xdd", ref.xdd)):
-        if not np.all(np.isfinite(arr)):
+        # a sum is NaN or inf when an entry is (one pass, no temporary); only then (or on an
+        # overflow of huge finite values) look at the entries
+        if not np.isfinite(np.sum(arr)) and not np.all(np.isfinite(arr)):
             k = int(np.argmax(~np.isfinite(arr).all(axis=1)))
             raise InvalidReference(f"reference.{name}", f"is not finite at sample {k}",
                                    expected="a reference defined over the whole horizon")

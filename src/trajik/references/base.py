@@ -174,18 +174,23 @@ def hold_outside(evaluate: Callable[[Array], S], t: Array, t_lo: float, t_hi: fl
     ``evaluate`` runs once on the times inside the span plus each bound that is held: a long hold
     costs no more than its end point.
     """
-    below: Any = t < t_lo
-    above: Any = t > t_hi
-    n_below = int(np.count_nonzero(below))
-    n_above = int(np.count_nonzero(above))
-    if n_below == 0 and n_above == 0:
-        return evaluate(t)
-    n_in = t.size - n_below - n_above
-    inside: Any = ~(below | above)
-    if not below[n_below:].any() and not above[:t.size - n_above].any():
+    below: Any
+    above: Any
+    inside: Any
+    if t.size < 2 or bool(np.all(t[1:] >= t[:-1])):
         # sorted times (a time grid): before, inside and after are slices
+        n_below = int(np.searchsorted(t, t_lo, side="left"))
+        n_above = t.size - int(np.searchsorted(t, t_hi, side="right"))
+        n_in = t.size - n_below - n_above
         below, inside, above = (slice(0, n_below), slice(n_below, n_below + n_in),
                                 slice(n_below + n_in, t.size))
+    else:
+        below, above = t < t_lo, t > t_hi
+        n_below, n_above = int(np.count_nonzero(below)), int(np.count_nonzero(above))
+        n_in = t.size - n_below - n_above
+        inside = ~(below | above)
+    if n_below == 0 and n_above == 0:
+        return evaluate(t)
     bounds = [t_lo] * (n_below > 0) + [t_hi] * (n_above > 0)
     raw = evaluate(np.concatenate([t[inside], np.asarray(bounds, dtype=np.float64)]))
     fields: dict[str, Any] = {}
