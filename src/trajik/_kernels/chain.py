@@ -581,6 +581,23 @@ def jacobian_one(flat, kind, q, J):
     return True
 
 
+@njit(cache=True, fastmath={"contract"}, inline="always")
+def _moving_frames(flat, kind, q, qd):
+    # the joint axes, origins and rates at (q, qd) of a chain packed flat, for the drift kernels:
+    # (coupling, z, o, p, thetad)
+    fixed, axis, coupling, offset = unpack_flat(borrowed(flat))
+    nj = axis.shape[0]
+    theta = np.empty(nj)
+    thetad = np.empty(nj)
+    z = np.empty((nj, 3))
+    o = np.empty((nj, 3))
+    p = np.empty(3)
+    joint_values(coupling, offset, borrowed(q), theta)
+    joint_rates(coupling, borrowed(qd), thetad)
+    frames_into(fixed, axis, kind, theta, z, o, np.empty((3, 3)), p)
+    return coupling, z, o, p, thetad
+
+
 @njit(cache=True, fastmath={"contract"})
 def drift_one(flat, kind, q, qd, drift):
     """``Jdot(q, qd) qd`` (6,) into ``drift``, without forming ``Jdot``.
@@ -589,19 +606,9 @@ def drift_one(flat, kind, q, qd, drift):
     """
     if not (_all_finite(q) and _all_finite(qd)):
         return False
-    fixed, axis, coupling, offset = unpack_flat(borrowed(flat))
     kind = borrowed(kind)
-    nj = axis.shape[0]
-    theta = np.empty(nj)
-    thetad = np.empty(nj)
-    z = np.empty((nj, 3))
-    o = np.empty((nj, 3))
-    R = np.empty((3, 3))
-    p = np.empty(3)
-    joint_values(coupling, offset, borrowed(q), theta)
-    joint_rates(coupling, borrowed(qd), thetad)
-    frames_into(fixed, axis, kind, theta, z, o, R, p)
-    drift_only_into(kind, z, o, p, thetad, np.empty((6, nj)), borrowed(drift))
+    _, z, o, p, thetad = _moving_frames(flat, kind, q, qd)
+    drift_only_into(kind, z, o, p, thetad, np.empty((6, kind.shape[0])), borrowed(drift))
     return True
 
 
@@ -610,19 +617,9 @@ def jdot_one(flat, kind, q, qd, Jd):
     """``Jdot(q, qd)`` (6, dof) into ``Jd``; False if ``q`` or ``qd`` is not finite."""
     if not (_all_finite(q) and _all_finite(qd)):
         return False
-    fixed, axis, coupling, offset = unpack_flat(borrowed(flat))
     kind = borrowed(kind)
-    nj = axis.shape[0]
-    theta = np.empty(nj)
-    thetad = np.empty(nj)
-    z = np.empty((nj, 3))
-    o = np.empty((nj, 3))
-    R = np.empty((3, 3))
-    p = np.empty(3)
-    Jdt = np.empty((6, nj))
-    joint_values(coupling, offset, borrowed(q), theta)
-    joint_rates(coupling, borrowed(qd), thetad)
-    frames_into(fixed, axis, kind, theta, z, o, R, p)
+    coupling, z, o, p, thetad = _moving_frames(flat, kind, q, qd)
+    Jdt = np.empty((6, kind.shape[0]))
     drift_theta_into(kind, z, o, p, thetad, Jdt, np.empty(6))
     apply_coupling_into(Jdt, coupling, borrowed(Jd))
     return True
