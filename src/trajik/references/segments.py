@@ -75,6 +75,27 @@ def _play(pieces: Sequence[Any], starts: tuple[float, ...], t: Array) -> Any:
     return type(first)(**fields)
 
 
+def _lay_out(obj: Any, segments: Sequence[Any], t_start: float, kind: type[Any],
+             values: tuple[str, ...]) -> tuple[Any, ...]:
+    """Validate ``segments`` and set the fields of the (frozen) ``obj`` they determine.
+
+    ``segments``, ``t_start``, ``t_end``, ``duration`` and ``starts``; vector segments must
+    share their dimension, and each must start at the previous one's end (``values``).
+    """
+    t0 = as_float(t_start, "t_start")
+    starts = _starts(segments, t0, kind, "segments")
+    pieces = tuple(segments)
+    dims = {getattr(ref, "dim", None) for ref in pieces}
+    if len(dims) != 1:
+        raise InvalidReference("segments", "must all have the same dimension", got=sorted(dims))
+    _check_joins(pieces, values, "segments")
+    t1 = starts[-1] + pieces[-1].duration
+    for name, value in (("segments", pieces), ("t_start", t0), ("t_end", t1),
+                        ("duration", t1 - t0), ("starts", starts)):
+        object.__setattr__(obj, name, value)
+    return pieces
+
+
 def _check_joins(pieces: Sequence[Any], values: Sequence[str], name: str) -> None:
     for i in range(len(pieces) - 1):
         end = pieces[i].sample(np.array([pieces[i].t_end]))
@@ -124,18 +145,8 @@ class Segments(VectorReference):
     starts: tuple[float, ...] = field(repr=False)
 
     def __init__(self, segments: Sequence[VectorReference], t_start: float = 0.0) -> None:
-        t0 = as_float(t_start, "t_start")
-        starts = _starts(segments, t0, VectorReference, "segments")
-        pieces = tuple(segments)
-        dims = {ref.dim for ref in pieces}
-        if len(dims) != 1:
-            raise InvalidReference("segments", "must all have the same dimension",
-                                   got=sorted(dims))
-        _check_joins(pieces, ("x",), "segments")
-        t1 = starts[-1] + pieces[-1].duration
-        for name, value in (("segments", pieces), ("t_start", t0), ("t_end", t1),
-                            ("dim", pieces[0].dim), ("duration", t1 - t0), ("starts", starts)):
-            object.__setattr__(self, name, value)
+        pieces = _lay_out(self, segments, t_start, VectorReference, ("x",))
+        object.__setattr__(self, "dim", pieces[0].dim)
 
     def sample(self, t: ArrayLike) -> Samples:
         """Value and derivatives at ``t`` (shape (N,), s), each (N, dim), from the owning segment.
@@ -168,14 +179,7 @@ class PoseSegments(PoseReference):
     starts: tuple[float, ...] = field(repr=False)
 
     def __init__(self, segments: Sequence[PoseReference], t_start: float = 0.0) -> None:
-        t0 = as_float(t_start, "t_start")
-        starts = _starts(segments, t0, PoseReference, "segments")
-        pieces = tuple(segments)
-        _check_joins(pieces, ("p", "R"), "segments")
-        t1 = starts[-1] + pieces[-1].duration
-        for name, value in (("segments", pieces), ("t_start", t0), ("t_end", t1),
-                            ("duration", t1 - t0), ("starts", starts)):
-            object.__setattr__(self, name, value)
+        _lay_out(self, segments, t_start, PoseReference, ("p", "R"))
 
     def sample(self, t: ArrayLike) -> PoseSamples:
         """Pose and derivatives at ``t`` (shape (N,), s) from the owning segment."""
