@@ -108,9 +108,17 @@ def sample_reference(reference: Any, task: Task | None, dt: float, t_start: floa
         raise InvalidReference("t_end", "the reference has no end time", expected="t_end=...")
     assert t0 is not None
     t = time_grid(t0, t1, dt)
-    t_ref = t if integrator == "euler" else t0 + 0.5 * dt * np.arange(2 * len(t) - 1)
+    t_ref = t if integrator == "euler" else np.asarray(t0 + 0.5 * dt * np.arange(2 * len(t) - 1),
+                                                       dtype=np.float64)
     if task is None:
         task = default_task(reference.sample(t_ref[:1]))
+    program = getattr(reference, "_program", None)
+    filled = task._sample_program(program, t_ref) if program is not None else None
+    if filled is not None:  # a compiled reference, sampled straight into the task's layout
+        ref, bad = filled
+        if bad >= 0:
+            _check_reference(ref)  # names the first sample that is not finite
+        return t, task, ref
     held = getattr(reference, "sample_adapted", None)
     # a hold adapts its moving span only, then holds the task's rows (fewer, smaller copies)
     ref = held(t_ref, task.adapt) if held else task.adapt(reference.sample(t_ref))

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from trajik._kernels import clik as _clik
+from trajik._kernels import references as _kr
 from trajik._kernels import tasks as _kt
 from trajik.exceptions import InvalidReference, InvalidTask
 from trajik.models import Chain
@@ -277,6 +278,39 @@ class Task:
         raise InvalidReference("reference", "has the wrong number of components for the task",
                                got=x.shape[1],
                                expected=f"{self.m} ({', '.join(self.coordinate_names)})")
+
+    def _sample_program(self, program: Any, t: NDArray[np.float64]
+                        ) -> tuple[TaskReference, int] | None:
+        """:meth:`adapt` of a compiled reference's samples at ``t``, filled by one kernel.
+
+        ``program`` is a :class:`trajik.references.base.Program`. Returns the reference in this
+        task's layout and the first sample that is not finite (-1: none), or None where
+        :meth:`adapt` must do it (Euler angles, a layout it refuses).
+        """
+        if program.position is None:
+            return None
+        width = int(program.position[1])
+        rotation = program.rotation
+        if rotation is None:  # a vector reference
+            if self.orientation == "matrix":
+                return None
+            if width == self.m:
+                rows = np.arange(width)
+            elif width == 3 and self.orientation == "none" and self.n_joint_rows == 0:
+                rows = np.array([_AXES[c] for c in self.position])
+            else:
+                return None
+            rotation = np.empty(0)
+        elif self.n_joint_rows or self.orientation == "euler":
+            return None
+        else:
+            rows = np.array([_AXES[c] for c in self.position], dtype=np.int64)
+            if self.orientation == "none":
+                rotation = np.empty(0)
+        n = t.size
+        X, XD, XDD = np.empty((n, self.nx)), np.empty((n, self.m)), np.empty((n, self.m))
+        bad = _kr.sample_task(program.position, rotation, rows.astype(np.int64), t, X, XD, XDD)
+        return TaskReference(X, XD, XDD), int(bad)
 
     def _adapt_pose(self, s: Any) -> TaskReference:
         if self.n_joint_rows:

@@ -14,6 +14,8 @@ from typing import Any, NamedTuple, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik._kernels import references as _kr
+
 __all__ = [
     "OrientationReference",
     "OrientationSamples",
@@ -99,7 +101,46 @@ class PoseSamples(NamedTuple):
     wd: Array
 
 
-class VectorReference(ABC):
+class Program(NamedTuple):
+    """A reference compiled for :mod:`trajik._kernels.references`.
+
+    Attributes
+    ----------
+    position : ndarray or None
+        The spec of its vector part (a position, or any vector), None for an orientation.
+    rotation : ndarray or None
+        The spec of its rotation part, None for a vector reference.
+    """
+
+    position: Array | None
+    rotation: Array | None
+
+
+class _Compiled:
+    # what every reference answers when asked for its compiled program: none by default
+    @property
+    def _program(self) -> Program | None:
+        """The reference compiled (:class:`Program`), or None when it does not compile."""
+        return None
+
+
+def sample_vector(spec: Array, t: Array) -> Samples:
+    """Samples of a compiled vector part at the validated times ``t``."""
+    dim = int(spec[1])
+    out = np.empty((4, t.size, dim))
+    _kr.vector_columns(spec, t, np.arange(dim), out[0], out[1], out[2], out[3])
+    return Samples(t, out[0], out[1], out[2], out[3])
+
+
+def sample_rotation(spec: Array, t: Array) -> OrientationSamples:
+    """Samples of a compiled rotation part at the validated times ``t``."""
+    R = np.empty((t.size, 3, 3))
+    out = np.empty((2, t.size, 3))
+    _kr.rotation_columns(spec, t, 0, R.reshape(t.size, 9), out[0], out[1])
+    return OrientationSamples(t, R, out[0], out[1])
+
+
+class VectorReference(_Compiled, ABC):
     """A reference ``x(t) ∈ R^dim`` with exact time derivatives.
 
     Attributes
@@ -138,7 +179,7 @@ class VectorReference(ABC):
         """
 
 
-class OrientationReference(ABC):
+class OrientationReference(_Compiled, ABC):
     """A rotation reference ``R(t) ∈ SO(3)`` with world angular velocity and acceleration."""
 
     t_start: float
@@ -150,7 +191,7 @@ class OrientationReference(ABC):
         """Rotation, angular velocity and acceleration at the times ``t`` (shape (N,)), s."""
 
 
-class PoseReference(ABC):
+class PoseReference(_Compiled, ABC):
     """A tool pose reference: position with derivatives and orientation with ``w``, ``wd``."""
 
     t_start: float

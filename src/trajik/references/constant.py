@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik._kernels import references as _kr
 from trajik.exceptions import InvalidReference
 from trajik.references._validate import as_array, as_float, as_times
-from trajik.references.base import Samples, VectorReference
+from trajik.references.base import Program, Samples, VectorReference, sample_vector
 
 __all__ = ["ConstantVector"]
 
@@ -52,6 +54,9 @@ class ConstantVector(VectorReference):
 
     def sample(self, t: ArrayLike) -> Samples:
         """Return ``value`` and zero derivatives at ``t`` (shape (N,), s), each (N, m)."""
-        times = as_times(t)
-        zero = np.zeros((times.size, self.dim))
-        return Samples(times, zero + self.value, zero, zero.copy(), zero.copy())
+        assert self._program.position is not None
+        return sample_vector(self._program.position, as_times(t))
+
+    @cached_property
+    def _program(self) -> Program:
+        return Program(_kr.vector_constant_spec(self.value), None)

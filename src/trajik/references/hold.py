@@ -9,18 +9,23 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 
 from numpy.typing import ArrayLike
 
+from trajik._kernels import references as _kr
 from trajik.exceptions import InvalidReference
 from trajik.references._validate import as_float, as_times
 from trajik.references.base import (
     PoseReference,
     PoseSamples,
+    Program,
     S,
     Samples,
     VectorReference,
     hold_outside,
+    sample_rotation,
+    sample_vector,
 )
 
 __all__ = ["Hold", "HoldPose"]
@@ -92,7 +97,18 @@ class Hold(VectorReference):
         -------
         Samples
         """
-        return hold_outside(self.reference.sample, as_times(t), -math.inf, self.reference.t_end)
+        times = as_times(t)
+        if self._program is not None:
+            assert self._program.position is not None
+            return sample_vector(self._program.position, times)
+        return hold_outside(self.reference.sample, times, -math.inf, self.reference.t_end)
+
+    @cached_property
+    def _program(self) -> Program | None:
+        inner = self.reference._program
+        if inner is None or inner.position is None:
+            return None
+        return Program(_kr.held(inner.position, self.reference.t_end, rotation=False), None)
 
     def sample_adapted(self, t: ArrayLike, adapt: Callable[[Samples], S]) -> S:
         """``adapt(self.sample(t))``, the hold applied after ``adapt``: the same rows, cheaper.
@@ -148,8 +164,25 @@ class HoldPose(PoseReference):
         -------
         PoseSamples
         """
-        return hold_outside(self.reference.sample, as_times(t), -math.inf,
+        times = as_times(t)
+        program = self._program
+        if program is not None:
+            assert program.position is not None and program.rotation is not None
+            pos = sample_vector(program.position, times)
+            rot = sample_rotation(program.rotation, times)
+            return PoseSamples(t=times, p=pos.x, v=pos.xd, a=pos.xdd, j=pos.xddd, R=rot.R,
+                               w=rot.w, wd=rot.wd)
+        return hold_outside(self.reference.sample, times, -math.inf,
                             self.reference.t_end, values=("p", "R"))
+
+    @cached_property
+    def _program(self) -> Program | None:
+        inner = self.reference._program
+        if inner is None or inner.position is None or inner.rotation is None:
+            return None
+        t_end = self.reference.t_end
+        return Program(_kr.held(inner.position, t_end, rotation=False),
+                       _kr.held(inner.rotation, t_end, rotation=True))
 
     def sample_adapted(self, t: ArrayLike, adapt: Callable[[PoseSamples], S]) -> S:
         """``adapt(self.sample(t))``, the hold applied after ``adapt``.

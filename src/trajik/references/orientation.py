@@ -15,10 +15,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik._kernels import references as _kr
 from trajik.exceptions import InvalidReference
 from trajik.references._validate import as_float, as_rotation, as_times
 from trajik.references.base import (
@@ -26,7 +28,9 @@ from trajik.references.base import (
     OrientationSamples,
     PoseReference,
     PoseSamples,
+    Program,
     VectorReference,
+    sample_rotation,
 )
 from trajik.references.profiles import Profile
 from trajik.references.so3 import hat, log_so3
@@ -109,24 +113,26 @@ class Slerp(OrientationReference):
             After ``t_end`` ``R`` is exactly ``R1``.
         """
         times = as_times(t)
+        if self._program is not None:
+            assert self._program.rotation is not None
+            return sample_rotation(self._program.rotation, times)
+        # a profile of the user's own: its timing in numpy, the compiled turn
         timing = self.profile.timing(times, self.duration, self.t_start)
-        # About the fixed unit axis k of phi (angle th), Rodrigues' formula for the turn s th,
-        # premultiplied by R0 once: R = R0 + sin(s th) R0 [k] + (1 - cos(s th)) R0 [k]^2, the
-        # same as R0 Exp(s phi) without a 3x3 product per sample.
+        R = np.empty((times.size, 3, 3))
+        out = np.empty((2, times.size, 3))
+        _kr.slerp_progress_into(self._spec(None), np.stack(timing), R.reshape(-1, 9), out[0],
+                                out[1])
+        return OrientationSamples(t=times, R=R, w=out[0], wd=out[1])
+
+    def _spec(self, profile: Array | None) -> Array:
         th = float(np.linalg.norm(self.phi))
-        if th == 0.0:
-            R = np.broadcast_to(self.R0, (times.size, 3, 3)).copy()
-        else:
-            K = hat(self.phi / th)
-            A, B = self.R0 @ K, self.R0 @ (K @ K)
-            angle = (timing.s * th)[:, None, None]
-            R = self.R0 + np.sin(angle) * A + (1.0 - np.cos(angle)) * B
-        # Exp(φ) reproduces R1 only to round-off; the hold must be R1 itself.
-        R[timing.s == 1.0] = self.R1
-        axis_world = self.R0 @ self.phi
-        return OrientationSamples(
-            t=times, R=R, w=timing.sd[:, None] * axis_world, wd=timing.sdd[:, None] * axis_world
-        )
+        K = hat(self.phi / th) if th > 0.0 else np.zeros((3, 3))
+        return _kr.slerp_spec(profile, self.R0, self.R1, self.phi, K)
+
+    @cached_property
+    def _program(self) -> Program | None:
+        profile = self.profile._block(self.t_start, self.duration)
+        return None if profile is None else Program(None, self._spec(profile))
 
 
 @dataclass(frozen=True, eq=False, init=False)
@@ -159,11 +165,12 @@ class ConstantOrientation(OrientationReference):
 
     def sample(self, t: ArrayLike) -> OrientationSamples:
         """Return ``R`` (N, 3, 3) and zero ``w``, ``wd`` (N, 3) at ``t`` (shape (N,), s)."""
-        times = as_times(t)
-        zero = np.zeros((times.size, 3))
-        return OrientationSamples(
-            times, np.broadcast_to(self.R, (times.size, 3, 3)).copy(), zero, zero.copy()
-        )
+        assert self._program.rotation is not None
+        return sample_rotation(self._program.rotation, as_times(t))
+
+    @cached_property
+    def _program(self) -> Program:
+        return Program(None, _kr.rotation_constant_spec(self.R))
 
 
 @dataclass(frozen=True, eq=False)
@@ -233,3 +240,10 @@ class PoseFromParts(PoseReference):
         return PoseSamples(
             t=times, p=pos.x, v=pos.xd, a=pos.xdd, j=pos.xddd, R=rot.R, w=rot.w, wd=rot.wd
         )
+
+    @cached_property
+    def _program(self) -> Program | None:
+        pos, rot = self.position._program, self.orientation._program
+        if pos is None or rot is None:
+            return None
+        return Program(pos.position, rot.rotation)

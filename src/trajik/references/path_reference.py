@@ -12,12 +12,15 @@ with :math:`s = s(t)` from the profile. Seed 001's straight line with sinusoidal
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
+import numpy as np
 from numpy.typing import ArrayLike
 
+from trajik._kernels import references as _kr
 from trajik.exceptions import InvalidReference
 from trajik.references._validate import as_float, as_times
-from trajik.references.base import Samples, VectorReference
+from trajik.references.base import Program, Samples, VectorReference, sample_vector
 from trajik.references.paths import Line, Path
 from trajik.references.profiles import Profile
 
@@ -95,15 +98,22 @@ class PathReference(VectorReference):
         Samples
         """
         times = as_times(t)
-        s, sd, sdd, sddd = self.profile.timing(times, self.duration, self.t_start)
-        p, dp, ddp, dddp = self.path._points(s)  # s from the timing law: finite, 1-D
-        sd_, sdd_, sddd_ = sd[:, None], sdd[:, None], sddd[:, None]
-        if isinstance(self.path, Line):  # no curvature: the chain rule's other terms vanish
-            return Samples(t=times, x=p, xd=dp * sd_, xdd=dp * sdd_, xddd=dp * sddd_)
-        return Samples(
-            t=times,
-            x=p,
-            xd=dp * sd_,
-            xdd=ddp * sd_**2 + dp * sdd_,
-            xddd=dddp * sd_**3 + 3.0 * ddp * sd_ * sdd_ + dp * sddd_,
-        )
+        program = self._program
+        if program is not None:
+            assert program.position is not None
+            return sample_vector(program.position, times)
+        # a path or a profile of the user's own: its numpy evaluation, the compiled chain rule
+        timing = self.profile.timing(times, self.duration, self.t_start)
+        points = self.path._points(timing.s)  # s from the timing law: finite, 1-D
+        out = np.empty((4, times.size, 3))
+        _kr.chain_rule_into(isinstance(self.path, Line), np.stack(points), np.stack(timing),
+                            out)
+        return Samples(t=times, x=out[0], xd=out[1], xdd=out[2], xddd=out[3])
+
+    @cached_property
+    def _program(self) -> Program | None:
+        profile = self.profile._block(self.t_start, self.duration)
+        path = self.path._block
+        if profile is None or path is None:
+            return None
+        return Program(_kr.vector_path_spec(profile, path), None)

@@ -15,6 +15,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik._kernels import references as _kr
 from trajik.exceptions import InvalidReference
 from trajik.references._validate import as_float, as_times, as_vector3
 
@@ -46,6 +47,17 @@ class Path(ABC):
     @abstractmethod
     def _points(self, sigma: Array) -> PathPoints:
         """Evaluate on a validated 1-D ``sigma``."""
+
+    @property
+    def _block(self) -> Array | None:
+        """The compiled path block (:mod:`trajik._kernels.references`), or None."""
+        return None
+
+    def _compiled_points(self, sigma: Array) -> PathPoints:
+        # _points of a built-in path, by its compiled block
+        out = np.empty((4, sigma.size, 3))
+        _kr.path_into(self._block, sigma, out)
+        return PathPoints(out[0], out[1], out[2], out[3])
 
     def evaluate(self, sigma: ArrayLike) -> PathPoints:
         """Evaluate the path and its first three σ-derivatives.
@@ -89,10 +101,16 @@ class Line(Path):
     def __init__(self, start: ArrayLike, end: ArrayLike) -> None:
         p0 = as_vector3(start, "Line.start")
         p1 = as_vector3(end, "Line.end")
-        if np.linalg.norm(p1 - p0) <= _GEOM_TOL * max(1.0, float(np.linalg.norm(p0))):
-            raise InvalidReference(
-                "Line.end", "coincides with Line.start (zero-length line)", got=p1.tolist()
-            )
+        with np.errstate(over="ignore"):  # huge coordinates: say so, not a numpy warning
+            span = p1 - p0
+            if not np.all(np.isfinite(span)):
+                raise InvalidReference("Line.end", "is so far from Line.start that the "
+                                       "direction overflows", got=p1.tolist(),
+                                       expected="coordinates in m")
+            if np.linalg.norm(span) <= _GEOM_TOL * max(1.0, float(np.linalg.norm(p0))):
+                raise InvalidReference(
+                    "Line.end", "coincides with Line.start (zero-length line)", got=p1.tolist()
+                )
         object.__setattr__(self, "start", p0)
         object.__setattr__(self, "end", p1)
 
@@ -101,15 +119,12 @@ class Line(Path):
         """``|end - start|``, m."""
         return float(np.linalg.norm(self.end - self.start))
 
+    @cached_property
+    def _block(self) -> Array:
+        return _kr.line_block(self.start, self.end)
+
     def _points(self, sigma: Array) -> PathPoints:
-        d = self.end - self.start
-        zero = np.zeros((sigma.size, 3))
-        return PathPoints(
-            self.start + sigma[:, None] * d,
-            np.broadcast_to(d, zero.shape).copy(),
-            zero,
-            zero.copy(),
-        )
+        return self._compiled_points(sigma)
 
 
 @dataclass(frozen=True, eq=False, init=False)
@@ -216,16 +231,14 @@ class Arc(Path):
         """``radius * |angle|``, m."""
         return self.radius * abs(self.angle)
 
-    def _points(self, sigma: Array) -> PathPoints:
+    @cached_property
+    def _block(self) -> Array:
+        # p = c + cos(al s) r + sin(al s) (n x r), r = start - c
         r = self.start - self.center
-        b = np.cross(self.axis, r)
-        al = self.angle
-        th = (al * sigma)[:, None]
-        cos_part = np.cos(th) * r + np.sin(th) * b  # p - c
-        sin_part = -np.sin(th) * r + np.cos(th) * b  # d(p - c)/dθ
-        return PathPoints(
-            self.center + cos_part, al * sin_part, -(al**2) * cos_part, -(al**3) * sin_part
-        )
+        return _kr.trig_block(self.center, r, np.cross(self.axis, r), 0.0, self.angle)
+
+    def _points(self, sigma: Array) -> PathPoints:
+        return self._compiled_points(sigma)
 
 
 @dataclass(frozen=True, eq=False, init=False)
@@ -297,14 +310,10 @@ class Ellipse(Path):
         speed = np.linalg.norm(self._points(sigma).dp, axis=1)
         return float(np.sum((half[:, None] * weights).ravel() * speed))
 
+    @cached_property
+    def _block(self) -> Array:
+        return _kr.trig_block(self.center, self.axis_u, self.axis_v, self.angle_start,
+                              self.angle_end - self.angle_start)
+
     def _points(self, sigma: Array) -> PathPoints:
-        sweep = self.angle_end - self.angle_start
-        th = (self.angle_start + sweep * sigma)[:, None]
-        cos_part = np.cos(th) * self.axis_u + np.sin(th) * self.axis_v
-        sin_part = -np.sin(th) * self.axis_u + np.cos(th) * self.axis_v
-        return PathPoints(
-            self.center + cos_part,
-            sweep * sin_part,
-            -(sweep**2) * cos_part,
-            -(sweep**3) * sin_part,
-        )
+        return self._compiled_points(sigma)

@@ -21,6 +21,7 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik._kernels import references as _kr
 from trajik.exceptions import InvalidReference
 from trajik.references._validate import as_float, as_times
 
@@ -37,7 +38,6 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
-_TWO_PI = 2.0 * math.pi
 
 
 class Timing(NamedTuple):
@@ -67,6 +67,8 @@ class Profile(ABC):
     """
 
     name: ClassVar[str]
+    #: The compiled law of :mod:`trajik._kernels.references` (0: none, ``_inside`` in numpy).
+    _code: ClassVar[int] = 0
 
     @property
     @abstractmethod
@@ -99,6 +101,8 @@ class Profile(ABC):
 
     def _law(self, tau_arr: Array) -> Timing:
         # law() on a validated tau
+        if self._code:
+            return self._compiled(tau_arr, 0.0, 1.0)
         inside = (tau_arr >= 0.0) & (tau_arr <= 1.0)
         if inside.all():  # (a hold evaluates the motion only: the common case)
             return Timing(*self._inside(tau_arr))
@@ -127,12 +131,38 @@ class Profile(ABC):
         """
         T = as_float(duration, "duration", positive=True)
         t0 = as_float(t_start, "t_start")
+        if self._code:
+            return self._compiled(as_times(t), t0, T)
         g = self._law((as_times(t) - t0) / T)
         return Timing(g.s, g.sd / T, g.sdd / T**2, g.sddd / T**3)
 
+    def _parameter(self) -> float:
+        # the law's parameter in its compiled block
+        return 0.0
+
+    def _block(self, t_start: float, duration: float, hold_end: float = math.inf
+               ) -> Array | None:
+        """The compiled profile block over ``[t_start, t_start + duration]``, or None."""
+        if not self._code:
+            return None
+        return _kr.profile_block(self._code, self._parameter(), t_start, duration, hold_end)
+
+    def _compiled(self, t: Array, t_start: float, duration: float) -> Timing:
+        block = self._block(t_start, duration)
+        out = np.empty((4, t.size))
+        _kr.timing_into(block, t, out)
+        return Timing(out[0], out[1], out[2], out[3])
+
+
+class _CompiledProfile(Profile):
+    # a built-in law: evaluated by the kernel of its _code
+    def _inside(self, tau: Array) -> tuple[Array, Array, Array, Array]:
+        return tuple(self._compiled(tau, 0.0, 1.0))  # type: ignore[return-value]
+
+
 
 @dataclass(frozen=True)
-class Sinusoidal(Profile):
+class Sinusoidal(_CompiledProfile):
     r"""Sinusoidal (cycloidal) velocity: :math:`s = \tau - \sin(2\pi\tau)/(2\pi)`.
 
     Velocity :math:`\dot s = (1 - \cos 2\pi t/T)/T`: zero velocity and acceleration at both ends,
@@ -141,84 +171,64 @@ class Sinusoidal(Profile):
     """
 
     name: ClassVar[str] = "sinusoidal"
+    _code: ClassVar[int] = _kr.SINUSOIDAL
 
     @property
     def peak_rate(self) -> float:
         """Peak ``ds/dτ = 2`` at ``τ = 1/2``."""
         return 2.0
 
-    def _inside(self, tau: Array) -> tuple[Array, Array, Array, Array]:
-        a = _TWO_PI * tau
-        sin, cos = np.sin(a), np.cos(a)
-        return tau - sin / _TWO_PI, 1.0 - cos, _TWO_PI * sin, _TWO_PI**2 * cos
-
 
 @dataclass(frozen=True)
-class HalfSine(Profile):
+class HalfSine(_CompiledProfile):
     r"""Velocity proportional to :math:`\sin \pi\tau`: :math:`s = (1 - \cos \pi\tau)/2`.
 
     Zero velocity at both ends but an acceleration step (``±π²/(2T²)``) there.
     """
 
     name: ClassVar[str] = "half-sine"
+    _code: ClassVar[int] = _kr.HALF_SINE
 
     @property
     def peak_rate(self) -> float:
         """Peak ``ds/dτ = π/2`` at ``τ = 1/2``."""
         return math.pi / 2.0
 
-    def _inside(self, tau: Array) -> tuple[Array, Array, Array, Array]:
-        a = math.pi * tau
-        sin, cos = np.sin(a), np.cos(a)
-        return (0.5 * (1.0 - cos), 0.5 * math.pi * sin, 0.5 * math.pi**2 * cos,
-                -0.5 * math.pi**3 * sin)
-
 
 @dataclass(frozen=True)
-class Quintic(Profile):
+class Quintic(_CompiledProfile):
     r"""Minimum-jerk quintic :math:`s = 10\tau^3 - 15\tau^4 + 6\tau^5`.
 
     Zero velocity and acceleration at both ends; jerk ``60/T³`` at the ends inside the motion.
     """
 
     name: ClassVar[str] = "quintic"
+    _code: ClassVar[int] = _kr.QUINTIC
 
     @property
     def peak_rate(self) -> float:
         """Peak ``ds/dτ = 15/8`` at ``τ = 1/2``."""
         return 15.0 / 8.0
 
-    def _inside(self, tau: Array) -> tuple[Array, Array, Array, Array]:
-        t2 = tau * tau
-        return (
-            t2 * tau * (10.0 + tau * (-15.0 + 6.0 * tau)),
-            t2 * (30.0 + tau * (-60.0 + 30.0 * tau)),
-            tau * (60.0 + tau * (-180.0 + 120.0 * tau)),
-            60.0 + tau * (-360.0 + 360.0 * tau),
-        )
-
 
 @dataclass(frozen=True)
-class Linear(Profile):
+class Linear(_CompiledProfile):
     """Constant speed ``1/T``: velocity steps at both ends (infinite acceleration there).
 
     Suited to sampled or formula-driven references that do not need rest-to-rest motion.
     """
 
     name: ClassVar[str] = "linear"
+    _code: ClassVar[int] = _kr.LINEAR
 
     @property
     def peak_rate(self) -> float:
         """Constant ``ds/dτ = 1``."""
         return 1.0
 
-    def _inside(self, tau: Array) -> tuple[Array, Array, Array, Array]:
-        zero = np.zeros_like(tau)
-        return tau.copy(), np.ones_like(tau), zero, zero.copy()
-
 
 @dataclass(frozen=True)
-class Trapezoidal(Profile):
+class Trapezoidal(_CompiledProfile):
     """Trapezoidal velocity: constant acceleration, cruise, constant deceleration.
 
     Parameters
@@ -237,6 +247,7 @@ class Trapezoidal(Profile):
     accel_fraction: float = 0.25
 
     name: ClassVar[str] = "trapezoidal"
+    _code: ClassVar[int] = _kr.TRAPEZOIDAL
 
     def __post_init__(self) -> None:
         f = as_float(self.accel_fraction, "accel_fraction")
@@ -245,6 +256,9 @@ class Trapezoidal(Profile):
                 "accel_fraction", "out of range", got=self.accel_fraction, expected="0 < f <= 0.5"
             )
         object.__setattr__(self, "accel_fraction", f)
+
+    def _parameter(self) -> float:
+        return self.accel_fraction
 
     @property
     def peak_rate(self) -> float:
@@ -256,21 +270,6 @@ class Trapezoidal(Profile):
         """The inner corners ``f`` and ``1 - f``."""
         f = self.accel_fraction
         return (f,) if f == 0.5 else (f, 1.0 - f)
-
-    def _inside(self, tau: Array) -> tuple[Array, Array, Array, Array]:
-        f = self.accel_fraction
-        v = self.peak_rate
-        acc = v / f
-        rest = 1.0 - tau
-        rising, falling = tau < f, tau > 1.0 - f
-        s = np.where(
-            rising,
-            0.5 * acc * tau**2,
-            np.where(falling, 1.0 - 0.5 * acc * rest**2, 0.5 * acc * f**2 + v * (tau - f)),
-        )
-        ds = np.where(rising, acc * tau, np.where(falling, acc * rest, v))
-        dds = np.where(rising, acc, np.where(falling, -acc, 0.0))
-        return s, ds, dds, np.zeros_like(tau)
 
 
 #: Profile classes by registry name.
