@@ -246,7 +246,7 @@ def integrate(chain: Chain, task: Task, scheme: Scheme, t: NDArray[np.float64],
         t, Q, QD, QDD, X, E, ED = t[sl], Q[sl], QD[sl], QDD[sl], X[sl], E[sl], ED[sl]
         SIG, MAN, DETT, FLAGS = SIG[sl], MAN[sl], DETT[sl], FLAGS[sl]
         SIGNED, ALPHA, SLACK = SIGNED[sl], ALPHA[sl], SLACK[sl]
-    if not np.isfinite(QDD).all():
+    if not np.isfinite(np.sum(QDD)) and not np.isfinite(QDD).all():  # (one pass unless NaN)
         # The transpose law and the passage band have no closed form for qdd there:
         # differentiate the velocity (central differences).
         missing = ~np.all(np.isfinite(QDD), axis=1)

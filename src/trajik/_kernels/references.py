@@ -96,12 +96,12 @@ def trig_block(center: np.ndarray, U: np.ndarray, V: np.ndarray, th0: float,
 
 def vector_path_spec(profile: np.ndarray, path: np.ndarray) -> np.ndarray:
     """A 3-vector part: ``path`` run by the timing ``profile``."""
-    return _frozen(np.concatenate([[VECTOR_PATH, 3], profile, path]))
+    return _spec_array(np.concatenate([[VECTOR_PATH, 3], profile, path]))
 
 
 def vector_constant_spec(value: np.ndarray) -> np.ndarray:
     """A constant vector part (no hold needed: it never moves)."""
-    return _frozen(np.concatenate([[VECTOR_CONSTANT, value.size], value]))
+    return _spec_array(np.concatenate([[VECTOR_CONSTANT, value.size], value]))
 
 
 def slerp_spec(profile: np.ndarray | None, R0: np.ndarray, R1: np.ndarray, phi: np.ndarray,
@@ -114,13 +114,13 @@ def slerp_spec(profile: np.ndarray | None, R0: np.ndarray, R1: np.ndarray, phi: 
     th = float(np.linalg.norm(phi))
     A, B = R0 @ K, R0 @ (K @ K)
     block = np.full(PROFILE_SIZE, np.nan) if profile is None else profile
-    return _frozen(np.concatenate([[ROTATION_SLERP], block, [th], R0.ravel(), A.ravel(),
+    return _spec_array(np.concatenate([[ROTATION_SLERP], block, [th], R0.ravel(), A.ravel(),
                                    B.ravel(), R0 @ phi, R1.ravel()]))
 
 
 def rotation_constant_spec(R: np.ndarray) -> np.ndarray:
     """A constant rotation part."""
-    return _frozen(np.concatenate([[ROTATION_CONSTANT], R.ravel()]))
+    return _spec_array(np.concatenate([[ROTATION_CONSTANT], R.ravel()]))
 
 
 def held(spec: np.ndarray, hold_end: float, rotation: bool) -> np.ndarray:
@@ -131,13 +131,13 @@ def held(spec: np.ndarray, hold_end: float, rotation: bool) -> np.ndarray:
     at = ROTATION_PROFILE if rotation else VECTOR_PROFILE
     out = spec.copy()
     out[at:at + PROFILE_SIZE] = _held_block(spec[at:at + PROFILE_SIZE], hold_end)
-    return _frozen(out)
+    return _spec_array(out)
 
 
-def _frozen(a: np.ndarray) -> np.ndarray:
-    a = np.ascontiguousarray(a, dtype=np.float64)
-    a.setflags(write=False)
-    return a
+def _spec_array(a: np.ndarray) -> np.ndarray:
+    # C-contiguous float64 and writeable (though never written): the one array type the kernels
+    # are compiled for (a read-only spec would compile each of them once more)
+    return np.ascontiguousarray(a, dtype=np.float64)
 
 
 # -- kernels --------------------------------------------------------------------------------------

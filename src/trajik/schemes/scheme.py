@@ -58,7 +58,7 @@ def _gain(value: Any, n: int | None, field_name: str,
           allow_zero: bool = False) -> NDArray[np.float64]:
     # n None: any length (the scheme's own check, before it knows the task)
     try:
-        arr = np.asarray(value, dtype=float)
+        arr = np.array(value, dtype=float)  # a copy the loop may take as it is
     except (TypeError, ValueError):
         raise InvalidScheme(field_name, "must be a number or a vector of numbers",
                             got=value) from None
@@ -149,6 +149,17 @@ class Scheme:
         if self.inverse == "dls-adaptive" and self.threshold <= 0:
             raise InvalidScheme("scheme.threshold", "adaptive damping needs a positive "
                                 "threshold", got=self.threshold)
+        for name in ("K", "Kp", "Kd", "Kv", "q_rest"):
+            # a private, read-only copy of a vector: the caller's later edits cannot reach the
+            # scheme (nor the packing it keeps)
+            v = getattr(self, name)
+            if v is not None and np.ndim(v) > 0:
+                try:
+                    arr = np.array(v, dtype=float)
+                except (TypeError, ValueError):
+                    continue  # not numeric: packing names it
+                arr.setflags(write=False)
+                object.__setattr__(self, name, arr)
 
     @property
     def is_second_order(self) -> bool:
@@ -161,7 +172,20 @@ class Scheme:
         return LAWS[self.law][1]
 
     def packed(self, m: int, dof: int, velocity_limits: ArrayLike | None = None) -> PackedScheme:
-        """Validate the gains against the task size ``m`` and pack them for the loop."""
+        """Validate the gains against the task size ``m`` and pack them for the loop.
+
+        The packing of a given ``(m, dof, velocity_limits)`` is kept: the scheme is frozen, and
+        the loop never writes its arrays.
+        """
+        vmax = (np.full(dof, np.inf) if velocity_limits is None
+                else np.asarray(velocity_limits, dtype=float))
+        key = (m, dof, vmax.tobytes())
+        cache = self.__dict__.setdefault("_packed", {})  # (a frozen dataclass has a __dict__)
+        if key not in cache:
+            cache[key] = self._pack(m, dof, vmax)
+        return cache[key]  # type: ignore[no-any-return]
+
+    def _pack(self, m: int, dof: int, vmax: NDArray[np.float64]) -> PackedScheme:
         law = LAWS[self.law][0]
         uses_k = law in (_clik.FIRST_INVERSE, _clik.FIRST_TRANSPOSE)
         uses_kpkd = law in (_clik.SECOND_NO_FF, _clik.SECOND_TRANSPOSE, _clik.SECOND_INVERSE)
@@ -181,8 +205,6 @@ class Scheme:
             if q_rest.shape != (dof,) or not np.all(np.isfinite(q_rest)):
                 raise InvalidScheme("scheme.q_rest", "one finite value per coordinate",
                                     got=self.q_rest, expected=f"({dof},)")
-        vmax = (np.full(dof, np.inf) if velocity_limits is None
-                else np.asarray(velocity_limits, dtype=float))
         return PackedScheme(law, INVERSES[self.inverse], K, Kp, Kd, Kv, float(self.damping),
                             float(self.threshold), float(self.null_gain), q_rest, vmax)
 
