@@ -183,7 +183,7 @@ class Scheme:
         cache = self.__dict__.setdefault("_packed", {})  # (a frozen dataclass has a __dict__)
         if key not in cache:
             cache[key] = self._pack(m, dof, vmax)
-        return cache[key]  # type: ignore[no-any-return]
+        return cache[key]
 
     def _pack(self, m: int, dof: int, vmax: NDArray[np.float64]) -> PackedScheme:
         law = LAWS[self.law][0]
