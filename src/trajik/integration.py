@@ -246,13 +246,16 @@ def integrate(chain: Chain, task: Task, scheme: Scheme, t: NDArray[np.float64],
         t, Q, QD, QDD, X, E, ED = t[sl], Q[sl], QD[sl], QDD[sl], X[sl], E[sl], ED[sl]
         SIG, MAN, DETT, FLAGS = SIG[sl], MAN[sl], DETT[sl], FLAGS[sl]
         SIGNED, ALPHA, SLACK = SIGNED[sl], ALPHA[sl], SLACK[sl]
-    if not np.isfinite(np.sum(QDD)) and not np.isfinite(QDD).all():  # (one pass unless NaN)
+    bits = int(np.bitwise_or.reduce(FLAGS)) if len(FLAGS) else 0  # what to look for
+    # A second-order law's qdd is its output, finite at every sample the loop kept (it stops
+    # at one that is not); first-order laws and the passage band may leave it undefined.
+    may_lack_qdd = not scheme.is_second_order or bits & _clik.FLAG_BAND
+    if may_lack_qdd and not np.isfinite(QDD).all():
         # The transpose law and the passage band have no closed form for qdd there:
         # differentiate the velocity (central differences).
         missing = ~np.all(np.isfinite(QDD), axis=1)
         fd = np.asarray(np.gradient(QD, t, axis=0)) if len(t) > 1 else np.zeros_like(QD)
         QDD = np.where(missing[:, None], fd, QDD)
-    bits = int(np.bitwise_or.reduce(FLAGS)) if len(FLAGS) else 0  # what to look for
     events += _flag_events(t, FLAGS, SIG, scheme, bits, passage_on=window > 0)
     if bits & _clik.FLAG_TASK_ERROR:
         events += _error_events(t, E, FLAGS, error_tolerance)

@@ -275,7 +275,8 @@ def vector_columns(spec, t, rows, V0, V1, V2, V3):
     ``V3`` (the jerk) is written when it has ``N`` rows (pass an empty array to skip it). The
     path is evaluated once per distinct progress (a part at rest: once), and the progress is
     carried in a scalar: a store to an array the output stores might alias would cost every
-    sample a reload.
+    sample a reload. Returns the first sample whose value, rate or acceleration is not finite
+    (or, rarely, overflows their sum: the caller checks), -1 if none.
     """
     n_cols = rows.shape[0]
     jerk = V3.shape[0] == t.shape[0]
@@ -287,7 +288,8 @@ def vector_columns(spec, t, rows, V0, V1, V2, V3):
                 V2[k, c] = 0.0
                 if jerk:
                     V3[k, c] = 0.0
-        return
+        return -1
+    bad = -1
     line = int(spec[VECTOR_PATH_BLOCK]) == LINE
     pts = np.empty((4, 3))
     row = np.empty((4, 3))
@@ -298,13 +300,18 @@ def vector_columns(spec, t, rows, V0, V1, V2, V3):
             path_at(spec, VECTOR_PATH_BLOCK, s, pts)
             last = s
         chain_rule(line, pts, sd, sdd, sddd, row)
+        total = 0.0
         for c in range(n_cols):
             i = rows[c]
             V0[k, c] = row[0, i]
             V1[k, c] = row[1, i]
             V2[k, c] = row[2, i]
+            total += row[0, i] + row[1, i] + row[2, i]
             if jerk:
                 V3[k, c] = row[3, i]
+        if bad < 0 and not np.isfinite(total):
+            bad = k
+    return bad
 
 
 @njit(cache=True, inline="always")
@@ -333,7 +340,7 @@ def rotation_columns(spec, t, col, X, XD, XDD):
 
     ``X[k, col:col + 9]`` receives ``R`` row-major, ``XD[k, col:col + 3]`` the world angular
     velocity and ``XDD[k, col:col + 3]`` its rate. The rotation is evaluated once per distinct
-    progress (see :func:`vector_columns`).
+    progress. Returns the first sample that is not finite, as :func:`vector_columns` does.
     """
     if int(spec[0]) == ROTATION_CONSTANT:
         for k in range(t.shape[0]):
@@ -342,7 +349,8 @@ def rotation_columns(spec, t, col, X, XD, XDD):
             for a in range(3):
                 XD[k, col + a] = 0.0
                 XDD[k, col + a] = 0.0
-        return
+        return -1
+    bad = -1
     axis = _SLERP + 28  # R0 phi, the world axis times the angle
     w0, w1, w2 = spec[axis], spec[axis + 1], spec[axis + 2]
     R = np.empty(9)
@@ -360,6 +368,9 @@ def rotation_columns(spec, t, col, X, XD, XDD):
         XDD[k, col] = sdd * w0
         XDD[k, col + 1] = sdd * w1
         XDD[k, col + 2] = sdd * w2
+        if bad < 0 and not np.isfinite(R[0] + R[4] + R[8] + sd + sdd):
+            bad = k  # (R is a rotation wherever its progress is finite)
+    return bad
 
 
 @njit(cache=True)
@@ -386,15 +397,9 @@ def sample_task(position, rotation, rows, t, X, XD, XDD):
     ``wd`` in ``XD``, ``XDD``: the layout of :meth:`trajik.Task.adapt`. Returns the first row
     that is not finite, or -1.
     """
-    vector_columns(position, t, rows, X, XD, XDD, np.empty((0, 0)))
+    bad = vector_columns(position, t, rows, X, XD, XDD, np.empty((0, 0)))
     if rotation.shape[0] > 0:
-        rotation_columns(rotation, t, rows.shape[0], X, XD, XDD)
-    for k in range(t.shape[0]):
-        total = 0.0  # NaN or inf when an entry is (or, rarely, on overflow: the caller checks)
-        for c in range(X.shape[1]):
-            total += X[k, c]
-        for c in range(XD.shape[1]):
-            total += XD[k, c] + XDD[k, c]
-        if not np.isfinite(total):
-            return k
-    return -1
+        bad_rotation = rotation_columns(rotation, t, rows.shape[0], X, XD, XDD)
+        if bad_rotation >= 0 and (bad < 0 or bad_rotation < bad):
+            bad = bad_rotation
+    return bad
