@@ -118,12 +118,12 @@ class Task:
             raise InvalidTask("task.sequence", "only meaningful with orientation='euler'",
                               got=self.sequence)
         if self.joint_rows is not None:
-            A = np.atleast_2d(np.asarray(self.joint_rows, dtype=float))
+            A = np.atleast_2d(np.array(self.joint_rows, dtype=float))  # a private copy
             if A.ndim != 2 or not np.all(np.isfinite(A)):
                 raise InvalidTask("task.joint_rows", "must be a finite (r, dof) matrix",
                                   got=self.joint_rows)
             b = (np.zeros(A.shape[0]) if self.joint_offset is None
-                 else np.asarray(self.joint_offset, dtype=float).reshape(-1))
+                 else np.array(self.joint_offset, dtype=float).reshape(-1))
             if b.shape != (A.shape[0],) or not np.all(np.isfinite(b)):
                 raise InvalidTask("task.joint_offset", "one finite value per joint row",
                                   got=self.joint_offset, expected=f"({A.shape[0]},)")
@@ -202,7 +202,13 @@ class Task:
         return np.array([_AXES[c] for c in seq[::-1]], dtype=np.int64), True
 
     def packed(self, dof: int) -> PackedTask:
-        """The task as kernel arrays for a chain with ``dof`` coordinates."""
+        """The task as kernel arrays for a chain with ``dof`` coordinates (kept per ``dof``)."""
+        cache = self.__dict__.setdefault("_packed", {})  # (a frozen dataclass has a __dict__)
+        if dof not in cache:
+            cache[dof] = self._pack(dof)
+        return cache[dof]
+
+    def _pack(self, dof: int) -> PackedTask:
         if self.joint_rows is not None:
             if self.joint_rows.shape[1] != dof:
                 raise InvalidTask("task.joint_rows", "needs one column per coordinate",

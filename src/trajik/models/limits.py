@@ -7,6 +7,7 @@ bound (negative when violated), in the coordinate's own unit (m or rad).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -96,8 +97,9 @@ class JointLimits:
 
     def __post_init__(self) -> None:
         n = len(self.names)
-        lo = np.asarray(self.lower, dtype=float)
-        hi = np.asarray(self.upper, dtype=float)
+        # private read-only copies: the limits are frozen, and their packing is kept
+        lo = np.array(self.lower, dtype=float)
+        hi = np.array(self.upper, dtype=float)
         for label, arr in (("lower", lo), ("upper", hi)):
             if arr.shape != (n,):
                 raise InvalidModel(f"limits.{label}", "has the wrong length",
@@ -106,6 +108,8 @@ class JointLimits:
                 raise InvalidModel(f"limits.{label}", "must not contain NaN", got=arr.tolist())
         for i in range(n):
             _check_bounds(f"limits[{self.names[i]}]", float(lo[i]), float(hi[i]))
+        lo.setflags(write=False)
+        hi.setflags(write=False)
         object.__setattr__(self, "lower", lo)
         object.__setattr__(self, "upper", hi)
         for lim in self.linear:
@@ -114,10 +118,11 @@ class JointLimits:
                                    "has the wrong length", got=lim.coefficients.shape,
                                    expected=f"({n},)")
         if self.velocity is not None:
-            v = np.asarray(self.velocity, dtype=float)
+            v = np.array(self.velocity, dtype=float)
             if v.shape != (n,) or np.any(np.isnan(v)) or np.any(v <= 0):
                 raise InvalidModel("limits.velocity", "must be positive, one per coordinate",
                                    got=self.velocity, expected=f"({n},) values > 0")
+            v.setflags(write=False)
             object.__setattr__(self, "velocity", v)
 
     @classmethod
@@ -136,7 +141,7 @@ class JointLimits:
         """Names of every limit, bounds first, in the column order of :meth:`slack`."""
         return self.names + tuple(lim.name for lim in self.linear)
 
-    @property
+    @cached_property
     def packed(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """``(lower, upper, C)`` for the integration loop.
 

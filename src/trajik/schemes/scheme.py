@@ -178,7 +178,7 @@ class Scheme:
         the loop never writes its arrays.
         """
         vmax = (np.full(dof, np.inf) if velocity_limits is None
-                else np.asarray(velocity_limits, dtype=float))
+                else np.array(velocity_limits, dtype=float))  # a copy the loop may take
         key = (m, dof, vmax.tobytes())
         cache = self.__dict__.setdefault("_packed", {})  # (a frozen dataclass has a __dict__)
         if key not in cache:
