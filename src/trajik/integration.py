@@ -85,7 +85,9 @@ def sample_reference(reference: Any, task: Task | None, dt: float, t_start: floa
 
     ``t_start``, ``t_end`` default to the reference's span; ``task`` to the one its samples
     imply (:func:`default_task`). RK4 gets the half steps too: rows ``2k`` at ``t[k]``,
-    ``2k + 1`` at ``t[k] + dt/2``.
+    ``2k + 1`` at ``t[k] + dt/2``. A compiled reference held at rest (e.g. a
+    :class:`~trajik.references.Hold` of a path) stops at its first sample at rest: that row
+    stands for every later one (see :class:`~trajik.kinematics.TaskReference`).
 
     Raises
     ------
@@ -198,10 +200,10 @@ def integrate(chain: Chain, task: Task, scheme: Scheme, t: NDArray[np.float64],
     ED = np.empty((N, task.m))
     SIG = np.empty(N)
     MAN = np.empty(N)
-    DETT = np.empty(N)
     FLAGS = np.zeros(N, dtype=np.int64)
-    SIGNED = np.empty(N)
-    ALPHA = np.empty((N, 2))
+    n_passage = N if window > 0 else 0  # the passage's own outputs: only with it on
+    SIGNED = np.empty(n_passage)
+    ALPHA = np.empty((n_passage, 2))
     lim_lo, lim_hi, lim_C = chain.limits.packed
     SLACK = np.empty((N, lim_lo.size))
     STOP = np.zeros(1)
@@ -220,7 +222,7 @@ def integrate(chain: Chain, task: Task, scheme: Scheme, t: NDArray[np.float64],
                         np.ascontiguousarray(ref.x), np.ascontiguousarray(ref.xd),
                         np.ascontiguousarray(ref.xdd), q_start, qd_start, float(window), K_band,
                         lim_lo, lim_hi, lim_C, error_tolerance,
-                        Q, QD, QDD, X, E, ED, SIG, MAN, DETT, FLAGS, SIGNED, ALPHA, SLACK, STOP)
+                        Q, QD, QDD, X, E, ED, SIG, MAN, FLAGS, SIGNED, ALPHA, SLACK, STOP)
     loop_s = time.perf_counter() - tic
     _loop_loaded = True
     status = "ok"
@@ -244,7 +246,7 @@ def integrate(chain: Chain, task: Task, scheme: Scheme, t: NDArray[np.float64],
                             float(t[n]), float(t[n]), n, n, value))
         sl = slice(0, n)
         t, Q, QD, QDD, X, E, ED = t[sl], Q[sl], QD[sl], QDD[sl], X[sl], E[sl], ED[sl]
-        SIG, MAN, DETT, FLAGS = SIG[sl], MAN[sl], DETT[sl], FLAGS[sl]
+        SIG, MAN, FLAGS = SIG[sl], MAN[sl], FLAGS[sl]
         SIGNED, ALPHA, SLACK = SIGNED[sl], ALPHA[sl], SLACK[sl]
     bits = int(np.bitwise_or.reduce(FLAGS)) if len(FLAGS) else 0  # what to look for
     # A second-order law's qdd is its output, finite at every sample the loop kept (it stops

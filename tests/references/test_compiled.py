@@ -142,8 +142,16 @@ def test_the_runs_direct_fill_equals_adapting_the_samples(task, integrator):
     t, _, filled = sample_reference(ref, task, 0.01, None, None, integrator)
     t_ref = t if integrator == "euler" else t[0] + 0.005 * np.arange(2 * len(t) - 1)
     want = task.adapt(ref.sample(t_ref))
+    # the rows stop at the first sample at rest (t > 1.2 s), which stands for the later ones
+    first_at_rest = int(np.searchsorted(t_ref, ref.reference.t_end, side="right"))
+    assert len(filled.x) == first_at_rest + 1 < len(t_ref)
     for a, b in zip(filled, want, strict=True):
-        np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(_expanded(a, len(t_ref)), b)
+
+
+def _expanded(rows, n):
+    # a reference's rows on a grid of n samples: the last row stands for the later ones
+    return rows[np.minimum(np.arange(n), len(rows) - 1)]
 
 
 @pytest.mark.parametrize("task", [Task.position_only(), Task(position="xz")],
@@ -155,7 +163,7 @@ def test_the_runs_direct_fill_equals_adapting_the_samples(task, integrator):
 def test_the_direct_fill_of_vector_references(ref, task):
     t, _, filled = sample_reference(ref, task, 0.01, None, None, "euler")
     for a, b in zip(filled, task.adapt(ref.sample(t)), strict=True):
-        np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(_expanded(a, len(t)), b)
 
 
 def test_constant_parts_compile_and_sample_as_constants():
@@ -166,7 +174,8 @@ def test_constant_parts_compile_and_sample_as_constants():
     for d in (s.v, s.a, s.j, s.w, s.wd):
         np.testing.assert_array_equal(d, 0.0)
     _, _, filled = sample_reference(ref, Task.pose(), 0.25, None, None, "euler")
-    np.testing.assert_array_equal(filled.x[:, 3:], np.tile(R_A.ravel(), (5, 1)))
+    # constant: one row stands for the whole grid
+    np.testing.assert_array_equal(filled.x, np.concatenate([[0.1, 0.2, 0.3], R_A.ravel()])[None])
 
 
 class _Cubic(Profile):
@@ -242,3 +251,39 @@ def test_a_reference_that_overflows_is_refused_naming_the_sample():
 def test_a_line_whose_direction_overflows_is_refused():
     with pytest.raises(InvalidReference, match="Line.end.*overflows"):
         Line([-1e308, 0.0, 0.0], [1e308, 0.0, 0.0])
+
+
+class _Uncompiled:
+    """A reference with the same samples and no compiled program (the generic path)."""
+
+    def __init__(self, ref):
+        self._ref = ref
+        self.t_start, self.t_end = ref.t_start, ref.t_end
+
+    def sample(self, t):
+        return self._ref.sample(t)
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+@pytest.mark.parametrize("case", ["pose", "position"])
+def test_a_run_on_rows_that_stop_at_rest_equals_one_on_every_row(case, integrator):
+    from trajik import presets, track
+    from trajik.schemes import Scheme
+
+    if case == "pose":
+        arm, q0 = presets.puma560(), np.array([0.3, -0.6, 0.4, 0.5, 0.8, -0.4])
+        T0 = arm.fk(q0)
+        line = Line(T0[:3, 3], T0[:3, 3] + np.array([0.05, 0.08, -0.05]))
+        ref = HoldPose(PoseFromParts(
+            PathReference(line, Sinusoidal(), 0.3),
+            Slerp(T0[:3, :3], T0[:3, :3] @ R_A, Quintic(), 0.2)), until=0.6)
+    else:
+        arm, q0 = presets.puma560_arm(), np.zeros(3)
+        p0 = arm.fk(q0)[:3, 3]
+        ref = Hold(PathReference(Line(p0, p0 + np.array([0.0, 0.1, -0.1])), Sinusoidal(), 0.3), 0.6)
+    scheme = Scheme("resolved-acceleration", Kp=100.0, Kd=20.0)
+    fast = track(arm, ref, scheme, q0=q0, dt=0.002, integrator=integrator)
+    full = track(arm, _Uncompiled(ref), scheme, q0=q0, dt=0.002, integrator=integrator)
+    assert fast.status == full.status == "ok"
+    for name in ("q", "qd", "qdd", "x", "e", "edot", "sigma", "manipulability", "limit_slack"):
+        np.testing.assert_array_equal(getattr(fast, name), getattr(full, name), err_msg=name)

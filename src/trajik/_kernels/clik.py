@@ -421,18 +421,21 @@ class _Integrate:
                  law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
                  integrator, t, xref, vref, aref, q0, qd0, passage_m, K_band,
                  lim_lo, lim_hi, lim_C, err_tol,
-                 Q, QD, QDD, X, E, ED, SIG, MAN, DETT, FLAGS, SIGNED, ALPHA, SLACK, STOP):
+                 Q, QD, QDD, X, E, ED, SIG, MAN, FLAGS, SIGNED, ALPHA, SLACK, STOP):
         """Integrate the scheme over the time grid ``t`` (N,).
 
         The reference arrays have one row per sample (Euler) or per half step (RK4: rows ``2k``
-        at ``t[k]``, ``2k + 1`` at ``t[k] + h/2``). Outputs (N, ...) are written in place.
+        at ``t[k]``, ``2k + 1`` at ``t[k] + h/2``), or fewer: a reference at rest from some
+        sample on may stop there, its last row standing for every later one. Outputs (N, ...)
+        are written in place.
 
         With ``passage_m > 0`` (square task Jacobians, inverse laws) a step whose start lies
         within ``passage_m`` steps of a predicted zero of the signed smallest singular value is
         integrated with the singular-passage velocity of :mod:`trajik._kernels.passage` (gain
         ``K_band``); a second-order scheme then has its velocity state overwritten with it.
         ``SIGNED`` receives the signed smallest singular value, ``ALPHA`` (N, 2) the chosen and
-        the other root in the band.
+        the other root in the band (both written only with the passage on: pass empty arrays
+        otherwise).
 
         Each sample is also measured against the limits: ``SLACK`` (N, n_limits) receives the
         distance of every limit to its nearer bound (``lim_lo``, ``lim_hi`` (n_limits,): the
@@ -471,7 +474,7 @@ class _Integrate:
                     np.array(q0, dtype=np.float64), np.array(qd0, dtype=np.float64),
                     float(passage_m), c(K_band), (c(lim_lo), c(lim_hi), c(lim_C)),
                     float(err_tol) ** 2,
-                    (Q, QD, QDD, X, E, ED, SIG, MAN, DETT, SIGNED, ALPHA, SLACK, STOP), FLAGS,
+                    (Q, QD, QDD, X, E, ED, SIG, MAN, SIGNED, ALPHA, SLACK, STOP), FLAGS,
                     work_buffers(nj, dof, m), e(nx), e(m), e(m), stages, passage)
 
 
@@ -500,7 +503,7 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
     q_rest, vmax, t = borrowed(q_rest), borrowed(vmax), borrowed(t)
     xref, vref, aref = borrowed(xref), borrowed(vref), borrowed(aref)
     q, qd, K_band = borrowed(q), borrowed(qd), borrowed(K_band)
-    Q, QD, QDD, X, E, ED, SIG, MAN, DETT, SIGNED, ALPHA, SLACK, STOP = borrowed(outputs)
+    Q, QD, QDD, X, E, ED, SIG, MAN, SIGNED, ALPHA, SLACK, STOP = borrowed(outputs)
     lim_lo, lim_hi, lim_C = borrowed(limits)
     FLAGS, w, st, ps = borrowed(FLAGS), borrowed(work), borrowed(stages), borrowed(passage)
     x, e, edot = borrowed(x), borrowed(e), borrowed(edot)
@@ -510,37 +513,39 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
     second = is_second_order(law)
     step = 2 if rk4 else 1
     n_stages = 4 if rk4 else 1
+    last_row = xref.shape[0] - 1  # rows past it: the last one (a reference at rest)
+    passage_on = passage_m > 0.0
     prev_signed = 0.0
-    sig = man = detT = detJ = signed = h = 0.0
+    sig = man = detJ = signed = h = 0.0
     band = order2 = False
     for n in range(N):
-        r = step * n
+        r = min(step * n, last_row)
         for stage in range(n_stages):
             # the state to evaluate, its reference row, and where its task values go
             if stage == 0:
                 sq, sqd, rr, sx, se, sed = q, qd, r, x, e, edot
             else:
                 c = 0.5 if stage < 3 else 1.0
-                rr = r + (1 if stage < 3 else 2)
+                rr = min(step * n + (1 if stage < 3 else 2), last_row)
                 for j in range(dof):
                     st.q[j] = q[j] + c * h * st.kq[stage - 1, j]
                     st.qd[j] = qd[j] + c * h * st.kv[stage - 1, j] if order2 else qd[j]
                 sq, sqd, sx, se, sed = st.q, st.qd, st.x, st.e, st.edot
             fl = 0
             if stage == 0 or not band:
-                fl, sig_s, man_s, detT_s, detJ_s = _eval(
+                fl, sig_s, man_s, _, detJ_s = _eval(
                     (fixed, axis, kind, coupling, offset), identity,
                     pos_rows, orient, iseq, rev, A, b,
                     law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
                     sq, sqd, xref[rr], vref[rr], aref[rr], w, sx, se, sed, not rk4)
                 if stage == 0:
-                    sig, man, detT, detJ = sig_s, man_s, detT_s, detJ_s
+                    sig, man, detJ = sig_s, man_s, detJ_s
             if stage == 0:
                 band = False
                 signed = sig
+            if stage == 0 and passage_on:
                 ALPHA[n, 0] = np.nan
                 ALPHA[n, 1] = np.nan
-            if stage == 0 and passage_m > 0.0:
                 signed = sig if detJ > 0.0 else (-sig if detJ < 0.0 else 0.0)
                 if n > 0:
                     # Predicted steps to the zero of the signed sigma (negative once crossed):
@@ -603,9 +608,9 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
                         s += w.Jt[a, j] * w.out[j]
                     ED[n, a] = vref[r, a] - s
             SIG[n] = sig
-            SIGNED[n] = signed
             MAN[n] = man
-            DETT[n] = detT
+            if passage_on:
+                SIGNED[n] = signed
             # limits, speeds and the task error, measured here: the result's events then need
             # no pass over the samples unless a bit is set
             for lim in range(lim_lo.shape[0]):
@@ -660,7 +665,7 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
                     qd[j] += h / 6.0 * (kv[0, j] + 2.0 * kv[1, j] + 2.0 * kv[2, j] + kv[3, j])
         if second and band:
             # hybrid: overwrite the velocity state with the passage velocity at the new state
-            rr = step * (n + 1)
+            rr = min(step * (n + 1), last_row)
             passage_velocity(fixed, axis, kind, coupling, offset,
                              pos_rows, orient, iseq, rev, A, b, K_band, q,
                              xref[rr], vref[rr], aref[rr], ps.u_prev, ps.v_prev, ps.have_prev,

@@ -134,6 +134,18 @@ def held(spec: np.ndarray, hold_end: float, rotation: bool) -> np.ndarray:
     return _spec_array(out)
 
 
+def rest_time(spec: np.ndarray, rotation: bool) -> float:
+    """The time after which the part's samples are all the same row (``inf``: none).
+
+    A held part is at rest after ``hold_end`` (its progress then stops at the value there, and
+    its rates are zero: the samples are identical, not merely close); a constant always is.
+    """
+    kind = int(spec[0])
+    if (rotation and kind == ROTATION_CONSTANT) or (not rotation and kind == VECTOR_CONSTANT):
+        return -math.inf
+    return float(spec[(ROTATION_PROFILE if rotation else VECTOR_PROFILE) + _HOLD])
+
+
 def _spec_array(a: np.ndarray) -> np.ndarray:
     # C-contiguous float64 and writeable (though never written): the one array type the kernels
     # are compiled for (a read-only spec would compile each of them once more)

@@ -54,7 +54,12 @@ class TaskState(NamedTuple):
 
 
 class TaskReference(NamedTuple):
-    """A reference in a task's layout: ``x_d`` (M, nx), ``xd_d`` and ``xdd_d`` (M, m)."""
+    """A reference in a task's layout: ``x_d`` (M, nx), ``xd_d`` and ``xdd_d`` (M, m).
+
+    One row per sample of a time grid, or fewer for a reference at rest from some sample on
+    (:func:`trajik.integration.sample_reference`): its last row then stands for every later
+    sample.
+    """
 
     x: NDArray[np.float64]
     xd: NDArray[np.float64]
@@ -287,11 +292,12 @@ class Task:
 
     def _sample_program(self, program: Any, t: NDArray[np.float64]
                         ) -> tuple[TaskReference, int] | None:
-        """:meth:`adapt` of a compiled reference's samples at ``t``, filled by one kernel.
+        """:meth:`adapt` of a compiled reference's samples at the sorted times ``t``.
 
         ``program`` is a :class:`trajik.references.base.Program`. Returns the reference in this
-        task's layout and the first sample that is not finite (-1: none), or None where
-        :meth:`adapt` must do it (Euler angles, a layout it refuses).
+        task's layout, filled by one kernel, and the first sample that is not finite (-1:
+        none); or None where :meth:`adapt` must do it (Euler angles, a layout it refuses). Once
+        every part is at rest the rows stop: the last row stands for the samples after it.
         """
         if program.position is None:
             return None
@@ -313,7 +319,12 @@ class Task:
             rows = np.array([_AXES[c] for c in self.position], dtype=np.int64)
             if self.orientation == "none":
                 rotation = np.empty(0)
-        n = t.size
+        rest = _kr.rest_time(program.position, False)
+        if rotation.size:
+            rest = max(rest, _kr.rest_time(rotation, True))
+        # the samples up to the rest, and the first at rest (identical to all later ones)
+        n = min(t.size, int(np.searchsorted(t, rest, side="right")) + 1)
+        t = t[:n]
         X, XD, XDD = np.empty((n, self.nx)), np.empty((n, self.m)), np.empty((n, self.m))
         bad = _kr.sample_task(program.position, rotation, rows.astype(np.int64), t, X, XD, XDD)
         return TaskReference(X, XD, XDD), int(bad)
