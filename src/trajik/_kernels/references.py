@@ -48,13 +48,15 @@ _HOLD = 6
 VECTOR_PROFILE = 2
 VECTOR_PATH_BLOCK = VECTOR_PROFILE + PROFILE_SIZE
 # path blocks: LINE: code, start (3), d (3); TRIG: code, c (3), U (3), V (3), th0, k, k**2, k**3
-LINE_SIZE = 7
-TRIG_SIZE = 14
-# rotation part: kind, then (slerp) profile block, th, R0 (9), A (9), B (9), axis (3), R1 (9);
-# (constant) R (9)
+# rotation part: kind, then (slerp) profile block, th, R0 (9), A = R0 K (9), B = R0 K^2 (9),
+# R0 phi (3), R1 (9), or (constant) R (9)
 ROTATION_PROFILE = 1
-_SLERP = ROTATION_PROFILE + PROFILE_SIZE
-SLERP_SIZE = _SLERP + 1 + 9 * 4 + 3
+_SLERP = ROTATION_PROFILE + PROFILE_SIZE  # th, then:
+_SLERP_R0 = _SLERP + 1
+_SLERP_A = _SLERP_R0 + 9
+_SLERP_B = _SLERP_A + 9
+_SLERP_AXIS = _SLERP_B + 9
+_SLERP_R1 = _SLERP_AXIS + 3
 
 _TWO_PI = 2.0 * math.pi
 _TWO_PI_SQ = _TWO_PI**2
@@ -115,7 +117,7 @@ def slerp_spec(profile: np.ndarray | None, R0: np.ndarray, R1: np.ndarray, phi: 
     A, B = R0 @ K, R0 @ (K @ K)
     block = np.full(PROFILE_SIZE, np.nan) if profile is None else profile
     return _spec_array(np.concatenate([[ROTATION_SLERP], block, [th], R0.ravel(), A.ravel(),
-                                   B.ravel(), R0 @ phi, R1.ravel()]))
+                                       B.ravel(), R0 @ phi, R1.ravel()]))
 
 
 def rotation_constant_spec(R: np.ndarray) -> np.ndarray:
@@ -329,9 +331,8 @@ def vector_columns(spec, t, rows, V0, V1, V2, V3):
 @njit(cache=True, inline="always")
 def slerp_rotation(spec, s, R):
     """The slerp part's rotation at progress ``s`` into ``R`` (9,), row-major."""
-    o = _SLERP
-    th = spec[o]
-    R0, A, B, R1 = o + 1, o + 10, o + 19, o + 31
+    th = spec[_SLERP]
+    R0, A, B, R1 = _SLERP_R0, _SLERP_A, _SLERP_B, _SLERP_R1
     if s == 1.0:  # Exp(phi) reproduces R1 only to round-off; the hold must be R1 itself
         for a in range(9):
             R[a] = spec[R1 + a]
@@ -363,7 +364,7 @@ def rotation_columns(spec, t, col, X, XD, XDD):
                 XDD[k, col + a] = 0.0
         return -1
     bad = -1
-    axis = _SLERP + 28  # R0 phi, the world axis times the angle
+    axis = _SLERP_AXIS  # R0 phi, the world axis times the angle
     w0, w1, w2 = spec[axis], spec[axis + 1], spec[axis + 2]
     R = np.empty(9)
     last = np.nan
@@ -392,7 +393,7 @@ def slerp_progress_into(spec, timing, R, w, wd):
     ``R`` (N, 9) receives the rotations row-major, ``w``, ``wd`` (N, 3) the world angular
     velocity and acceleration.
     """
-    axis = _SLERP + 28
+    axis = _SLERP_AXIS
     for k in range(timing.shape[1]):
         slerp_rotation(spec, timing[0, k], R[k])
         for a in range(3):

@@ -13,6 +13,12 @@ three time derivatives (SI units: m, rad, s):
 - one after another: :class:`Segments`, :class:`PoseSegments`, and :func:`waypoints` (rest to
   rest along lines through points, optionally turning through rotations, with dwells).
 
+The built-in paths, timing laws, slerp, constants, poses from parts and holds are compiled: each
+describes itself as a flat spec that one Numba kernel samples (:mod:`trajik._kernels.references`),
+and :func:`trajik.track` fills the run's task arrays with it directly. A :class:`Path` or
+:class:`Profile` of your own (implement ``_points`` or ``_inside`` in numpy) works everywhere
+too, through numpy, as do the sampled, formula and segment references.
+
 Examples
 --------
 Seed 001's line: 0.5 m in 0.5 s with a sinusoidal velocity, peak speed ``2 L / T``:
