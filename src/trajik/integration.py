@@ -52,7 +52,10 @@ def time_grid(t_start: float, t_end: float, dt: float) -> NDArray[np.float64]:
     if n < 1 or abs(n * dt - horizon) > 1e-9 * max(1.0, horizon):
         raise InvalidScheme("run.dt", f"does not divide the horizon {horizon:g} s", got=dt,
                             expected=f"a step such as {horizon / max(n, 1):.6g} s")
-    return np.asarray(t_start + dt * np.arange(n + 1), dtype=np.float64)
+    t = np.arange(n + 1, dtype=np.float64)  # t_start + k dt, in place (the same numbers)
+    t *= dt
+    t += t_start
+    return t
 
 
 def _number(value: Any, field_name: str) -> float:

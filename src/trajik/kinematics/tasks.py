@@ -27,6 +27,7 @@ __all__ = ["EULER_SEQUENCES", "PackedTask", "Task", "TaskReference", "TaskState"
 Orientation = Literal["none", "matrix", "euler"]
 _ORIENT_CODE = {"none": _kt.NONE, "matrix": _kt.MATRIX, "euler": _kt.EULER}
 _AXES = {"x": 0, "y": 1, "z": 2}
+_NO_ROTATION = np.empty(0)  # the rotation spec of a reference without one
 EULER_SEQUENCES = tuple(
     s for a in "xyz" for b in "xyz" for c in "xyz" if a != b and b != c for s in (a + b + c,)
 )
@@ -307,18 +308,18 @@ class Task:
             if self.orientation == "matrix":
                 return None
             if width == self.m:
-                rows = np.arange(width)
+                rows = np.arange(width, dtype=np.int64)
             elif width == 3 and self.orientation == "none" and self.n_joint_rows == 0:
-                rows = np.array([_AXES[c] for c in self.position])
+                rows = self._position_rows
             else:
                 return None
-            rotation = np.empty(0)
+            rotation = _NO_ROTATION
         elif self.n_joint_rows or self.orientation == "euler":
             return None
         else:
-            rows = np.array([_AXES[c] for c in self.position], dtype=np.int64)
+            rows = self._position_rows
             if self.orientation == "none":
-                rotation = np.empty(0)
+                rotation = _NO_ROTATION
         rest = _kr.rest_time(program.position, False)
         if rotation.size:
             rest = max(rest, _kr.rest_time(rotation, True))
@@ -326,8 +327,13 @@ class Task:
         n = min(t.size, int(np.searchsorted(t, rest, side="right")) + 1)
         t = t[:n]
         X, XD, XDD = np.empty((n, self.nx)), np.empty((n, self.m)), np.empty((n, self.m))
-        bad = _kr.sample_task(program.position, rotation, rows.astype(np.int64), t, X, XD, XDD)
+        bad = _kr.sample_task(program.position, rotation, rows, t, X, XD, XDD)
         return TaskReference(X, XD, XDD), int(bad)
+
+    @cached_property
+    def _position_rows(self) -> NDArray[np.int64]:
+        # the tool-position components that are task coordinates, in order
+        return np.array([_AXES[c] for c in self.position], dtype=np.int64)
 
     def _adapt_pose(self, s: Any) -> TaskReference:
         if self.n_joint_rows:
