@@ -55,7 +55,7 @@ from trajik._kernels.linalg import (
     gram_singular,
     gram_solve,
     init_singular_vector,
-    lu_factor,
+    lu_factor_unrolled,
     lu_solve,
     square_singular,
 )
@@ -186,7 +186,7 @@ def _singular_and_factor(Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag, sol
     for a in range(m):
         for c in range(m):
             LU[a, c] = Jt[a, c]
-    det = lu_factor(LU, m, piv)
+    det = lu_factor_unrolled(LU, m, piv)
     if det == 0.0:
         return 0.0, 0.0, 0.0, False
     if solve:

@@ -28,43 +28,93 @@ RELATIVE_PIVOT = 1e-14
 
 
 @njit(cache=True, fastmath={"contract"}, forceinline=True)
+def _pivot_tolerance(A, k):
+    # the pivot below which the leading k x k block of A counts as singular (see lu_factor)
+    scale = 0.0
+    for r in range(k):
+        for c in range(k):
+            scale = max(scale, abs(A[r, c]))
+    return max(RELATIVE_PIVOT * scale, TINY)
+
+
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
+def _eliminate(A, k, piv, c, tol, det):
+    # Column c of lu_factor: pick its pivot (into piv[c]), swap it up, eliminate below it.
+    # Returns (det times the pivot, with the swap's sign; False when the pivot is below tol).
+    best = c
+    big = abs(A[c, c])
+    for r in range(c + 1, k):
+        if abs(A[r, c]) > big:
+            big = abs(A[r, c])
+            best = r
+    piv[c] = best
+    if best != c:
+        det = -det
+        for j in range(k):
+            tmp = A[c, j]
+            A[c, j] = A[best, j]
+            A[best, j] = tmp
+    d = A[c, c]
+    det *= d
+    if abs(d) < tol:
+        return det, False
+    rd = 1.0 / d  # one division per column, not one per row
+    for r in range(c + 1, k):
+        f = A[r, c] * rd
+        A[r, c] = f
+        for j in range(c + 1, k):
+            A[r, j] -= f * A[c, j]
+    return det, True
+
+
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def lu_factor(A, k, piv):
     """LU-factor the leading k x k block of ``A`` in place; return its determinant (0 if singular).
 
     A pivot below ``1e-14`` times the largest entry counts as zero: the solve would only
     amplify round-off.
     """
-    scale = 0.0
-    for r in range(k):
-        for c in range(k):
-            scale = max(scale, abs(A[r, c]))
-    tol = max(RELATIVE_PIVOT * scale, TINY)
+    tol = _pivot_tolerance(A, k)
     det = 1.0
     for c in range(k):
-        best = c
-        big = abs(A[c, c])
-        for r in range(c + 1, k):
-            if abs(A[r, c]) > big:
-                big = abs(A[r, c])
-                best = r
-        piv[c] = best
-        if best != c:
-            det = -det
-            for j in range(k):
-                tmp = A[c, j]
-                A[c, j] = A[best, j]
-                A[best, j] = tmp
-        d = A[c, c]
-        det *= d
-        if abs(d) < tol:
+        det, ok = _eliminate(A, k, piv, c, tol, det)
+        if not ok:
             return 0.0
-        rd = 1.0 / d  # one division per column, not one per row
-        for r in range(c + 1, k):
-            f = A[r, c] * rd
-            A[r, c] = f
-            for j in range(c + 1, k):
-                A[r, j] -= f * A[c, j]
     return det
+
+
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
+def lu_factor_unrolled(A, k, piv):
+    """:func:`lu_factor` (the same factors and determinant) with its first six columns unrolled.
+
+    For a size ``k`` that is a constant where the kernel is inlined (the integration loop's
+    3x3 and 6x6 copies): each column written out has ``c`` constant, so its pivot search and
+    elimination loops have constant trip counts and unroll into straight-line code. Left in a
+    loop over ``c``, they stay loops of 1 to 5 trips, vectorised behind run-time alias checks
+    (measured: most of the 6x6 factorisation's time). Any ``k`` works; columns past the sixth
+    take the loop.
+    """
+    tol = _pivot_tolerance(A, k)
+    det = 1.0
+    ok = True
+    # (k and the column are constants after inlining: the tests on them fold away)
+    if k > 0:
+        det, ok = _eliminate(A, k, piv, 0, tol, det)
+    if ok and k > 1:
+        det, ok = _eliminate(A, k, piv, 1, tol, det)
+    if ok and k > 2:
+        det, ok = _eliminate(A, k, piv, 2, tol, det)
+    if ok and k > 3:
+        det, ok = _eliminate(A, k, piv, 3, tol, det)
+    if ok and k > 4:
+        det, ok = _eliminate(A, k, piv, 4, tol, det)
+    if ok and k > 5:
+        det, ok = _eliminate(A, k, piv, 5, tol, det)
+    for c in range(6, k):
+        if not ok:
+            break
+        det, ok = _eliminate(A, k, piv, c, tol, det)
+    return det if ok else 0.0
 
 
 @njit(cache=True, fastmath={"contract"}, forceinline=True)
