@@ -1,7 +1,8 @@
 """The loop kernels' fast paths give the numbers of the plain formulas, up to round-off.
 
 The inlined sincos against libm, the z-axis packing of :attr:`Chain.packed` against the chain's
-transforms multiplied out, and the extrapolated inverse iteration's sigma against the SVD.
+transforms multiplied out, the extrapolated inverse iteration's sigma against the SVD, and the
+loop's unrolled LU factorisation against the plain one.
 """
 
 import numpy as np
@@ -11,6 +12,7 @@ from numba import njit
 import trajik
 from trajik import presets
 from trajik._kernels.chain import sincos
+from trajik._kernels.linalg import lu_factor, lu_factor_unrolled
 from trajik.demos.puma import puma_line, solve
 from trajik.kinematics import Task
 from trajik.models.chain import Chain, Joint
@@ -20,6 +22,37 @@ from trajik.models.chain import Chain, Joint
 def _sincos_many(x, s, c):
     for i in range(x.shape[0]):
         s[i], c[i] = sincos(x[i])
+
+
+@njit(cache=True)
+def _factor_both(A, k, LU1, piv1, LU2, piv2):
+    # both factorisations of A's leading k x k block, k a constant (as in the loop's copies) when
+    # the sizes below are literals
+    LU1[:, :] = A
+    LU2[:, :] = A
+    if k == 3:
+        return lu_factor(LU1, 3, piv1), lu_factor_unrolled(LU2, 3, piv2)
+    if k == 6:
+        return lu_factor(LU1, 6, piv1), lu_factor_unrolled(LU2, 6, piv2)
+    return lu_factor(LU1, k, piv1), lu_factor_unrolled(LU2, k, piv2)
+
+
+@pytest.mark.parametrize("k", [1, 2, 3, 4, 5, 6, 7, 9])
+def test_unrolled_lu_is_the_plain_lu(k):
+    rng = np.random.default_rng(k)
+    for trial in range(50):
+        A = rng.normal(size=(k, k))
+        if trial % 5 == 1:
+            A[:, rng.integers(k)] *= 1e-16  # a pivot below the tolerance: singular, det 0
+        if trial % 5 == 2 and k > 1:
+            A[rng.integers(k)] = A[rng.integers(k)]  # a repeated row (singular or not)
+        LU1, LU2 = np.empty((k, k)), np.empty((k, k))
+        piv1, piv2 = np.zeros(k, dtype=np.int64), np.zeros(k, dtype=np.int64)
+        d1, d2 = _factor_both(A, k, LU1, piv1, LU2, piv2)
+        assert d1 == d2  # bitwise: the same operations in the same order
+        if d1 != 0.0:
+            np.testing.assert_array_equal(LU1, LU2)
+            np.testing.assert_array_equal(piv1, piv2)
 
 
 @pytest.mark.parametrize("scale", [1e-9, 1.0, 4.0, 1e4, 1e6])
