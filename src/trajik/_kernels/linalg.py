@@ -16,7 +16,8 @@ their array arguments are not passed through a call.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 EXACT = 0
 PINV = 1
@@ -83,38 +84,64 @@ def lu_factor(A, k, piv):
     return det
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def lu_factor_unrolled(A, k, piv):
-    """:func:`lu_factor` (the same factors and determinant) with its first six columns unrolled.
+    """:func:`lu_factor` (the same factors and determinant) with its columns written out.
 
-    For a size ``k`` that is a constant where the kernel is inlined (the integration loop's
-    3x3 and 6x6 copies): each column written out has ``c`` constant, so its pivot search and
-    elimination loops have constant trip counts and unroll into straight-line code. Left in a
-    loop over ``c``, they stay loops of 1 to 5 trips, vectorised behind run-time alias checks
-    (measured: most of the 6x6 factorisation's time). Any ``k`` works; columns past the sixth
-    take the loop.
+    For the integration loop's 3x3 and 6x6 copies, where ``k`` is a literal: each column
+    written out has its index and the size constant, so its pivot search and elimination
+    loops have constant trip counts and unroll into straight-line code. Left in a loop over
+    the column, they stay loops of 1 to 5 trips, vectorised behind run-time alias checks
+    (measured: most of the 6x6 factorisation's time). Any other ``k`` takes :func:`lu_factor`.
+    (This plain function is the NUMBA_DISABLE_JIT path; compiled code takes the overload.)
     """
+    return lu_factor(A, k, piv)
+
+
+def _lu3(A, k, piv):
+    # lu_factor_unrolled for k = 3: lu_factor's column loop written out (literal columns)
     tol = _pivot_tolerance(A, k)
-    det = 1.0
-    ok = True
-    # (k and the column are constants after inlining: the tests on them fold away)
-    if k > 0:
-        det, ok = _eliminate(A, k, piv, 0, tol, det)
-    if ok and k > 1:
+    det, ok = _eliminate(A, k, piv, 0, tol, 1.0)
+    if ok:
         det, ok = _eliminate(A, k, piv, 1, tol, det)
-    if ok and k > 2:
+    if ok:
         det, ok = _eliminate(A, k, piv, 2, tol, det)
-    if ok and k > 3:
-        det, ok = _eliminate(A, k, piv, 3, tol, det)
-    if ok and k > 4:
-        det, ok = _eliminate(A, k, piv, 4, tol, det)
-    if ok and k > 5:
-        det, ok = _eliminate(A, k, piv, 5, tol, det)
-    for c in range(6, k):
-        if not ok:
-            break
-        det, ok = _eliminate(A, k, piv, c, tol, det)
     return det if ok else 0.0
+
+
+def _lu6(A, k, piv):
+    # lu_factor_unrolled for k = 6, as _lu3
+    tol = _pivot_tolerance(A, k)
+    det, ok = _eliminate(A, k, piv, 0, tol, 1.0)
+    if ok:
+        det, ok = _eliminate(A, k, piv, 1, tol, det)
+    if ok:
+        det, ok = _eliminate(A, k, piv, 2, tol, det)
+    if ok:
+        det, ok = _eliminate(A, k, piv, 3, tol, det)
+    if ok:
+        det, ok = _eliminate(A, k, piv, 4, tol, det)
+    if ok:
+        det, ok = _eliminate(A, k, piv, 5, tol, det)
+    return det if ok else 0.0
+
+
+def _lu_loop(A, k, piv):
+    # lu_factor_unrolled for any other k
+    return lu_factor(A, k, piv)
+
+
+@overload(lu_factor_unrolled, prefer_literal=True,
+          jit_options={"fastmath": {"contract"}, "forceinline": True})
+def _lu_factor_unrolled_impl(A, k, piv):
+    # Chosen by the literal size, so that only the columns a size has are compiled (one
+    # _eliminate per literal column and size: a copy per size for every column would add
+    # seconds of cold compile).
+    size = k.literal_value if isinstance(k, types.IntegerLiteral) else None
+    if size == 3:
+        return _lu3
+    if size == 6:
+        return _lu6
+    return _lu_loop
 
 
 @njit(cache=True, fastmath={"contract"}, forceinline=True)
