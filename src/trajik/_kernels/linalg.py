@@ -16,7 +16,8 @@ their array arguments are not passed through a call.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 
 EXACT = 0
 PINV = 1
@@ -28,43 +29,119 @@ RELATIVE_PIVOT = 1e-14
 
 
 @njit(cache=True, fastmath={"contract"}, forceinline=True)
+def _pivot_tolerance(A, k):
+    # the pivot below which the leading k x k block of A counts as singular (see lu_factor)
+    scale = 0.0
+    for r in range(k):
+        for c in range(k):
+            scale = max(scale, abs(A[r, c]))
+    return max(RELATIVE_PIVOT * scale, TINY)
+
+
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
+def _eliminate(A, k, piv, c, tol, det):
+    # Column c of lu_factor: pick its pivot (into piv[c]), swap it up, eliminate below it.
+    # Returns (det times the pivot, with the swap's sign; False when the pivot is below tol).
+    best = c
+    big = abs(A[c, c])
+    for r in range(c + 1, k):
+        if abs(A[r, c]) > big:
+            big = abs(A[r, c])
+            best = r
+    piv[c] = best
+    if best != c:
+        det = -det
+        for j in range(k):
+            tmp = A[c, j]
+            A[c, j] = A[best, j]
+            A[best, j] = tmp
+    d = A[c, c]
+    det *= d
+    if abs(d) < tol:
+        return det, False
+    rd = 1.0 / d  # one division per column, not one per row
+    for r in range(c + 1, k):
+        f = A[r, c] * rd
+        A[r, c] = f
+        for j in range(c + 1, k):
+            A[r, j] -= f * A[c, j]
+    return det, True
+
+
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
 def lu_factor(A, k, piv):
     """LU-factor the leading k x k block of ``A`` in place; return its determinant (0 if singular).
 
     A pivot below ``1e-14`` times the largest entry counts as zero: the solve would only
     amplify round-off.
     """
-    scale = 0.0
-    for r in range(k):
-        for c in range(k):
-            scale = max(scale, abs(A[r, c]))
-    tol = max(RELATIVE_PIVOT * scale, TINY)
+    tol = _pivot_tolerance(A, k)
     det = 1.0
     for c in range(k):
-        best = c
-        big = abs(A[c, c])
-        for r in range(c + 1, k):
-            if abs(A[r, c]) > big:
-                big = abs(A[r, c])
-                best = r
-        piv[c] = best
-        if best != c:
-            det = -det
-            for j in range(k):
-                tmp = A[c, j]
-                A[c, j] = A[best, j]
-                A[best, j] = tmp
-        d = A[c, c]
-        det *= d
-        if abs(d) < tol:
+        det, ok = _eliminate(A, k, piv, c, tol, det)
+        if not ok:
             return 0.0
-        rd = 1.0 / d  # one division per column, not one per row
-        for r in range(c + 1, k):
-            f = A[r, c] * rd
-            A[r, c] = f
-            for j in range(c + 1, k):
-                A[r, j] -= f * A[c, j]
     return det
+
+
+def lu_factor_unrolled(A, k, piv):
+    """:func:`lu_factor` (the same factors and determinant) with its columns written out.
+
+    For the integration loop's 3x3 and 6x6 copies, where ``k`` is a literal: each column
+    written out has its index and the size constant, so its pivot search and elimination
+    loops have constant trip counts and unroll into straight-line code. Left in a loop over
+    the column, they stay loops of 1 to 5 trips, vectorised behind run-time alias checks
+    (measured: most of the 6x6 factorisation's time). Any other ``k`` takes :func:`lu_factor`.
+    (This plain function is the NUMBA_DISABLE_JIT path; compiled code takes the overload.)
+    """
+    return lu_factor(A, k, piv)
+
+
+def _lu3(A, k, piv):
+    # lu_factor_unrolled for k = 3: lu_factor's column loop written out (literal columns)
+    tol = _pivot_tolerance(A, k)
+    det, ok = _eliminate(A, k, piv, 0, tol, 1.0)
+    if ok:
+        det, ok = _eliminate(A, k, piv, 1, tol, det)
+    if ok:
+        det, ok = _eliminate(A, k, piv, 2, tol, det)
+    return det if ok else 0.0
+
+
+def _lu6(A, k, piv):
+    # lu_factor_unrolled for k = 6, as _lu3
+    tol = _pivot_tolerance(A, k)
+    det, ok = _eliminate(A, k, piv, 0, tol, 1.0)
+    if ok:
+        det, ok = _eliminate(A, k, piv, 1, tol, det)
+    if ok:
+        det, ok = _eliminate(A, k, piv, 2, tol, det)
+    if ok:
+        det, ok = _eliminate(A, k, piv, 3, tol, det)
+    if ok:
+        det, ok = _eliminate(A, k, piv, 4, tol, det)
+    if ok:
+        det, ok = _eliminate(A, k, piv, 5, tol, det)
+    return det if ok else 0.0
+
+
+def _lu_loop(A, k, piv):
+    # lu_factor_unrolled for any other k
+    return lu_factor(A, k, piv)
+
+
+@overload(lu_factor_unrolled, prefer_literal=True,
+          jit_options={"fastmath": {"contract"}, "forceinline": True})
+def _lu_factor_unrolled_impl(A, k, piv):
+    # Chosen by the literal size, so that only the columns a size has are compiled (one
+    # _eliminate per literal column and size: a copy per size for every column would add
+    # seconds of cold compile).
+    size = k.literal_value if isinstance(k, types.IntegerLiteral) else None
+    if size == 3:
+        return _lu3
+    if size == 6:
+        return _lu6
+    return _lu_loop
 
 
 @njit(cache=True, fastmath={"contract"}, forceinline=True)
