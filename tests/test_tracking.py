@@ -165,6 +165,19 @@ def test_settings_of_the_wrong_type_are_named():
         track(arm, np.zeros((10, 3)), q0=np.zeros(3), dt=0.002)
     with pytest.raises(InvalidScheme, match="run.error_tolerance"):
         track(arm, ref, q0=np.zeros(3), dt=0.002, error_tolerance=0.0)
+    with pytest.raises(InvalidScheme, match="run.error_tolerance: must be a positive number"):
+        track(arm, ref, q0=np.zeros(3), dt=0.002, error_tolerance="1 cm")
+
+
+def test_the_integration_step_checks_its_error_tolerance_too():
+    from trajik.integration import integrate, sample_reference
+    from trajik.schemes import Scheme
+
+    arm, ref = puma_line()
+    t, task, sampled = sample_reference(ref, None, 0.002, None, None, "euler")
+    with pytest.raises(InvalidScheme, match="run.error_tolerance"):
+        integrate(arm, task, Scheme(), t, sampled, np.zeros(3), np.zeros(3), "euler", 0.0,
+                  float("nan"), [], {})
 
 
 def test_start_far_from_reference_is_reported():

@@ -20,8 +20,8 @@ from trajik.results.events import EVENT_GAP, Event, limit_events, runs, status_o
 from trajik.results.trajectory import JointTrajectory
 from trajik.schemes.scheme import Scheme
 
-__all__ = ["INTEGRATORS", "default_task", "integrate", "passage_steps", "sample_reference",
-           "start_events", "time_grid"]
+__all__ = ["INTEGRATORS", "check_error_tolerance", "default_task", "integrate", "passage_steps",
+           "sample_reference", "start_events", "time_grid"]
 
 # Whether the compiled loop has run in this process (its first call compiles it or loads it from
 # Numba's cache, which the timings should say).
@@ -178,6 +178,17 @@ def start_events(chain: Chain, task: Task, scheme: Scheme, q_start: NDArray[np.f
     return start_err, events
 
 
+def check_error_tolerance(error_tolerance: float) -> None:
+    """Refuse a task-error tolerance that is not a positive number, naming the setting."""
+    try:
+        ok = bool(np.isfinite(error_tolerance) and error_tolerance > 0)
+    except TypeError:
+        ok = False
+    if not ok:
+        raise InvalidScheme("run.error_tolerance", "must be a positive number (task units)",
+                            got=error_tolerance, expected="e.g. 0.01")
+
+
 def integrate(chain: Chain, task: Task, scheme: Scheme, t: NDArray[np.float64],
               ref: TaskReference, q_start: NDArray[np.float64], qd_start: NDArray[np.float64],
               integrator: str, window: float, error_tolerance: float,
@@ -188,6 +199,7 @@ def integrate(chain: Chain, task: Task, scheme: Scheme, t: NDArray[np.float64],
     half-width in steps (0: no passage), ``events`` those found before the run and ``info`` the
     run's description, completed with the timings. The result's events are in time order.
     """
+    check_error_tolerance(error_tolerance)
     dof = chain.dof
     events = list(events)
     assert chain.limits is not None

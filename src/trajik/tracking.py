@@ -20,6 +20,7 @@ from trajik._version import __version__
 from trajik.exceptions import InvalidScheme
 from trajik.integration import (
     Integrator,
+    check_error_tolerance,
     integrate,
     passage_steps,
     sample_reference,
@@ -132,9 +133,7 @@ def track(
     ('ok', True)
     """
     scheme = Scheme() if scheme is None else scheme
-    if not np.isfinite(error_tolerance) or error_tolerance <= 0:
-        raise InvalidScheme("run.error_tolerance", "must be a positive number",
-                            got=error_tolerance)
+    check_error_tolerance(error_tolerance)  # before the sampling: a bad setting fails at once
     t, task, ref = sample_reference(reference, task, dt, t_start, t_end, integrator)
     q_start = chain._q(q0, "q0")[0][0].copy()
     qd_start = np.zeros(chain.dof) if qd0 is None else chain._q(qd0, "qd0")[0][0].copy()
