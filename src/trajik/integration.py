@@ -28,6 +28,7 @@ __all__ = ["INTEGRATORS", "check_error_tolerance", "default_task", "integrate", 
 _loop_loaded = False
 
 Integrator = Literal["euler", "rk4"]
+_NO_CROSSINGS = np.empty(0)
 INTEGRATORS = {"euler": _clik.EULER, "rk4": _clik.RK4}
 
 
@@ -192,12 +193,15 @@ def check_error_tolerance(error_tolerance: float) -> None:
 def integrate(chain: Chain, task: Task, scheme: Scheme, t: NDArray[np.float64],
               ref: TaskReference, q_start: NDArray[np.float64], qd_start: NDArray[np.float64],
               integrator: str, window: float, error_tolerance: float,
-              events: list[Event], info: dict[str, Any]) -> JointTrajectory:
+              events: list[Event], info: dict[str, Any],
+              crossings: NDArray[np.float64] | None = None) -> JointTrajectory:
     """Run the compiled loop over the sampled reference and build the result.
 
     ``ref`` is the reference in the task's layout (:meth:`Task.adapt`), ``window`` the passage
     half-width in steps (0: no passage), ``events`` those found before the run and ``info`` the
     run's description, completed with the timings. The result's events are in time order.
+    ``crossings``: times (s) of crossings an analysis predicted; with the passage on, the band
+    covers each of them whatever the run's own sigma does.
     """
     check_error_tolerance(error_tolerance)
     dof = chain.dof
@@ -236,6 +240,7 @@ def integrate(chain: Chain, task: Task, scheme: Scheme, t: NDArray[np.float64],
                         S.q_rest, S.vmax, INTEGRATORS[integrator], t,
                         np.ascontiguousarray(ref.x), np.ascontiguousarray(ref.xd),
                         np.ascontiguousarray(ref.xdd), q_start, qd_start, float(window), K_band,
+                        _NO_CROSSINGS if crossings is None else np.asarray(crossings, float),
                         lim_lo, lim_hi, lim_C, error_tolerance,
                         Q, QD, QDD, X, E, ED, SIG, MAN, FLAGS, SIGNED, ALPHA, SLACK, STOP)
     loop_s = time.perf_counter() - tic

@@ -87,10 +87,14 @@ def track(
         Analyse the reference's singular crossings first, then drive through the admissible
         ones with the generic singular passage of SPEC section 4.1 (square task Jacobian; laws
         ``resolved-rate``, ``inverse`` or ``resolved-acceleration`` with the exact inverse).
-        Each crossing becomes a ``singular-crossing`` event with the branch taken and the other
-        root. When a crossing is inadmissible the passage is not forced: the run falls back to
-        adaptive damped least squares with a damping sized for the violation, and the result
-        carries an ``inadmissible-crossing`` event with the crossing time and the residual.
+        The passage band is held open around each crossing the analysis predicted (a state
+        that lags the reference, as with Euler and a second-order law, may see sigma turn back
+        short of zero). Each crossing becomes a ``singular-crossing`` event with the branch
+        taken and the other root; a predicted crossing the run did not pass, a
+        ``missed-crossing`` warning. When a crossing is inadmissible the passage is not
+        forced: the run falls back to adaptive damped least squares with a damping sized for
+        the violation, and the result carries an ``inadmissible-crossing`` event with the
+        crossing time and the residual.
     passage_window : float, optional
         Half-width of the passage band in steps, ``eps = window · dt · |dsigma/dt|``; 1 for RK4
         and 8 for Euler by default (an Euler band narrower than a step can pick the wrong branch).
@@ -175,8 +179,12 @@ def track(
                 abs(c.rho_p if c.kind == "kernel-tangent" else c.rho_v)) for c in bad]
     info.update(task=task.describe(), scheme=scheme.describe(), integrator=integrator, dt=dt,
                 start_error=start_err, passage_window=window)
+    # the band is held open around each crossing the analysis predicted and will be passed
+    predicted = None
+    if window > 0 and report is not None:
+        predicted = np.array([c.t for c in report.crossings if c.admissible and c.converged])
     traj = integrate(chain, task, scheme, t, ref, q_start, qd_start, integrator, window,
-                     error_tolerance, events + extra_events, info)
+                     error_tolerance, events + extra_events, info, crossings=predicted)
     if start_err is None:
         start_err, start_ev = start_events(*start, first=(traj.e[0], float(traj.sigma[0])))
         traj = _amended(traj, start_ev, start_error=start_err)

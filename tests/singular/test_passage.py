@@ -1,5 +1,7 @@
 """Generic singular passage (SPEC 4.1) against known answers: x_d = f(q*(t)) through a crossing."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 import scipy.optimize as so
@@ -100,16 +102,34 @@ def test_fold_reports_the_other_root():
     assert "other root" in crossing.message and "velocity-reversing" in crossing.message
 
 
-def test_a_crossing_the_run_turns_back_from_is_reported():
-    # Forward Euler with the second-order law lags the reference by ~1e-4 near the PUMA elbow
-    # fold and turns back onto the velocity-reversing branch (also exact for the task): the
-    # analysis predicted the crossing, so the run must say it did not pass it.
+def test_euler_second_order_keeps_the_branch_through_the_puma_elbow_fold():
+    # Forward Euler with the second-order law lags the reference by ~1e-4 near the fold, and
+    # its sigma turns back short of zero: left to itself it would take the velocity-reversing
+    # branch (also exact for the task, 0.5 rad away). The band is held open around the
+    # crossing the analysis predicted, so the run keeps the branch, to Euler's accuracy.
     scheme = Scheme("resolved-acceleration", Kp=100.0, Kd=20.0)
     euler, q_star = _solve("PUMA elbow fold", scheme, 0.001, 0.0, integrator="euler",
                            passage=True)
-    assert np.abs(euler.q - q_star).max() > 0.5  # the other branch
-    (missed,) = euler.events_of("missed-crossing")
-    assert missed.t_start == pytest.approx(0.5, abs=0.01)
-    assert "integrator='rk4'" in missed.message and euler.status == "events"
-    rk4, _ = _solve("PUMA elbow fold", scheme, 0.001, 0.0, passage=True)
-    assert not rk4.events_of("missed-crossing") and rk4.events_of("singular-crossing")
+    assert np.abs(euler.q - q_star).max() < 1e-2
+    (crossing,) = euler.events_of("singular-crossing")
+    assert crossing.value == pytest.approx(0.5, abs=0.02)  # the lagging state crosses late
+    assert not euler.events_of("missed-crossing")
+    rk4, q_star = _solve("PUMA elbow fold", scheme, 0.001, 0.0, passage=True)
+    assert np.abs(rk4.q - q_star).max() < 5e-6 and not rk4.events_of("missed-crossing")
+
+
+def test_a_crossing_the_run_did_not_pass_is_reported():
+    # the safety net behind the band: a predicted crossing with no singular-crossing event of
+    # the run near it is a warning that names the fix
+    from types import SimpleNamespace
+
+    from trajik.tracking import _missed_crossings
+
+    scheme = Scheme("resolved-acceleration", Kp=100.0, Kd=20.0)
+    traj, _ = _solve("PUMA elbow fold", scheme, 0.001, 0.0, integrator="euler", passage=True)
+    turned_back = dataclasses.replace(traj, events=())
+    crossing = SimpleNamespace(t=0.5, kind="fold", admissible=True, converged=True)
+    (missed,) = _missed_crossings(turned_back, [crossing], 0.001, "euler", scheme)
+    assert missed.kind == "missed-crossing" and missed.t_start == pytest.approx(0.5, abs=1e-3)
+    assert "integrator='rk4'" in missed.message
+    assert not _missed_crossings(traj, [crossing], 0.001, "euler", scheme)

@@ -419,7 +419,7 @@ class _Integrate:
     def __call__(self, chain_fixed, chain_axis, chain_kind, coupling, offset,
                  pos_rows, orient, iseq, rev, A, b,
                  law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
-                 integrator, t, xref, vref, aref, q0, qd0, passage_m, K_band,
+                 integrator, t, xref, vref, aref, q0, qd0, passage_m, K_band, crossings,
                  lim_lo, lim_hi, lim_C, err_tol,
                  Q, QD, QDD, X, E, ED, SIG, MAN, FLAGS, SIGNED, ALPHA, SLACK, STOP):
         """Integrate the scheme over the time grid ``t`` (N,).
@@ -432,7 +432,9 @@ class _Integrate:
         With ``passage_m > 0`` (square task Jacobians, inverse laws) a step whose start lies
         within ``passage_m`` steps of a predicted zero of the signed smallest singular value is
         integrated with the singular-passage velocity of :mod:`trajik._kernels.passage` (gain
-        ``K_band``); a second-order scheme then has its velocity state overwritten with it.
+        ``K_band``); a second-order scheme then has its velocity state overwritten with it. So
+        is a sample within ``passage_m`` steps of one of the times ``crossings`` (s; the
+        crossings an analysis predicted, empty for none).
         ``SIGNED`` receives the signed smallest singular value, ``ALPHA`` (N, 2) the chosen and
         the other root in the band (both written only with the passage on: pass empty arrays
         otherwise).
@@ -472,7 +474,7 @@ class _Integrate:
                     law, inv, c(K), c(Kp), c(Kd), c(Kv), lam_max, eps, null_gain, c(q_rest),
                     c(vmax), integrator == RK4, c(t), c(xref), c(vref), c(aref),
                     np.array(q0, dtype=np.float64), np.array(qd0, dtype=np.float64),
-                    float(passage_m), c(K_band), (c(lim_lo), c(lim_hi), c(lim_C)),
+                    float(passage_m), c(K_band), c(crossings), (c(lim_lo), c(lim_hi), c(lim_C)),
                     float(err_tol) ** 2,
                     (Q, QD, QDD, X, E, ED, SIG, MAN, SIGNED, ALPHA, SLACK, STOP), FLAGS,
                     work_buffers(nj, dof, m), e(nx), e(m), e(m), stages, passage)
@@ -485,7 +487,7 @@ integrate.__doc__ = _Integrate.__call__.__doc__
 @njit(cache=True, fastmath={"contract"})
 def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
          law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
-         rk4, t, xref, vref, aref, q, qd, passage_m, K_band, limits, err_tol2,
+         rk4, t, xref, vref, aref, q, qd, passage_m, K_band, crossings, limits, err_tol2,
          outputs, FLAGS, work, x, e, edot, stages, passage):
     """The loop of :data:`integrate`; ``q``, ``qd`` (the state) are updated in place.
 
@@ -502,7 +504,7 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
     K, Kp, Kd, Kv = borrowed(K), borrowed(Kp), borrowed(Kd), borrowed(Kv)
     q_rest, vmax, t = borrowed(q_rest), borrowed(vmax), borrowed(t)
     xref, vref, aref = borrowed(xref), borrowed(vref), borrowed(aref)
-    q, qd, K_band = borrowed(q), borrowed(qd), borrowed(K_band)
+    q, qd, K_band, crossings = borrowed(q), borrowed(qd), borrowed(K_band), borrowed(crossings)
     Q, QD, QDD, X, E, ED, SIG, MAN, SIGNED, ALPHA, SLACK, STOP = borrowed(outputs)
     lim_lo, lim_hi, lim_C = borrowed(limits)
     FLAGS, w, st, ps = borrowed(FLAGS), borrowed(work), borrowed(stages), borrowed(passage)
@@ -515,6 +517,7 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
     n_stages = 4 if rk4 else 1
     last_row = xref.shape[0] - 1  # rows past it: the last one (a reference at rest)
     passage_on = passage_m > 0.0
+    reach = passage_m * (t[1] - t[0]) if N > 1 else 0.0  # the band's half-width in time
     prev_signed = 0.0
     sig = man = detJ = signed = h = 0.0
     band = order2 = False
@@ -557,6 +560,12 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
                     elif change != 0.0:
                         ahead = -signed / change
                         band = -passage_m <= ahead <= passage_m + 1.0
+                # around a crossing the analysis predicted, whatever sigma does: a state that
+                # lags the reference (Euler, second order) can see sigma turn back short of
+                # zero and take the velocity-reversing branch
+                for tc in crossings:
+                    if abs(t[n] - tc) <= reach:
+                        band = True
                 prev_signed = signed
             if band:
                 passage_velocity(fixed, axis, kind, coupling, offset,
