@@ -140,6 +140,27 @@ def sample_rotation(spec: Array, t: Array) -> OrientationSamples:
     return OrientationSamples(t, R, out[0], out[1])
 
 
+def pose_samples(position: Samples, orientation: OrientationSamples) -> PoseSamples:
+    """The pose samples of a position's and an orientation's samples at the same times."""
+    return PoseSamples(t=position.t, p=position.x, v=position.xd, a=position.xdd,
+                       j=position.xddd, R=orientation.R, w=orientation.w, wd=orientation.wd)
+
+
+def sample_program(program: Program, t: Array) -> Any:
+    """Samples of a compiled reference at the validated times ``t``.
+
+    :class:`Samples` for a vector part alone, :class:`OrientationSamples` for a rotation part
+    alone, :class:`PoseSamples` for both.
+    """
+    if program.rotation is None:
+        assert program.position is not None
+        return sample_vector(program.position, t)
+    rotation = sample_rotation(program.rotation, t)
+    if program.position is None:
+        return rotation
+    return pose_samples(sample_vector(program.position, t), rotation)
+
+
 class VectorReference(_Compiled, ABC):
     """A reference ``x(t) ∈ R^dim`` with exact time derivatives.
 

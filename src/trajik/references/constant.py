@@ -11,7 +11,7 @@ from numpy.typing import ArrayLike, NDArray
 from trajik._kernels import references as _kr
 from trajik.exceptions import InvalidReference
 from trajik.references._validate import as_array, as_float, as_times
-from trajik.references.base import Program, Samples, VectorReference, sample_vector
+from trajik.references.base import Program, Samples, VectorReference, sample_program
 
 __all__ = ["ConstantVector"]
 
@@ -54,8 +54,7 @@ class ConstantVector(VectorReference):
 
     def sample(self, t: ArrayLike) -> Samples:
         """Return ``value`` and zero derivatives at ``t`` (shape (N,), s), each (N, m)."""
-        assert self._program.position is not None
-        return sample_vector(self._program.position, as_times(t))
+        return sample_program(self._program, as_times(t))
 
     @cached_property
     def _program(self) -> Program:

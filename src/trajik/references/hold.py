@@ -24,8 +24,7 @@ from trajik.references.base import (
     Samples,
     VectorReference,
     hold_outside,
-    sample_rotation,
-    sample_vector,
+    sample_program,
 )
 
 __all__ = ["Hold", "HoldPose"]
@@ -99,8 +98,7 @@ class Hold(VectorReference):
         """
         times = as_times(t)
         if self._program is not None:
-            assert self._program.position is not None
-            return sample_vector(self._program.position, times)
+            return sample_program(self._program, times)
         return hold_outside(self.reference.sample, times, -math.inf, self.reference.t_end)
 
     @cached_property
@@ -165,13 +163,8 @@ class HoldPose(PoseReference):
         PoseSamples
         """
         times = as_times(t)
-        program = self._program
-        if program is not None:
-            assert program.position is not None and program.rotation is not None
-            pos = sample_vector(program.position, times)
-            rot = sample_rotation(program.rotation, times)
-            return PoseSamples(t=times, p=pos.x, v=pos.xd, a=pos.xdd, j=pos.xddd, R=rot.R,
-                               w=rot.w, wd=rot.wd)
+        if self._program is not None:
+            return sample_program(self._program, times)
         return hold_outside(self.reference.sample, times, -math.inf,
                             self.reference.t_end, values=("p", "R"))
 

@@ -30,7 +30,8 @@ from trajik.references.base import (
     PoseSamples,
     Program,
     VectorReference,
-    sample_rotation,
+    pose_samples,
+    sample_program,
 )
 from trajik.references.profiles import Profile
 from trajik.references.so3 import hat, log_so3
@@ -114,8 +115,7 @@ class Slerp(OrientationReference):
         """
         times = as_times(t)
         if self._program is not None:
-            assert self._program.rotation is not None
-            return sample_rotation(self._program.rotation, times)
+            return sample_program(self._program, times)
         # a profile of the user's own: its timing in numpy, the compiled turn
         timing = self.profile.timing(times, self.duration, self.t_start)
         R = np.empty((times.size, 3, 3))
@@ -165,8 +165,7 @@ class ConstantOrientation(OrientationReference):
 
     def sample(self, t: ArrayLike) -> OrientationSamples:
         """Return ``R`` (N, 3, 3) and zero ``w``, ``wd`` (N, 3) at ``t`` (shape (N,), s)."""
-        assert self._program.rotation is not None
-        return sample_rotation(self._program.rotation, as_times(t))
+        return sample_program(self._program, as_times(t))
 
     @cached_property
     def _program(self) -> Program:
@@ -237,9 +236,7 @@ class PoseFromParts(PoseReference):
         times = as_times(t)
         pos = self.position.sample(times)
         rot = self.orientation.sample(times)
-        return PoseSamples(
-            t=times, p=pos.x, v=pos.xd, a=pos.xdd, j=pos.xddd, R=rot.R, w=rot.w, wd=rot.wd
-        )
+        return pose_samples(pos, rot)
 
     @cached_property
     def _program(self) -> Program | None:

@@ -20,7 +20,7 @@ from numpy.typing import ArrayLike
 from trajik._kernels import references as _kr
 from trajik.exceptions import InvalidReference
 from trajik.references._validate import as_float, as_times
-from trajik.references.base import Program, Samples, VectorReference, sample_vector
+from trajik.references.base import Program, Samples, VectorReference, sample_program
 from trajik.references.paths import Line, Path
 from trajik.references.profiles import Profile
 
@@ -98,10 +98,8 @@ class PathReference(VectorReference):
         Samples
         """
         times = as_times(t)
-        program = self._program
-        if program is not None:
-            assert program.position is not None
-            return sample_vector(program.position, times)
+        if self._program is not None:
+            return sample_program(self._program, times)
         # a path or a profile of the user's own: its numpy evaluation, the compiled chain rule
         timing = self.profile.timing(times, self.duration, self.t_start)
         points = self.path._points(timing.s)  # s from the timing law: finite, 1-D
