@@ -90,7 +90,7 @@ def test_frames_end_with_tool_and_are_dh_frames():
 
 @pytest.mark.parametrize(
     "q, field",
-    [([0.0, 0.0], "q"), ([0.0, np.nan, 0.0], "q"), ([[0, 0, 0, 0]], "q"), ("abc", "q")],
+    [([0.0, 0.0], "q"), ([0.0, np.nan, 0.0], "q[1]"), ([[0, 0, 0, 0]], "q"), ("abc", "q")],
 )
 def test_bad_configuration_is_named(q, field):
     chain = presets.puma560_arm()

@@ -242,10 +242,11 @@ def test_references_that_do_not_compile_still_run():
 
 
 def test_a_reference_that_overflows_is_refused_naming_the_sample():
-    # finite inputs, but 1e300 m in 1e-10 s: the speed overflows from the second sample on
-    ref = PathReference(Line([0.0, 0.0, 0.0], [1e300, 0.0, 0.0]), Sinusoidal(), duration=1e-10)
+    # finite inputs, but 1e300 m in 1e-9 s (the shortest duration trajik resolves): the speed
+    # overflows from the second sample on
+    ref = PathReference(Line([0.0, 0.0, 0.0], [1e300, 0.0, 0.0]), Sinusoidal(), duration=1e-9)
     with pytest.raises(InvalidReference, match=r"reference\.xd.*not finite at sample 1"):
-        sample_reference(ref, Task.position_only(), 1e-11, None, None, "euler")
+        sample_reference(ref, Task.position_only(), 1e-10, None, None, "euler")
 
 
 def test_a_line_whose_direction_overflows_is_refused():

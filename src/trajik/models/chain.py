@@ -15,10 +15,10 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik._kernels import chain as _k
 from trajik._kernels.borrow import kernel_ready
 from trajik.exceptions import InvalidModel
-from trajik.models._validate import as_array, as_transform
 from trajik.models.limits import JointLimits
 
 __all__ = ["Chain", "Joint", "PackedChain"]
@@ -66,8 +66,9 @@ class Joint:
         if self.kind not in _KIND_CODE:
             raise InvalidModel(f"{where}.kind", "unknown joint kind", got=self.kind,
                                expected="'revolute' or 'prismatic'")
-        object.__setattr__(self, "origin", as_transform(self.origin, f"{where}.origin"))
-        a = as_array(self.axis, f"{where}.axis", (3,))
+        object.__setattr__(self, "origin", validation.transform(self.origin, f"{where}.origin",
+                                                                error=InvalidModel))
+        a = validation.array(self.axis, f"{where}.axis", shape=(3,), error=InvalidModel)
         norm = float(np.linalg.norm(a))
         if norm < 1e-12:
             raise InvalidModel(f"{where}.axis", "must be a non-zero vector", got=a.tolist())
@@ -137,19 +138,23 @@ class Chain:
         if dupes:
             raise InvalidModel("chain.joints", "joint names must be unique", got=dupes)
         object.__setattr__(self, "joints", joints)
-        object.__setattr__(self, "base", as_transform(self.base, "chain.base"))
-        object.__setattr__(self, "tool", as_transform(self.tool, "chain.tool"))
+        object.__setattr__(self, "base", validation.transform(self.base, "chain.base",
+                                                              error=InvalidModel))
+        object.__setattr__(self, "tool", validation.transform(self.tool, "chain.tool",
+                                                              error=InvalidModel))
         nj = len(joints)
         if self.coupling is None:
             C = np.eye(nj)
         else:
-            C = as_array(self.coupling, "chain.coupling", (nj, None))
+            C = validation.array(self.coupling, "chain.coupling", shape=(nj, None),
+                                 error=InvalidModel)
             if C.shape[1] == 0 or np.linalg.matrix_rank(C) < C.shape[1]:
                 raise InvalidModel("chain.coupling", "columns must be linearly independent "
                                    "(every coordinate must move some joint)", got=C.tolist())
         object.__setattr__(self, "coupling", C)
         dof = C.shape[1]
-        off = np.zeros(nj) if self.offset is None else as_array(self.offset, "chain.offset", (nj,))
+        off = (np.zeros(nj) if self.offset is None else
+               validation.array(self.offset, "chain.offset", shape=(nj,), error=InvalidModel))
         object.__setattr__(self, "offset", off)
         if self.coordinates is None:
             coords = tuple(names) if dof == nj else tuple(f"q{i + 1}" for i in range(dof))
@@ -242,9 +247,9 @@ class Chain:
         # C-contiguous and writeable: a read-only array (a result's q) would compile the
         # kernels once more for its type
         if np.ndim(q) == 1:
-            out = as_array(q, field_name, (self.dof,))
+            out = validation.array(q, field_name, shape=(self.dof,), error=InvalidModel)
             return kernel_ready(out)[None, :], False
-        out = as_array(q, field_name, (None, self.dof))
+        out = validation.array(q, field_name, shape=(None, self.dof), error=InvalidModel)
         return kernel_ready(out), True
 
     # -- kinematics -------------------------------------------------------------------------

@@ -14,8 +14,8 @@ from typing import Any, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
+from trajik import validation
 from trajik.exceptions import InvalidModel
-from trajik.models._validate import as_array
 from trajik.models.chain import Chain, Joint
 from trajik.models.limits import JointLimits
 from trajik.models.transforms import rot_x, rot_z, trans
@@ -73,13 +73,14 @@ def dh_chain(
     >>> chain.fk([0.0, 0.0])[:3, 3].tolist()
     [1.7, 0.0, 0.0]
     """
-    a_ = as_array(a, "dh.a", (None,))
+    a_ = validation.array(a, "dh.a", shape=(None,), error=InvalidModel)
     n = a_.shape[0]
     if n == 0:
         raise InvalidModel("dh.a", "the DH table is empty", got=[], expected="one row per joint")
-    d_ = as_array(d, "dh.d", (n,))
-    alpha_ = as_array(alpha, "dh.alpha", (n,))
-    theta_ = np.zeros(n) if theta is None else as_array(theta, "dh.theta", (n,))
+    d_ = validation.array(d, "dh.d", shape=(n,), error=InvalidModel)
+    alpha_ = validation.array(alpha, "dh.alpha", shape=(n,), error=InvalidModel)
+    theta_ = np.zeros(n) if theta is None else validation.array(theta, "dh.theta", shape=(n,),
+                                                                error=InvalidModel)
     if degrees:
         alpha_ = np.deg2rad(alpha_)
         theta_ = np.deg2rad(theta_)
@@ -114,7 +115,8 @@ def dh_chain(
             else:
                 origin = head @ trans(z=d_[i])
         joints.append(Joint(joint_names[i], "prismatic" if prismatic else "revolute", origin))
-    tool_T = np.eye(4) if tool is None else as_array(tool, "dh.tool", (4, 4))
+    tool_T = np.eye(4) if tool is None else validation.array(tool, "dh.tool", shape=(4, 4),
+                                                             error=InvalidModel)
     if convention == "standard":
         tool_T = prev_tail @ tool_T
     kwargs: dict[str, Any] = {}
@@ -122,7 +124,8 @@ def dh_chain(
         kwargs["coupling"] = coupling
     return Chain(
         joints=tuple(joints),
-        base=np.eye(4) if base is None else as_array(base, "dh.base", (4, 4)),
+        base=np.eye(4) if base is None else validation.array(base, "dh.base", shape=(4, 4),
+                                                             error=InvalidModel),
         tool=tool_T,
         offset=offset,
         coordinates=None if coordinates is None else tuple(coordinates),

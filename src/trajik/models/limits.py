@@ -13,8 +13,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik.exceptions import InvalidModel
-from trajik.models._validate import as_array
 
 __all__ = ["JointLimits", "LimitViolation", "LinearLimit"]
 
@@ -38,7 +38,8 @@ class LinearLimit:
     upper: float
 
     def __post_init__(self) -> None:
-        c = as_array(self.coefficients, f"limits.linear[{self.name}].coefficients", (None,))
+        c = validation.array(self.coefficients, f"limits.linear[{self.name}].coefficients",
+                             shape=(None,), error=InvalidModel)
         object.__setattr__(self, "coefficients", c)
         _check_bounds(f"limits.linear[{self.name}]", self.lower, self.upper)
 
@@ -180,7 +181,7 @@ class JointLimits:
         ndarray, shape (n_limits,) or (N, n_limits)
             Columns ordered as :attr:`limit_names`; ``inf`` for unbounded limits.
         """
-        Q = as_array(q, "q", (None,) * np.ndim(q))
+        Q = validation.array(q, "q", shape=None, error=InvalidModel)
         if Q.shape[-1] != self.dof:
             raise InvalidModel("q", "has the wrong length", got=Q.shape[-1],
                                expected=f"{self.dof} coordinates")
@@ -190,7 +191,7 @@ class JointLimits:
 
     def check(self, q: ArrayLike) -> list[LimitViolation]:
         """Every limit that configuration ``q`` (dof,) violates, with the amount."""
-        Q = as_array(q, "q", (self.dof,))
+        Q = validation.array(q, "q", shape=(self.dof,), error=InvalidModel)
         vals, lo, hi = self._values(Q)
         names = self.limit_names
         return [

@@ -29,8 +29,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik.exceptions import InvalidModel
-from trajik.models._validate import as_transform
 from trajik.models.chain import Chain, Joint, JointKind
 from trajik.models.limits import JointLimits, LinearLimit
 from trajik.models.transforms import rpy_transform
@@ -122,7 +122,8 @@ def chain_from_urdf(
     base = _base(base_link, links, parent_of)
     tip = _tip(tip_link, base, links, joints, parent_of)
     path = _path(base, tip, parent_of)
-    tool_T = np.eye(4) if tool is None else as_transform(tool, "urdf.tool")
+    tool_T = np.eye(4) if tool is None else validation.transform(tool, "urdf.tool",
+                                                                 error=InvalidModel)
     return _build(path, by_name, tool_T, root.get("name") or "urdf", base, tip)
 
 

@@ -8,9 +8,9 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik._kernels import references as _kr
 from trajik.exceptions import InvalidReference
-from trajik.references._validate import as_array, as_float, as_times
 from trajik.references.base import Program, Samples, VectorReference, sample_program
 
 __all__ = ["ConstantVector"]
@@ -36,11 +36,11 @@ class ConstantVector(VectorReference):
     duration: float = field(repr=False)
 
     def __init__(self, value: ArrayLike, t_start: float = 0.0, t_end: float | None = None) -> None:
-        v = as_array(value, "value", (None,))
+        v = validation.array(value, "value", shape=(None,), copy=True, error=InvalidReference)
         if v.size == 0:
             raise InvalidReference("value", "must have at least one component", got=v.tolist())
-        t0 = as_float(t_start, "t_start")
-        t1 = t0 if t_end is None else as_float(t_end, "t_end")
+        t0 = validation.real(t_start, "t_start", error=InvalidReference)
+        t1 = t0 if t_end is None else validation.real(t_end, "t_end", error=InvalidReference)
         if t1 < t0:
             raise InvalidReference("t_end", "is before t_start", got=t1, expected=f">= {t0!r}")
         for name, item in (
@@ -54,7 +54,7 @@ class ConstantVector(VectorReference):
 
     def sample(self, t: ArrayLike) -> Samples:
         """Return ``value`` and zero derivatives at ``t`` (shape (N,), s), each (N, m)."""
-        return sample_program(self._program, as_times(t))
+        return sample_program(self._program, validation.times(t, error=InvalidReference))
 
     @cached_property
     def _program(self) -> Program:

@@ -27,8 +27,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik.exceptions import InvalidReference
-from trajik.references._validate import as_float, as_times, degree_mask
+from trajik.references._validate import degree_mask
 from trajik.references.base import Samples, VectorReference, hold_outside
 
 __all__ = ["FUNCTIONS", "FormulaReference"]
@@ -131,8 +132,8 @@ class FormulaReference(VectorReference):
         for i, text in enumerate(exprs):
             if not isinstance(text, str):
                 raise InvalidReference(f"expressions[{i}]", "must be a string", got=text)
-        t0 = as_float(t_start, "t_start")
-        t1 = as_float(t_end, "t_end")
+        t0 = validation.real(t_start, "t_start", error=InvalidReference)
+        t1 = validation.real(t_end, "t_end", error=InvalidReference)
         if t1 <= t0:
             raise InvalidReference("t_end", "must be after t_start", got=t1, expected=f"> {t0!r}")
         mask = degree_mask(degrees, len(exprs), "expression")
@@ -168,7 +169,7 @@ class FormulaReference(VectorReference):
         InvalidReference
             If a formula is undefined (NaN or inf) at one of the times.
         """
-        times = as_times(t)
+        times = validation.times(t, error=InvalidReference)
         if self.hold_after_end:
             return hold_outside(self._evaluate, times, -math.inf, self.t_end)
         return self._evaluate(times)

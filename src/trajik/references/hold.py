@@ -13,9 +13,9 @@ from functools import cached_property
 
 from numpy.typing import ArrayLike
 
+from trajik import validation
 from trajik._kernels import references as _kr
 from trajik.exceptions import InvalidReference
-from trajik.references._validate import as_float, as_times
 from trajik.references.base import (
     PoseReference,
     PoseSamples,
@@ -31,7 +31,7 @@ __all__ = ["Hold", "HoldPose"]
 
 
 def _check_until(until: float, t_end: float, field_name: str) -> float:
-    value = as_float(until, field_name)
+    value = validation.real(until, field_name, error=InvalidReference)
     if value < t_end:
         raise InvalidReference(
             field_name,
@@ -96,7 +96,7 @@ class Hold(VectorReference):
         -------
         Samples
         """
-        times = as_times(t)
+        times = validation.times(t, error=InvalidReference)
         if self._program is not None:
             return sample_program(self._program, times)
         return hold_outside(self.reference.sample, times, -math.inf, self.reference.t_end)
@@ -115,7 +115,8 @@ class Hold(VectorReference):
         held value, every other field a derivative), e.g. :meth:`trajik.Task.adapt`; it sees
         only the moving span and the end.
         """
-        return hold_outside(lambda tt: adapt(self.reference.sample(tt)), as_times(t),
+        return hold_outside(lambda tt: adapt(self.reference.sample(tt)),
+                            validation.times(t, error=InvalidReference),
                             -math.inf, self.reference.t_end, values=("x",))
 
 
@@ -162,7 +163,7 @@ class HoldPose(PoseReference):
         -------
         PoseSamples
         """
-        times = as_times(t)
+        times = validation.times(t, error=InvalidReference)
         if self._program is not None:
             return sample_program(self._program, times)
         return hold_outside(self.reference.sample, times, -math.inf,
@@ -182,5 +183,6 @@ class HoldPose(PoseReference):
 
         See :meth:`Hold.sample_adapted`.
         """
-        return hold_outside(lambda tt: adapt(self.reference.sample(tt)), as_times(t),
+        return hold_outside(lambda tt: adapt(self.reference.sample(tt)),
+                            validation.times(t, error=InvalidReference),
                             -math.inf, self.reference.t_end, values=("x",))

@@ -20,9 +20,9 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik._kernels import references as _kr
 from trajik.exceptions import InvalidReference
-from trajik.references._validate import as_float, as_rotation, as_times
 from trajik.references.base import (
     OrientationReference,
     OrientationSamples,
@@ -79,14 +79,14 @@ class Slerp(OrientationReference):
         duration: float,
         t_start: float = 0.0,
     ) -> None:
-        A = as_rotation(R0, "Slerp.R0")
-        B = as_rotation(R1, "Slerp.R1")
+        A = validation.rotation(R0, "Slerp.R0", error=InvalidReference)
+        B = validation.rotation(R1, "Slerp.R1", error=InvalidReference)
         if not isinstance(profile, Profile):
             raise InvalidReference(
                 "Slerp.profile", "must be a Profile", got=profile, expected="e.g. Quintic()"
             )
-        T = as_float(duration, "Slerp.duration", positive=True)
-        t0 = as_float(t_start, "Slerp.t_start")
+        T = validation.time_step(duration, "Slerp.duration", error=InvalidReference)
+        t0 = validation.real(t_start, "Slerp.t_start", error=InvalidReference)
         phi = log_so3(A.T @ B)
         phi.setflags(write=False)
         for name, value in (
@@ -113,7 +113,7 @@ class Slerp(OrientationReference):
         OrientationSamples
             After ``t_end`` ``R`` is exactly ``R1``.
         """
-        times = as_times(t)
+        times = validation.times(t, error=InvalidReference)
         if self._program is not None:
             return sample_program(self._program, times)
         # a profile of the user's own: its timing in numpy, the compiled turn
@@ -153,9 +153,10 @@ class ConstantOrientation(OrientationReference):
     duration: float = field(repr=False)
 
     def __init__(self, R: ArrayLike, t_start: float = 0.0, t_end: float | None = None) -> None:
-        rot = as_rotation(R, "ConstantOrientation.R")
-        t0 = as_float(t_start, "ConstantOrientation.t_start")
-        t1 = t0 if t_end is None else as_float(t_end, "ConstantOrientation.t_end")
+        rot = validation.rotation(R, "ConstantOrientation.R", error=InvalidReference)
+        t0 = validation.real(t_start, "ConstantOrientation.t_start", error=InvalidReference)
+        t1 = t0 if t_end is None else validation.real(t_end, "ConstantOrientation.t_end",
+                                                      error=InvalidReference)
         if t1 < t0:
             raise InvalidReference(
                 "ConstantOrientation.t_end", "is before t_start", got=t1, expected=f">= {t0!r}"
@@ -165,7 +166,7 @@ class ConstantOrientation(OrientationReference):
 
     def sample(self, t: ArrayLike) -> OrientationSamples:
         """Return ``R`` (N, 3, 3) and zero ``w``, ``wd`` (N, 3) at ``t`` (shape (N,), s)."""
-        return sample_program(self._program, as_times(t))
+        return sample_program(self._program, validation.times(t, error=InvalidReference))
 
     @cached_property
     def _program(self) -> Program:
@@ -233,7 +234,7 @@ class PoseFromParts(PoseReference):
         -------
         PoseSamples
         """
-        times = as_times(t)
+        times = validation.times(t, error=InvalidReference)
         pos = self.position.sample(times)
         rot = self.orientation.sample(times)
         return pose_samples(pos, rot)

@@ -17,9 +17,9 @@ from functools import cached_property
 import numpy as np
 from numpy.typing import ArrayLike
 
+from trajik import validation
 from trajik._kernels import references as _kr
 from trajik.exceptions import InvalidReference
-from trajik.references._validate import as_float, as_times
 from trajik.references.base import Program, Samples, VectorReference, sample_program
 from trajik.references.paths import Line, Path
 from trajik.references.profiles import Profile
@@ -79,8 +79,8 @@ class PathReference(VectorReference):
                 got=self.profile,
                 expected="e.g. Sinusoidal() or profile_from_name('sinusoidal')",
             )
-        T = as_float(self.duration, "duration", positive=True)
-        t0 = as_float(self.t_start, "t_start")
+        T = validation.time_step(self.duration, "duration", error=InvalidReference)
+        t0 = validation.real(self.t_start, "t_start", error=InvalidReference)
         object.__setattr__(self, "duration", T)
         object.__setattr__(self, "t_start", t0)
         object.__setattr__(self, "t_end", t0 + T)
@@ -97,7 +97,7 @@ class PathReference(VectorReference):
         -------
         Samples
         """
-        times = as_times(t)
+        times = validation.times(t, error=InvalidReference)
         if self._program is not None:
             return sample_program(self._program, times)
         # a path or a profile of the user's own: its numpy evaluation, the compiled chain rule

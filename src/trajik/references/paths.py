@@ -15,9 +15,9 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik._kernels import references as _kr
 from trajik.exceptions import InvalidReference
-from trajik.references._validate import as_float, as_times, as_vector3
 
 __all__ = ["Arc", "Ellipse", "Line", "Path", "PathPoints"]
 
@@ -72,7 +72,7 @@ class Path(ABC):
         PathPoints
             ``p, p', p'', p'''``, each shape (N, 3), m.
         """
-        return self._points(as_times(sigma, "sigma"))
+        return self._points(validation.times(sigma, "sigma", error=InvalidReference))
 
     @property
     def start_point(self) -> Array:
@@ -99,8 +99,8 @@ class Line(Path):
     end: Array
 
     def __init__(self, start: ArrayLike, end: ArrayLike) -> None:
-        p0 = as_vector3(start, "Line.start")
-        p1 = as_vector3(end, "Line.end")
+        p0 = validation.array(start, "Line.start", shape=(3,), copy=True, error=InvalidReference)
+        p1 = validation.array(end, "Line.end", shape=(3,), copy=True, error=InvalidReference)
         with np.errstate(over="ignore"):  # huge coordinates: say so, not a numpy warning
             span = p1 - p0
             if not np.all(np.isfinite(span)):
@@ -157,10 +157,10 @@ class Arc(Path):
     radius: float = field(repr=False)
 
     def __init__(self, center: ArrayLike, start: ArrayLike, axis: ArrayLike, angle: float) -> None:
-        c = as_vector3(center, "Arc.center")
-        p0 = as_vector3(start, "Arc.start")
-        n = as_vector3(axis, "Arc.axis")
-        alpha = as_float(angle, "Arc.angle")
+        c = validation.array(center, "Arc.center", shape=(3,), copy=True, error=InvalidReference)
+        p0 = validation.array(start, "Arc.start", shape=(3,), copy=True, error=InvalidReference)
+        n = validation.array(axis, "Arc.axis", shape=(3,), copy=True, error=InvalidReference)
+        alpha = validation.real(angle, "Arc.angle", error=InvalidReference)
         n_norm = float(np.linalg.norm(n))
         if n_norm == 0.0:
             raise InvalidReference("Arc.axis", "must be non-zero", got=n.tolist())
@@ -204,9 +204,10 @@ class Arc(Path):
         InvalidReference
             If the points are not finite 3-vectors, coincide or are collinear.
         """
-        a = as_vector3(p0, "Arc.through.p0")
-        b = as_vector3(p_mid, "Arc.through.p_mid")
-        c = as_vector3(p1, "Arc.through.p1")
+        a = validation.array(p0, "Arc.through.p0", shape=(3,), copy=True, error=InvalidReference)
+        b = validation.array(p_mid, "Arc.through.p_mid", shape=(3,), copy=True,
+                             error=InvalidReference)
+        c = validation.array(p1, "Arc.through.p1", shape=(3,), copy=True, error=InvalidReference)
         normal = np.cross(b - a, c - b)
         scale = max(np.linalg.norm(b - a), np.linalg.norm(c - b), np.linalg.norm(c - a))
         if np.linalg.norm(normal) <= _GEOM_TOL * scale**2:
@@ -277,11 +278,14 @@ class Ellipse(Path):
         angle_start: float,
         angle_end: float,
     ) -> None:
-        c = as_vector3(center, "Ellipse.center")
-        u = as_vector3(axis_u, "Ellipse.axis_u")
-        v = as_vector3(axis_v, "Ellipse.axis_v")
-        th0 = as_float(angle_start, "Ellipse.angle_start")
-        th1 = as_float(angle_end, "Ellipse.angle_end")
+        c = validation.array(center, "Ellipse.center", shape=(3,), copy=True,
+                             error=InvalidReference)
+        u = validation.array(axis_u, "Ellipse.axis_u", shape=(3,), copy=True,
+                             error=InvalidReference)
+        v = validation.array(axis_v, "Ellipse.axis_v", shape=(3,), copy=True,
+                             error=InvalidReference)
+        th0 = validation.real(angle_start, "Ellipse.angle_start", error=InvalidReference)
+        th1 = validation.real(angle_end, "Ellipse.angle_end", error=InvalidReference)
         nu, nv = float(np.linalg.norm(u)), float(np.linalg.norm(v))
         for name, norm in (("axis_u", nu), ("axis_v", nv)):
             if norm == 0.0:

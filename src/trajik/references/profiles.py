@@ -21,9 +21,9 @@ from typing import Any, ClassVar, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik._kernels import references as _kr
 from trajik.exceptions import InvalidReference
-from trajik.references._validate import as_float, as_times
 
 __all__ = [
     "PROFILES",
@@ -97,7 +97,7 @@ class Profile(ABC):
         Timing
             ``s``, ``ds/dτ``, ``d²s/dτ²``, ``d³s/dτ³``, each shape (N,).
         """
-        return self._law(as_times(tau, "tau"))
+        return self._law(validation.times(tau, "tau", error=InvalidReference))
 
     def _law(self, tau_arr: Array) -> Timing:
         # law() on a validated tau
@@ -129,11 +129,11 @@ class Profile(ABC):
         Timing
             ``s`` (dimensionless) and ``ṡ``, ``s̈``, ``s⃛`` in 1/s, 1/s², 1/s³, each shape (N,).
         """
-        T = as_float(duration, "duration", positive=True)
-        t0 = as_float(t_start, "t_start")
+        T = validation.time_step(duration, "duration", error=InvalidReference)
+        t0 = validation.real(t_start, "t_start", error=InvalidReference)
         if self._code:
-            return self._compiled(as_times(t), t0, T)
-        g = self._law((as_times(t) - t0) / T)
+            return self._compiled(validation.times(t, error=InvalidReference), t0, T)
+        g = self._law((validation.times(t, error=InvalidReference) - t0) / T)
         return Timing(g.s, g.sd / T, g.sdd / T**2, g.sddd / T**3)
 
     def _parameter(self) -> float:
@@ -250,7 +250,7 @@ class Trapezoidal(_CompiledProfile):
     _code: ClassVar[int] = _kr.TRAPEZOIDAL
 
     def __post_init__(self) -> None:
-        f = as_float(self.accel_fraction, "accel_fraction")
+        f = validation.real(self.accel_fraction, "accel_fraction", error=InvalidReference)
         if not 0.0 < f <= 0.5:
             raise InvalidReference(
                 "accel_fraction", "out of range", got=self.accel_fraction, expected="0 < f <= 0.5"

@@ -16,14 +16,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import BSpline, make_interp_spline, make_smoothing_spline
 
+from trajik import validation
 from trajik.exceptions import InvalidReference
-from trajik.references._validate import (
-    as_array,
-    as_float,
-    as_times,
-    check_increasing,
-    degree_mask,
-)
+from trajik.references._validate import degree_mask
 from trajik.references.base import Samples, VectorReference, hold_outside
 
 __all__ = ["SampledReference"]
@@ -81,16 +76,18 @@ class SampledReference(VectorReference):
         degree: int | None = None,
         names: Sequence[str] | None = None,
     ) -> None:
-        times = as_array(t, "t", (None,))
+        times = validation.array(t, "t", shape=(None,), copy=True, error=InvalidReference)
         try:
             ndim = np.ndim(x)
         except (TypeError, ValueError):
             raise InvalidReference("x", "must be numeric", got=x) from None
-        values = as_array(x, "x", (times.size,) if ndim == 1 else (times.size, None))
+        values = validation.array(x, "x", shape=(times.size,) if ndim == 1 else (times.size, None),
+                                  copy=True, error=InvalidReference)
         values = values.reshape(times.size, -1)
         values.setflags(write=False)
-        check_increasing(times, "t")
-        lam = None if smoothing is None else as_float(smoothing, "smoothing")
+        validation.times(times, "t", increasing=True, error=InvalidReference)
+        lam = None if smoothing is None else validation.real(smoothing, "smoothing",
+                                                             error=InvalidReference)
         if lam is not None and lam < 0.0:
             raise InvalidReference("smoothing", "must be >= 0", got=smoothing)
         k = _check_degree(degree, lam)
@@ -258,7 +255,8 @@ class SampledReference(VectorReference):
         -------
         Samples
         """
-        return hold_outside(self._evaluate, as_times(t), self.t_start, self.t_end)
+        return hold_outside(self._evaluate, validation.times(t, error=InvalidReference),
+                            self.t_start, self.t_end)
 
     def _evaluate(self, t: Array) -> Samples:
         x, xd, xdd, xddd = (np.asarray(s(t), dtype=np.float64) for s in self._splines)

@@ -17,8 +17,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik.exceptions import InvalidReference
-from trajik.references._validate import as_array, as_float, as_times
 from trajik.references.base import PoseReference, PoseSamples, Samples, VectorReference
 from trajik.references.constant import ConstantVector
 from trajik.references.orientation import ConstantOrientation, PoseFromParts, Slerp
@@ -82,7 +82,7 @@ def _lay_out(obj: Any, segments: Sequence[Any], t_start: float, kind: type[Any],
     ``segments``, ``t_start``, ``t_end``, ``duration`` and ``starts``; vector segments must
     share their dimension, and each must start at the previous one's end (``values``).
     """
-    t0 = as_float(t_start, "t_start")
+    t0 = validation.real(t_start, "t_start", error=InvalidReference)
     starts = _starts(segments, t0, kind, "segments")
     pieces = tuple(segments)
     dims = {getattr(ref, "dim", None) for ref in pieces}
@@ -154,7 +154,8 @@ class Segments(VectorReference):
         At a join the later segment owns the instant. ``xddd`` is None when a segment does not
         give its jerk exactly.
         """
-        result: Samples = _play(self.segments, self.starts, as_times(t))
+        result: Samples = _play(self.segments, self.starts,
+                                    validation.times(t, error=InvalidReference))
         return result
 
 
@@ -183,7 +184,8 @@ class PoseSegments(PoseReference):
 
     def sample(self, t: ArrayLike) -> PoseSamples:
         """Pose and derivatives at ``t`` (shape (N,), s) from the owning segment."""
-        result: PoseSamples = _play(self.segments, self.starts, as_times(t))
+        result: PoseSamples = _play(self.segments, self.starts,
+                                        validation.times(t, error=InvalidReference))
         return result
 
 
@@ -228,18 +230,20 @@ def waypoints(
     >>> move.t_end
     2.4
     """
-    P = as_array(points, "points", (None, 3))
+    P = validation.array(points, "points", shape=(None, 3), copy=True, error=InvalidReference)
     if P.shape[0] < 2:
         raise InvalidReference("points", "needs at least two waypoints", got=P.shape[0])
     n = P.shape[0] - 1
-    T = (as_array(durations, "durations", (n,)) if np.ndim(durations)
-         else np.full(n, as_float(durations, "durations")))
+    T = (validation.array(durations, "durations", shape=(n,), copy=True,
+                          error=InvalidReference) if np.ndim(durations)
+         else np.full(n, validation.real(durations, "durations", error=InvalidReference)))
     bad = np.flatnonzero(~(T > 0.0))
     if bad.size:
         raise InvalidReference(f"durations[{int(bad[0])}]", "must be a positive time (s)",
                                got=float(T[bad[0]]))
     timing = Sinusoidal() if profile is None else profile
-    R = None if rotations is None else as_array(rotations, "rotations", (n + 1, 3, 3))
+    R = None if rotations is None else validation.array(
+        rotations, "rotations", shape=(n + 1, 3, 3), copy=True, error=InvalidReference)
     positions: list[VectorReference] = []
     for i in range(n):
         d = float(T[i])

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from trajik import validation
 from trajik.exceptions import InvalidInput, ScenarioError, TrajikError
 
 if sys.version_info >= (3, 11):
@@ -319,22 +320,15 @@ def _choices(choices: Sequence[str] | None) -> str:
 
 def as_number(value: Any, field: str, *, positive: bool = False, nonnegative: bool = False,
               allow_inf: bool = False) -> float:
-    """``value`` as a float, checked; ``field`` names it in the error."""
+    """``value`` checked by :func:`trajik.validation.real`; ``field`` names it in the error.
+
+    A value that is no number at all is reported by its TOML type (``not an array``).
+    """
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(field, f"must be a number, not {type_name(value)}", got=value,
                             expected="e.g. 0.5")
-    try:
-        out = float(value)
-    except OverflowError:
-        raise ScenarioError(field, "is too large", got=value,
-                            expected="a float-sized number") from None
-    if math.isnan(out) or (math.isinf(out) and not allow_inf):
-        raise ScenarioError(field, "must be finite", got=value)
-    if positive and not out > 0:
-        raise ScenarioError(field, "must be positive", got=value, expected="a number > 0")
-    if nonnegative and not out >= 0:
-        raise ScenarioError(field, "must not be negative", got=value, expected="a number >= 0")
-    return out
+    return validation.real(value, field, positive=positive, nonnegative=nonnegative,
+                           finite=not allow_inf, error=ScenarioError)
 
 
 def as_vector(value: Any, field: str, length: int | None = None, *,

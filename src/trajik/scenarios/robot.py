@@ -9,10 +9,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from trajik import presets
-from trajik.exceptions import ScenarioError
+from trajik import presets, validation
+from trajik.exceptions import InvalidModel, ScenarioError
 from trajik.models import Chain, JointLimits, LinearLimit, dh_chain
-from trajik.models._validate import as_transform
 from trajik.models.transforms import rpy_transform
 from trajik.scenarios._doc import Table, as_number, as_vector, library_errors, type_name
 
@@ -123,7 +122,7 @@ def _transform(robot: Table, key: str, degrees: bool) -> NDArray[np.float64]:
     field = robot.key(key)
     if isinstance(value, list):
         with library_errors("robot"):
-            return as_transform(robot.matrix(key, (4, 4)), field)
+            return validation.transform(robot.matrix(key, (4, 4)), field, error=InvalidModel)
     if not isinstance(value, dict):
         raise ScenarioError(field, f"must be a 4x4 matrix or a table, not {type_name(value)}",
                             got=value, expected="{ xyz = [x, y, z], rpy = [roll, pitch, yaw] }")

@@ -8,9 +8,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from trajik import validation
 from trajik.exceptions import InvalidScheme, ScenarioError
 from trajik.models import Chain
-from trajik.scenarios._doc import Table, as_number, library_errors, suggest, type_name
+from trajik.scenarios._doc import Table, library_errors, suggest
 from trajik.scenarios.robot import q_in_si
 from trajik.schemes.scheme import INVERSES, LAWS, Scheme
 
@@ -58,7 +59,8 @@ def build_scheme(table: Table, chain: Chain, m: int, degrees: bool) -> Scheme:
         kwargs["inverse"] = table.string("inverse", choices=tuple(INVERSES))
     for key, n in (("K", m), ("Kp", m), ("Kd", m), ("Kv", chain.dof)):
         if key in table:
-            kwargs[key] = _gain(table, key, n, allow_zero=key == "Kv")
+            kwargs[key] = validation.gain(table.get(key), n, table.key(key),
+                                          allow_zero=key == "Kv", error=ScenarioError)
     for key in ("damping", "threshold", "null_gain"):
         if key in table:
             kwargs[key] = table.number(key, nonnegative=True)
@@ -85,25 +87,6 @@ def _law(table: Table) -> str:
         raise ScenarioError(table.key("law"), "unknown law" + (
             f"; did you mean {hint!r}?" if hint else ""), got=law, expected=exc.expected) from None
     return law
-
-
-def _gain(table: Table, key: str, n: int, allow_zero: bool) -> Any:
-    value = table.get(key)
-    field = table.key(key)
-    sign = "non-negative" if allow_zero else "positive"
-    expected = f"a number > {'=' if allow_zero else ''}0 or a list of {n} (a diagonal gain)"
-    values = value if isinstance(value, list) else [value]
-    if isinstance(value, list) and len(value) != n:
-        raise ScenarioError(field, "has the wrong length", got=len(value), expected=expected)
-    for i, v in enumerate(values):
-        where = f"{field}[{i}]" if isinstance(value, list) else field
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ScenarioError(where, f"must be a number or a list of numbers, not "
-                                f"{type_name(v)}", got=v, expected=expected)
-        number = as_number(v, where)
-        if number < 0 or (number == 0 and not allow_zero):
-            raise ScenarioError(where, f"gains must be {sign}", got=v, expected=expected)
-    return [float(v) for v in value] if isinstance(value, list) else float(value)
 
 
 @dataclass(frozen=True)
