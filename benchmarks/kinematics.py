@@ -32,7 +32,7 @@ import numpy as np
 import trajik
 from trajik import presets
 from trajik._kernels import chain as _k
-from trajik.models._validate import as_array
+from trajik.validation import array as as_array
 
 try:
     import pinocchio as pin
