@@ -1,7 +1,7 @@
 """Small dense linear algebra for the integration loop (k <= ~10), allocation-free.
 
 A hand-written partially pivoted LU beats ``np.linalg.solve`` inside Numba for 3x3–6x6 by about
-2x (SPEC section 6) and lets the loop reuse one factorisation for a solve, a determinant and the
+2x (docs/theory.md) and lets the loop reuse one factorisation for a solve, a determinant and the
 inverse iteration that tracks the smallest singular value: for a square ``J``,
 :func:`square_singular` iterates on ``G = J J^T`` through the factors of ``J`` itself (two
 triangular solves with ``J``, two with ``J^T``), without forming ``G``. The factorisation and

@@ -1,4 +1,4 @@
-"""Generic singular passage for a non-redundant chain at a corank-1 crossing (SPEC section 4.1).
+"""Generic singular passage for a non-redundant chain at a corank-1 crossing (docs/theory.md §4.1).
 
 Inside a band around the crossing the first-order CLIK velocity is split along the signed,
 sign-continuous singular pair ``J v = sigma u``: the regular part

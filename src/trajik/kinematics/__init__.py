@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from trajik.kinematics.measures import condition_number, manipulability, smallest_singular_value
-from trajik.kinematics.tasks import EULER_SEQUENCES, PackedTask, Task, TaskReference, TaskState
+from trajik.kinematics.tasks import EULER_SEQUENCES, Task, TaskReference, TaskState
 
-__all__ = ["EULER_SEQUENCES", "PackedTask", "Task", "TaskReference", "TaskState",
+__all__ = ["EULER_SEQUENCES", "Task", "TaskReference", "TaskState",
            "condition_number", "manipulability", "smallest_singular_value"]

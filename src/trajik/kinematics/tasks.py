@@ -16,13 +16,14 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from trajik._kernels import clik as _clik
 from trajik._kernels import references as _kr
 from trajik._kernels import tasks as _kt
+from trajik._kernels.batch import task_batch
+from trajik._kernels.packing import TaskArrays
 from trajik.exceptions import InvalidReference, InvalidTask
 from trajik.models import Chain
 
-__all__ = ["EULER_SEQUENCES", "PackedTask", "Task", "TaskReference", "TaskState"]
+__all__ = ["EULER_SEQUENCES", "Task", "TaskReference", "TaskState"]
 
 Orientation = Literal["none", "matrix", "euler"]
 _ORIENT_CODE = {"none": _kt.NONE, "matrix": _kt.MATRIX, "euler": _kt.EULER}
@@ -31,17 +32,6 @@ _NO_ROTATION = np.empty(0)  # the rotation spec of a reference without one
 EULER_SEQUENCES = tuple(
     s for a in "xyz" for b in "xyz" for c in "xyz" if a != b and b != c for s in (a + b + c,)
 )
-
-
-class PackedTask(NamedTuple):
-    """Flat arrays of a task for the kernels (see :mod:`trajik._kernels.tasks`)."""
-
-    pos_rows: NDArray[np.int64]
-    orient: int
-    iseq: NDArray[np.int64]
-    rev: bool
-    A: NDArray[np.float64]
-    b: NDArray[np.float64]
 
 
 class TaskState(NamedTuple):
@@ -90,7 +80,7 @@ class Task:
 
     Examples
     --------
-    >>> Task.position().m, Task.pose().m, Task.euler("ZYX").m
+    >>> Task.position_only().m, Task.pose().m, Task.euler("ZYX").m
     (3, 6, 6)
     """
 
@@ -207,14 +197,14 @@ class Task:
         # extrinsic abc == intrinsic CBA with the angles reversed
         return np.array([_AXES[c] for c in seq[::-1]], dtype=np.int64), True
 
-    def packed(self, dof: int) -> PackedTask:
+    def packed(self, dof: int) -> TaskArrays:
         """The task as kernel arrays for a chain with ``dof`` coordinates (kept per ``dof``)."""
         cache = self.__dict__.setdefault("_packed", {})  # (a frozen dataclass has a __dict__)
         if dof not in cache:
             cache[dof] = self._pack(dof)
         return cache[dof]
 
-    def _pack(self, dof: int) -> PackedTask:
+    def _pack(self, dof: int) -> TaskArrays:
         if self.joint_rows is not None:
             if self.joint_rows.shape[1] != dof:
                 raise InvalidTask("task.joint_rows", "needs one column per coordinate",
@@ -227,7 +217,7 @@ class Task:
             b = np.zeros(0)
         iseq, rev = self._euler_code
         rows = np.array([_AXES[c] for c in self.position], dtype=np.int64)
-        return PackedTask(rows, _ORIENT_CODE[self.orientation], iseq, rev, A, b)
+        return TaskArrays(rows, _ORIENT_CODE[self.orientation], iseq, rev, A, b)
 
     # -- evaluation ---------------------------------------------------------------------------
     def evaluate(self, chain: Chain, q: ArrayLike, qd: ArrayLike | None = None,
@@ -242,17 +232,15 @@ class Task:
         x_ref : array_like, shape (nx,) or (N, nx), optional
             Reference values for the error; the current value when omitted (error zero).
         """
-        Q, batch = chain._q(q)
-        QD = np.zeros_like(Q) if qd is None else chain._q(qd, "qd")[0]
+        Q, batch = chain.check_q_batch(q)
+        QD = np.zeros_like(Q) if qd is None else chain.check_q_batch(qd, "qd")[0]
         if QD.shape != Q.shape:
             raise InvalidTask("qd", "must have the same shape as q", got=QD.shape)
         P = chain.packed
         T = self.packed(chain.dof)
         XR = np.zeros((Q.shape[0], self.nx)) if x_ref is None else np.broadcast_to(
             np.asarray(x_ref, dtype=float), (Q.shape[0], self.nx)).copy()
-        X, E, JT, DR, DT = _clik.task_batch(P.fixed, P.axis, P.kind, P.coupling, P.offset,
-                                            T.pos_rows, T.orient, T.iseq, T.rev, T.A, T.b,
-                                            Q, QD, np.ascontiguousarray(XR))
+        X, E, JT, DR, DT = task_batch(P, T, Q, QD, np.ascontiguousarray(XR))
         if x_ref is None:
             E = np.zeros_like(E)
         state = TaskState(X, E, JT, DR, DT)

@@ -10,18 +10,19 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Any, Literal, NamedTuple
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from trajik._kernels import chain as _k
 from trajik._kernels.borrow import kernel_ready
+from trajik._kernels.packing import ChainArrays
 from trajik.exceptions import InvalidModel
 from trajik.models._validate import as_array, as_transform
 from trajik.models.limits import JointLimits
 
-__all__ = ["Chain", "Joint", "PackedChain"]
+__all__ = ["Chain", "Joint"]
 
 JointKind = Literal["revolute", "prismatic"]
 _KIND_CODE = {"revolute": _k.REVOLUTE, "prismatic": _k.PRISMATIC}
@@ -72,16 +73,6 @@ class Joint:
         if norm < 1e-12:
             raise InvalidModel(f"{where}.axis", "must be a non-zero vector", got=a.tolist())
         object.__setattr__(self, "axis", a / norm)
-
-
-class PackedChain(NamedTuple):
-    """The flat float64 arrays every kernel takes (see :mod:`trajik._kernels.chain`)."""
-
-    fixed: NDArray[np.float64]  # (nj + 1, 4, 4)
-    axis: NDArray[np.float64]  # (nj, 3)
-    kind: NDArray[np.int64]  # (nj,)
-    coupling: NDArray[np.float64]  # (nj, dof)
-    offset: NDArray[np.float64]  # (nj,)
 
 
 @dataclass(frozen=True)
@@ -201,7 +192,7 @@ class Chain:
         return np.array([_turn_z_to(j.axis) for j in self.joints])
 
     @cached_property
-    def packed(self) -> PackedChain:
+    def packed(self) -> ChainArrays:
         """The chain compiled to flat arrays, once.
 
         Every joint frame is turned so that its axis is z (``T_i`` of :attr:`_axis_turns`: the
@@ -226,7 +217,7 @@ class Chain:
             axis = np.tile([0.0, 0.0, 1.0], (nj, 1))
         kind = np.array([_KIND_CODE[j.kind] for j in self.joints], dtype=np.int64)
         assert self.coupling is not None and self.offset is not None
-        return PackedChain(fixed, axis, kind, np.ascontiguousarray(self.coupling),
+        return ChainArrays(fixed, axis, kind, np.ascontiguousarray(self.coupling),
                            np.ascontiguousarray(self.offset))
 
     # -- input checking ----------------------------------------------------------------------
@@ -238,13 +229,38 @@ class Chain:
         P = self.packed
         return _k.pack_flat(P.fixed, P.axis, P.coupling, P.offset), P.kind, (self.dof,)
 
-    def _q(self, q: ArrayLike, field_name: str = "q") -> tuple[NDArray[np.float64], bool]:
+    def check_q(self, q: ArrayLike, name: str = "q") -> NDArray[np.float64]:
+        """One configuration of this chain, checked: a private float copy, shape (dof,).
+
+        Raises
+        ------
+        InvalidModel
+            Naming ``name`` when ``q`` is not ``dof`` finite real numbers (a batch, a complex
+            or ragged array, too few or too many values).
+
+        Examples
+        --------
+        >>> from trajik import presets
+        >>> presets.planar2r().check_q([0.1, 0.2], "q0")
+        array([0.1, 0.2])
+        """
+        if np.ndim(q) != 1:
+            raise InvalidModel(name, "must be one configuration (a vector)", got=np.shape(q),
+                               expected=f"({self.dof},)")
+        return self.check_q_batch(q, name)[0][0].copy()
+
+    def check_q_batch(self, q: ArrayLike, name: str = "q") -> tuple[NDArray[np.float64], bool]:
+        """One configuration (dof,) or a batch (N, dof), as ``(Q (N, dof), is_batch)``.
+
+        ``Q`` is C-contiguous and writeable (the one array type the kernels are compiled for);
+        it may share memory with ``q``: callers copy before they write.
+        """
         # C-contiguous and writeable: a read-only array (a result's q) would compile the
         # kernels once more for its type
         if np.ndim(q) == 1:
-            out = as_array(q, field_name, (self.dof,))
+            out = as_array(q, name, (self.dof,))
             return kernel_ready(out)[None, :], False
-        out = as_array(q, field_name, (None, self.dof))
+        out = as_array(q, name, (None, self.dof))
         return kernel_ready(out), True
 
     # -- kinematics -------------------------------------------------------------------------
@@ -268,7 +284,7 @@ class Chain:
             T = np.empty((4, 4))
             if _k.fk_one(flat, kind, q, T):
                 return T
-        Q, batch = self._q(q)
+        Q, batch = self.check_q_batch(q)
         P = self.packed
         T = _k.fk_batch(P.fixed, P.axis, P.kind, P.coupling, P.offset, Q)
         return T if batch else T[0]
@@ -278,7 +294,7 @@ class Chain:
 
         For a standard DH chain, entry ``i`` is DH frame ``i`` (frame 0 is the base).
         """
-        Q, batch = self._q(q)
+        Q, batch = self.check_q_batch(q)
         if batch:
             return np.array([self.frames(row) for row in Q])
         P = self.packed
@@ -305,7 +321,7 @@ class Chain:
             J = np.empty((6, shape[0]))
             if _k.jacobian_one(flat, kind, q, J):
                 return J
-        Q, batch = self._q(q)
+        Q, batch = self.check_q_batch(q)
         P = self.packed
         J = _k.jacobian_batch(P.fixed, P.axis, P.kind, P.coupling, P.offset, Q)
         return J if batch else J[0]
@@ -334,8 +350,8 @@ class Chain:
 
     def _drift(self, q: ArrayLike, qd: ArrayLike) -> tuple[NDArray[np.float64],
                                                           NDArray[np.float64]]:
-        Q, batch = self._q(q)
-        QD, _ = self._q(qd, "qd")
+        Q, batch = self.check_q_batch(q)
+        QD, _ = self.check_q_batch(qd, "qd")
         if QD.shape != Q.shape:
             raise InvalidModel("qd", "must have the same shape as q", got=QD.shape,
                                expected=f"{Q.shape}")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from trajik.schemes.ik import IKSolution, solve_ik
-from trajik.schemes.scheme import INVERSES, LAWS, PackedScheme, Scheme
+from trajik.schemes.laws import LAWS, Law
+from trajik.schemes.scheme import INVERSES, Scheme
 
-__all__ = ["INVERSES", "LAWS", "IKSolution", "PackedScheme", "Scheme", "solve_ik"]
+__all__ = ["INVERSES", "LAWS", "IKSolution", "Law", "Scheme", "solve_ik"]

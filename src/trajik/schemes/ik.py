@@ -49,7 +49,7 @@ def solve_ik(chain: Chain, task: Task, x_target: ArrayLike, q_guess: ArrayLike, 
     if target.shape != (task.nx,) or not np.all(np.isfinite(target)):
         raise InvalidInput("x_target", "must be a finite task value", got=target.shape,
                            expected=f"({task.nx},)")
-    q = chain._q(q_guess, "q_guess")[0][0].copy()
+    q = chain.check_q(q_guess, "q_guess")
     lam = damping
     st = task.evaluate(chain, q, x_ref=target)
     err = float(np.linalg.norm(st.e))

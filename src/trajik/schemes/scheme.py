@@ -1,57 +1,27 @@
-"""CLIK schemes: the law, the generalised inverse and the gains (SPEC section 2).
+"""CLIK schemes: the law, the generalised inverse and the gains.
 
-The laws themselves are compiled in :mod:`trajik._kernels.clik`; a :class:`Scheme` validates the
-user's choice and packs it for that loop.
+The laws are tabled in :mod:`trajik.schemes.laws` and compiled in :mod:`trajik._kernels.laws`; a
+:class:`Scheme` validates the user's choice and packs it for the loop.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Literal, NamedTuple
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from trajik._kernels import clik as _clik
 from trajik._kernels import linalg as _la
+from trajik._kernels.packing import SchemeArrays
 from trajik.exceptions import InvalidScheme
+from trajik.schemes.laws import LAWS, Law, law_named
 
-__all__ = ["INVERSES", "LAWS", "PackedScheme", "Scheme"]
+__all__ = ["INVERSES", "LAWS", "Scheme"]
 
-Law = Literal["resolved-rate", "inverse", "transpose", "second-order", "second-order-transpose",
-              "resolved-acceleration"]
-Inverse = Literal["exact", "pinv", "dls", "dls-adaptive"]
 
-LAWS: dict[str, tuple[int, str]] = {
-    "resolved-rate": (_clik.RESOLVED_RATE, "qd = J^# xd_d (open loop)"),
-    "inverse": (_clik.FIRST_INVERSE, "(6) qd = J^# (xd_d + K e)"),
-    "transpose": (_clik.FIRST_TRANSPOSE, "(5) qd = J^T K e"),
-    "second-order": (_clik.SECOND_NO_FF, "(9) qdd = J^# (-Jdot qd + Kp e - Kd J qd)"),
-    "second-order-transpose": (_clik.SECOND_TRANSPOSE, "(10) qdd = J^T (Kp e + Kd edot) - Kv qd"),
-    "resolved-acceleration": (_clik.SECOND_INVERSE,
-                              "(11) qdd = J^# (xdd_d - Jdot qd + Kd edot + Kp e)"),
-}
-_ALIASES = {"eq5": "transpose", "eq6": "inverse", "eq9": "second-order",
-            "eq10": "second-order-transpose", "eq11": "resolved-acceleration",
-            "clik1": "inverse", "clik2": "resolved-acceleration"}
 INVERSES: dict[str, int] = {"exact": _la.EXACT, "pinv": _la.PINV, "dls": _la.DLS,
                             "dls-adaptive": _la.DLS_ADAPTIVE}
-
-
-class PackedScheme(NamedTuple):
-    """A scheme's kernel arguments for a task of dimension m and a chain of dof coordinates."""
-
-    law: int
-    inv: int
-    K: NDArray[np.float64]
-    Kp: NDArray[np.float64]
-    Kd: NDArray[np.float64]
-    Kv: NDArray[np.float64]
-    lam_max: float
-    eps: float
-    null_gain: float
-    q_rest: NDArray[np.float64]
-    vmax: NDArray[np.float64]
 
 
 def _gain(value: Any, n: int | None, field_name: str,
@@ -83,7 +53,8 @@ class Scheme:
     Parameters
     ----------
     law : str
-        One of :data:`LAWS` (aliases ``eq5``, ``eq6``, ``eq9``, ``eq10``, ``eq11``).
+        One of :data:`~trajik.schemes.laws.LAWS` or its aliases (``eq5``, ``eq6``, ``eq9``,
+        ``eq10``, ``eq11``, ``clik1``, ``clik2``).
     inverse : {"exact", "pinv", "dls", "dls-adaptive"}
         Generalised inverse ``J^#``: exact solve (square ``J``), Moore–Penrose, damped least
         squares with constant damping ``damping``, or damping that grows as the smallest singular
@@ -124,11 +95,8 @@ class Scheme:
     label: str = field(default="")
 
     def __post_init__(self) -> None:
-        law = _ALIASES.get(self.law, self.law)
-        if law not in LAWS:
-            raise InvalidScheme("scheme.law", "unknown law", got=self.law,
-                                expected="one of " + ", ".join([*LAWS, *_ALIASES]))
-        object.__setattr__(self, "law", law)
+        law = law_named(self.law, "scheme.law")
+        object.__setattr__(self, "law", law.name)
         if self.inverse not in INVERSES:
             raise InvalidScheme("scheme.inverse", "unknown generalised inverse",
                                 got=self.inverse, expected="one of " + ", ".join(INVERSES))
@@ -136,13 +104,10 @@ class Scheme:
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
                 raise InvalidScheme(f"scheme.{name}", "must be a finite number >= 0", got=v)
-        code = LAWS[law][0]
-        if code in (_clik.FIRST_INVERSE, _clik.FIRST_TRANSPOSE):
-            _gain(self.K, None, "scheme.K")
-        if _clik.is_second_order(code):
-            _gain(self.Kp, None, "scheme.Kp")
-            _gain(self.Kd, None, "scheme.Kd")
-        _gain(self.Kv, None, "scheme.Kv", allow_zero=True)
+        for name in law.gains:
+            _gain(getattr(self, name), None, f"scheme.{name}", allow_zero=name == "Kv")
+        if "Kv" not in law.gains:
+            _gain(self.Kv, None, "scheme.Kv", allow_zero=True)
         if self.inverse in ("dls", "dls-adaptive") and self.damping <= 0:
             raise InvalidScheme("scheme.damping", f"inverse '{self.inverse}' needs a positive "
                                 "damping", got=self.damping, expected="e.g. 0.05")
@@ -162,16 +127,34 @@ class Scheme:
                 object.__setattr__(self, name, arr)
 
     @property
+    def law_spec(self) -> Law:
+        """The law's entry in :data:`~trajik.schemes.laws.LAWS`."""
+        return LAWS[self.law]
+
+    @property
     def is_second_order(self) -> bool:
         """True when the law outputs joint accelerations."""
-        return bool(_clik.is_second_order(LAWS[self.law][0]))
+        return LAWS[self.law].is_second_order
 
     @property
     def equation(self) -> str:
         """The law as text."""
-        return LAWS[self.law][1]
+        return LAWS[self.law].equation
 
-    def packed(self, m: int, dof: int, velocity_limits: ArrayLike | None = None) -> PackedScheme:
+    def error_gain(self, m: int) -> NDArray[np.float64]:
+        """The first-order gain (1/s, shape (m,)) with the law's error time constant.
+
+        ``K`` for a first-order law, ``Kp / Kd`` for a second-order one (the slow pole of
+        ``edd + Kd edot + Kp e = 0`` for ``Kd^2 >> Kp``); zero for the open loop.
+        """
+        gains = LAWS[self.law].gains
+        if "K" in gains:
+            return _gain(self.K, m, "scheme.K")
+        if "Kp" in gains:
+            return _gain(self.Kp, m, "scheme.Kp") / _gain(self.Kd, m, "scheme.Kd")
+        return np.zeros(m)
+
+    def packed(self, m: int, dof: int, velocity_limits: ArrayLike | None = None) -> SchemeArrays:
         """Validate the gains against the task size ``m`` and pack them for the loop.
 
         The packing of a given ``(m, dof, velocity_limits)`` is kept: the scheme is frozen, and
@@ -185,16 +168,15 @@ class Scheme:
             cache[key] = self._pack(m, dof, vmax)
         return cache[key]
 
-    def _pack(self, m: int, dof: int, vmax: NDArray[np.float64]) -> PackedScheme:
-        law = LAWS[self.law][0]
-        uses_k = law in (_clik.FIRST_INVERSE, _clik.FIRST_TRANSPOSE)
-        uses_kpkd = law in (_clik.SECOND_NO_FF, _clik.SECOND_TRANSPOSE, _clik.SECOND_INVERSE)
-        K = _gain(self.K, m, "scheme.K") if uses_k else np.zeros(m)
-        Kp = _gain(self.Kp, m, "scheme.Kp") if uses_kpkd else np.zeros(m)
-        Kd = _gain(self.Kd, m, "scheme.Kd") if uses_kpkd else np.zeros(m)
-        Kv = _gain(self.Kv, dof, "scheme.Kv", allow_zero=True)
-        if self.inverse == "exact" and m != dof and law not in (_clik.FIRST_TRANSPOSE,
-                                                                _clik.SECOND_TRANSPOSE):
+    def _pack(self, m: int, dof: int, vmax: NDArray[np.float64]) -> SchemeArrays:
+        law = LAWS[self.law]
+        # gains the law does not read are zeros (the kernel may read them all)
+        K = _gain(self.K, m, "scheme.K") if "K" in law.gains else np.zeros(m)
+        Kp = _gain(self.Kp, m, "scheme.Kp") if "Kp" in law.gains else np.zeros(m)
+        Kd = _gain(self.Kd, m, "scheme.Kd") if "Kd" in law.gains else np.zeros(m)
+        Kv = (_gain(self.Kv, dof, "scheme.Kv", allow_zero=True) if "Kv" in law.gains
+              else np.zeros(dof))
+        if self.inverse == "exact" and m != dof and law.inverts:
             raise InvalidScheme("scheme.inverse", f"'exact' needs a square task Jacobian but "
                                 f"the task has {m} coordinates for {dof} joints",
                                 expected="'pinv', 'dls' or 'dls-adaptive'")
@@ -205,7 +187,8 @@ class Scheme:
             if q_rest.shape != (dof,) or not np.all(np.isfinite(q_rest)):
                 raise InvalidScheme("scheme.q_rest", "one finite value per coordinate",
                                     got=self.q_rest, expected=f"({dof},)")
-        return PackedScheme(law, INVERSES[self.inverse], K, Kp, Kd, Kv, float(self.damping),
+        return SchemeArrays(law.code, INVERSES[self.inverse], law.is_second_order,
+                            not law.inverts, K, Kp, Kd, Kv, float(self.damping),
                             float(self.threshold), float(self.null_gain), q_rest, vmax)
 
     def describe(self) -> dict[str, Any]:
