@@ -112,16 +112,6 @@ def test_demo_existing_out_needs_force(tmp_path, capsys):
     assert (out / "trajectory.csv").is_file() and (out / "keep.txt").read_text() == "mine"
 
 
-def test_demo_irb6_says_when_it_is_not_available(tmp_path, capsys, monkeypatch):
-    monkeypatch.delattr(demos, "run_irb6", raising=False)  # as before the IRb-6 demo existed
-    assert main(["demo", "irb6", "--out", str(tmp_path / "x")]) == 2
-    assert "not available yet" in one_error_line(capsys.readouterr().err)
-    assert not (tmp_path / "x").exists()
-    assert main(["demo", "--out", str(tmp_path / "all")]) == 0  # 'all' still runs puma
-    assert "demo irb6: not available yet" in capsys.readouterr().err
-    assert (tmp_path / "all" / "puma" / "trajectory.csv").is_file()
-
-
 # -- run ------------------------------------------------------------------------------------------
 def test_run_puma_line_reproduces_demo_puma(tmp_path, capsys):
     assert main(["demo", "puma", "--out", str(tmp_path / "demo")]) == 0

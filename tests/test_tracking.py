@@ -3,8 +3,15 @@
 import numpy as np
 import pytest
 
-from trajik import presets
-from trajik.exceptions import InvalidReference, InvalidScheme, SingularityError, StartMismatch
+from trajik import PassageSettings, Tolerances, presets
+from trajik.exceptions import (
+    InvalidInput,
+    InvalidModel,
+    InvalidReference,
+    InvalidScheme,
+    SingularityError,
+    StartMismatch,
+)
 from trajik.kinematics import Task
 from trajik.references import Hold, Line, PathReference, Sinusoidal
 from trajik.schemes import Scheme
@@ -26,7 +33,7 @@ def test_resolved_acceleration_error_follows_its_closed_form():
     # e(t) = (e0 + (edot0 + 10 e0) t) exp(-10 t), per component.
     arm, ref = puma_line()
     traj = track(arm, ref, Scheme("resolved-acceleration", Kp=100.0, Kd=20.0), q0=Q_OFF,
-                 dt=0.001, integrator="rk4", allow_start_error=True)
+                 dt=0.001, integrator="rk4", tolerances=Tolerances(allow_start_error=True))
     e0, ed0 = traj.e[0], traj.edot[0]
     t = traj.t[:, None]
     expected = (e0 + (ed0 + 10.0 * e0) * t) * np.exp(-10.0 * t)
@@ -40,7 +47,7 @@ def test_first_order_inverse_error_decays_exponentially():
     arm, ref = puma_line()
     K = 50.0
     traj = track(arm, ref, Scheme("inverse", K=K), q0=Q_OFF, dt=0.001, integrator="rk4",
-                 allow_start_error=True)
+                 tolerances=Tolerances(allow_start_error=True))
     expected = traj.e[0] * np.exp(-K * traj.t)[:, None]
     np.testing.assert_allclose(traj.e, expected, atol=1e-8)
 
@@ -129,9 +136,9 @@ def test_redundant_pinv_minimum_norm_and_null_space():
 
 
 def test_bad_time_steps_are_named():
-    with pytest.raises(InvalidScheme, match="run.dt: must be a positive"):
+    with pytest.raises(InvalidScheme, match="dt: must be a positive"):
         time_grid(0.0, 1.0, -0.1)
-    with pytest.raises(InvalidScheme, match="run.dt: does not divide"):
+    with pytest.raises(InvalidScheme, match="dt: does not divide"):
         time_grid(0.0, 1.0, 0.3)
 
 
@@ -157,27 +164,52 @@ def test_gains_are_checked_when_the_scheme_is_made():
 
 def test_settings_of_the_wrong_type_are_named():
     arm, ref = puma_line()
-    with pytest.raises(InvalidScheme, match="run.dt: must be a number"):
+    with pytest.raises(InvalidScheme, match="^dt: must be a number"):
         track(arm, ref, q0=np.zeros(3), dt="2 ms")
-    with pytest.raises(InvalidScheme, match="run.t_end: must be a number"):
+    with pytest.raises(InvalidScheme, match="^t_end: must be a number"):
         track(arm, ref, q0=np.zeros(3), dt=0.002, t_end="end")
     with pytest.raises(InvalidReference, match="reference: is not a reference"):
         track(arm, np.zeros((10, 3)), q0=np.zeros(3), dt=0.002)
-    with pytest.raises(InvalidScheme, match="run.error_tolerance"):
-        track(arm, ref, q0=np.zeros(3), dt=0.002, error_tolerance=0.0)
-    with pytest.raises(InvalidScheme, match="run.error_tolerance: must be a positive number"):
-        track(arm, ref, q0=np.zeros(3), dt=0.002, error_tolerance="1 cm")
+    with pytest.raises(InvalidScheme, match="tolerances.task_error"):
+        Tolerances(task_error=0.0)
+    with pytest.raises(InvalidScheme, match="tolerances.task_error: must be a positive number"):
+        Tolerances(task_error="1 cm")
+    with pytest.raises(InvalidScheme, match="tolerances.start: must be a positive number"):
+        Tolerances(start=float("nan"))  # NaN would switch the start check off
+    with pytest.raises(InvalidScheme, match="passage.admissibility_tolerance"):
+        PassageSettings(admissibility_tolerance=float("nan"))
+    with pytest.raises(InvalidScheme, match="^scheme: is not a Scheme"):
+        track(arm, ref, "eq11", q0=np.zeros(3), dt=0.002)
+    with pytest.raises(InvalidInput, match="^chain: is not a Chain"):
+        track(None, ref, q0=np.zeros(3), dt=0.002)
+    with pytest.raises(InvalidModel, match="^q0: must be one configuration"):
+        track(arm, ref, q0=np.zeros((2, 3)), dt=0.002)
+    with pytest.raises(InvalidScheme, match="^passage: must be True, False or a PassageSettings"):
+        track(arm, ref, q0=np.zeros(3), dt=0.002, passage="yes")
+
+
+@pytest.mark.parametrize("old, new", [
+    ("start_tolerance", "Tolerances(start=...)"),
+    ("allow_start_error", "Tolerances(allow_start_error=True)"),
+    ("error_tolerance", "Tolerances(task_error=...)"),
+    ("passage_window", "PassageSettings(window=...)"),
+    ("admissibility_tolerance", "PassageSettings(admissibility_tolerance=...)"),
+    ("fallback_speed", "PassageSettings(fallback_speed=...)"),
+])
+def test_keywords_of_earlier_versions_name_their_replacement(old, new):
+    arm, ref = puma_line()
+    with pytest.raises(InvalidInput, match=f"^{old}: was replaced") as info:
+        track(arm, ref, q0=np.zeros(3), dt=0.002, **{old: 1.0})
+    assert new in str(info.value)
 
 
 def test_the_integration_step_checks_its_error_tolerance_too():
     from trajik.integration import integrate, sample_reference
-    from trajik.schemes import Scheme
 
     arm, ref = puma_line()
-    t, task, sampled = sample_reference(ref, None, 0.002, None, None, "euler")
-    with pytest.raises(InvalidScheme, match="run.error_tolerance"):
-        integrate(arm, task, Scheme(), t, sampled, np.zeros(3), np.zeros(3), "euler", 0.0,
-                  float("nan"), [], {})
+    sampled = sample_reference(ref, None, 0.002, None, None, "euler")
+    with pytest.raises(InvalidScheme, match="^task_error"):
+        integrate(arm, Scheme(), sampled, np.zeros(3), np.zeros(3), task_error=float("nan"))
 
 
 def test_start_far_from_reference_is_reported():

@@ -5,11 +5,14 @@ from __future__ import annotations
 from trajik import presets
 from trajik._version import __version__
 from trajik.exceptions import TrajikError
+from trajik.integration import Tolerances
 from trajik.kinematics import Task
 from trajik.models import Chain, Joint, JointLimits, LinearLimit, dh_chain
 from trajik.results import JointTrajectory
 from trajik.schemes import Scheme, solve_ik
+from trajik.singular import PassageSettings
 from trajik.tracking import track
 
-__all__ = ["Chain", "Joint", "JointLimits", "JointTrajectory", "LinearLimit", "Scheme", "Task",
-           "TrajikError", "__version__", "dh_chain", "presets", "solve_ik", "track"]
+__all__ = ["Chain", "Joint", "JointLimits", "JointTrajectory", "LinearLimit", "PassageSettings",
+           "Scheme", "Task", "Tolerances", "TrajikError", "__version__", "dh_chain", "presets",
+           "solve_ik", "track"]

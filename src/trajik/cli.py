@@ -123,24 +123,17 @@ def _fmt(v: object) -> str:
     return f"{v:.3e}" if isinstance(v, float) else str(v)
 
 
-def _demo_runner(name: str, method: str) -> Callable[[Path, bool], Any] | None:
+def _demo_runner(name: str, method: str) -> Callable[[Path, bool], Any]:
     from trajik import demos
 
     if name == "puma":
         return lambda out, force: demos.run_puma(out, overwrite=force)
-    run_irb6 = getattr(demos, "run_irb6", None)
-    if run_irb6 is None:
-        return None
-    return lambda out, force: run_irb6(out, method=method, overwrite=force)
+    return lambda out, force: demos.run_irb6(out, method=method, overwrite=force)
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
     names = ["puma", "irb6"] if args.name == "all" else [args.name]
     runners = {n: _demo_runner(n, args.method) for n in names}
-    if args.name == "irb6" and runners["irb6"] is None:
-        _error("demo irb6: not available yet in this version of trajik (the IRb-6 normal-form "
-               "solver is not installed); try 'trajik demo puma'")
-        return EXIT_BAD_INPUT
     if args.out is None:
         root = _fresh_dir(Path("trajik-demo"))
     else:
@@ -149,9 +142,6 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     code = EXIT_OK
     for name in names:
         runner = runners[name]
-        if runner is None:
-            _error(f"demo {name}: not available yet in this version of trajik; skipped")
-            continue
         out = root / name if args.name == "all" else root
         print(f"trajik demo {name} -> {out}/ (the first run compiles the kernels, which can "
               "take a minute or two; later runs load them from the cache in well under a second)")
@@ -342,8 +332,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser(
         "demo", parents=[common], help="run the papers' worked examples",
-        description="Run the built-in worked examples: 'puma' (seed 001: PUMA 560 arm, line, "
-        "scheme (11)), 'irb6' (seed 000: IRb-6 ellipse through q2 = 90 deg), 'all' (default). "
+        description="Run the built-in worked examples: 'puma' (the CLIK paper: PUMA 560 arm, line, "
+        "scheme (11)), 'irb6' (Muszyński & Tchoń: IRb-6 ellipse through q2 = 90 deg), "
+        "'all' (default). "
         "Without --out, writes into a new ./trajik-demo[-N]; an existing non-empty --out "
         "needs --force.",
         epilog="example: trajik demo puma --out runs/puma")

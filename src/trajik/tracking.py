@@ -1,30 +1,28 @@
 """The one verb: :func:`track` turns a task reference into a joint trajectory.
 
-It samples the reference, checks the start, runs one CLIK scheme in the compiled loop
-(:mod:`trajik.integration`) and returns the trajectory with its diagnostics. With
-``passage=True`` it first analyses the reference's singular crossings
-(:func:`trajik.singular.analysis.analyze`), drives through the admissible ones with the generic
-singular passage, and never forces an inadmissible one: it falls back to damped least squares
-sized for the violation and says so.
+It validates the settings, samples the reference (:mod:`trajik.integration`), plans the singular
+passage when asked (:mod:`trajik.singular.passage`), runs one CLIK scheme in the compiled loop and
+returns the trajectory with its diagnostics, amended with what only the whole run can tell (the
+start error, crossings the run did not pass).
 """
 
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
+import functools
+from collections.abc import Callable
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from trajik._version import __version__
-from trajik.exceptions import InvalidScheme
+from trajik.exceptions import InvalidInput, InvalidScheme
 from trajik.integration import (
     Integrator,
-    check_error_tolerance,
+    Tolerances,
+    check_start,
     integrate,
-    passage_steps,
     sample_reference,
-    start_events,
     time_grid,
 )
 from trajik.kinematics.tasks import Task
@@ -32,10 +30,38 @@ from trajik.models import Chain
 from trajik.results.events import Event, status_of
 from trajik.results.trajectory import JointTrajectory
 from trajik.schemes.scheme import Scheme
+from trajik.singular.passage import PassageSettings, plan
 
 __all__ = ["time_grid", "track"]
 
+_F = TypeVar("_F", bound=Callable[..., Any])
 
+# Keywords of earlier versions, and what replaced them (named in the error a caller gets).
+_REPLACED = {
+    "start_tolerance": "tolerances=Tolerances(start=...)",
+    "allow_start_error": "tolerances=Tolerances(allow_start_error=True)",
+    "error_tolerance": "tolerances=Tolerances(task_error=...)",
+    "passage_window": "passage=PassageSettings(window=...)",
+    "admissibility_tolerance": "passage=PassageSettings(admissibility_tolerance=...)",
+    "fallback_speed": "passage=PassageSettings(fallback_speed=...)",
+}
+
+
+def _replaced_keywords(fn: _F) -> _F:
+    # a keyword of an earlier version gets an error that names its replacement, not a bare
+    # TypeError (the signature shown stays fn's own)
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        old = [k for k in kwargs if k in _REPLACED]
+        if old:
+            raise InvalidInput(old[0], "was replaced", got=f"{old[0]}=...",
+                               expected=_REPLACED[old[0]] + " (trajik.Tolerances, "
+                               "trajik.PassageSettings)")
+        return fn(*args, **kwargs)
+    return wrapper  # type: ignore[return-value]
+
+
+@_replaced_keywords
 def track(
     chain: Chain,
     reference: Any,
@@ -48,13 +74,8 @@ def track(
     t_start: float | None = None,
     t_end: float | None = None,
     integrator: Integrator = "euler",
-    start_tolerance: float = 1e-6,
-    allow_start_error: bool = False,
-    passage: bool = False,
-    passage_window: float | None = None,
-    admissibility_tolerance: float = 1e-6,
-    fallback_speed: float = 1.0,
-    error_tolerance: float = 1e-2,
+    tolerances: Tolerances | None = None,
+    passage: bool | PassageSettings = False,
 ) -> JointTrajectory:
     """Solve a task trajectory into a joint trajectory by closed-loop inverse kinematics.
 
@@ -79,13 +100,12 @@ def track(
         ``"euler"`` is the paper's discrete implementation (law evaluated at ``t[k]``,
         ``q[k+1] = q[k] + dt qd[k]``); ``"rk4"`` the classical Runge–Kutta scheme (the reference
         is sampled at half steps).
-    start_tolerance : float
-        Largest accepted ``||x_d(t_start) − f(q0)||``.
-    allow_start_error : bool
-        Continue (and record a ``start-error`` event) when the start is off by more.
-    passage : bool
+    tolerances : Tolerances, optional
+        The start tolerance (1e-6), whether a start off by more is allowed (the loop closes the
+        gap), and the task error above which a ``task-error`` event is raised (1e-2).
+    passage : bool or PassageSettings
         Analyse the reference's singular crossings first, then drive through the admissible
-        ones with the generic singular passage of SPEC section 4.1 (square task Jacobian; laws
+        ones with the generic singular passage (``docs/theory.md``; square task Jacobian; laws
         ``resolved-rate``, ``inverse`` or ``resolved-acceleration`` with the exact inverse).
         The passage band is held open around each crossing the analysis predicted (a state
         that lags the reference, as with Euler and a second-order law, may see sigma turn back
@@ -94,19 +114,8 @@ def track(
         ``missed-crossing`` warning. When a crossing is inadmissible the passage is not
         forced: the run falls back to adaptive damped least squares with a damping sized for
         the violation, and the result carries an ``inadmissible-crossing`` event with the
-        crossing time and the residual.
-    passage_window : float, optional
-        Half-width of the passage band in steps, ``eps = window · dt · |dsigma/dt|``; 1 for RK4
-        and 8 for Euler by default (an Euler band narrower than a step can pick the wrong branch).
-    admissibility_tolerance : float
-        Largest residual ``|rho_p|`` (task units) or ``|rho_v|`` (per second) deemed admissible.
-    fallback_speed : float
-        Joint speed (rad/s or m/s) the fallback damping is sized for:
-        ``lambda = K |rho| / (2 fallback_speed)`` bounds the null-direction speed
-        ``sigma |u . r| / (sigma^2 + lambda^2) <= |u . r| / (2 lambda)``.
-    error_tolerance : float
-        A ``task-error`` event marks the stretches where ``||e||`` exceeds this (task units, m
-        and rad): the reference may leave the workspace, or the scheme cannot keep up.
+        crossing time and the residual. ``True`` takes the default
+        :class:`~trajik.singular.passage.PassageSettings`.
 
     Returns
     -------
@@ -117,11 +126,11 @@ def track(
     Raises
     ------
     StartMismatch
-        ``f(q0)`` is farther than ``start_tolerance`` from the start of the reference.
+        ``f(q0)`` is farther than ``tolerances.start`` from the start of the reference.
     SingularityError
         The task Jacobian is singular at ``q0`` for an inverse-based law.
-    InvalidScheme, InvalidReference
-        Naming the setting at fault (``run.dt``, ``run.integrator``, ``scheme.Kp``, ...).
+    InvalidScheme, InvalidReference, InvalidModel
+        Naming the parameter at fault (``dt``, ``integrator``, ``q0``, ``scheme.Kp``, ...).
 
     Examples
     --------
@@ -136,64 +145,43 @@ def track(
     >>> traj.status, bool(traj.error_norm.max() < 5e-3)
     ('ok', True)
     """
+    if not isinstance(chain, Chain):
+        raise InvalidInput("chain", "is not a Chain", got=type(chain).__name__,
+                           expected="a trajik.Chain, e.g. trajik.presets.puma560_arm()")
     scheme = Scheme() if scheme is None else scheme
-    check_error_tolerance(error_tolerance)  # before the sampling: a bad setting fails at once
-    t, task, ref = sample_reference(reference, task, dt, t_start, t_end, integrator)
-    q_start = chain._q(q0, "q0")[0][0].copy()
-    qd_start = np.zeros(chain.dof) if qd0 is None else chain._q(qd0, "qd0")[0][0].copy()
-    window = passage_steps(scheme, task, chain.dof, integrator, passage, passage_window)
-    start = (chain, task, scheme, q_start, ref.x[0], float(t[0]), start_tolerance,
-             allow_start_error)
-    start_err: float | None = None
+    if not isinstance(scheme, Scheme):
+        raise InvalidScheme("scheme", "is not a Scheme", got=repr(scheme)[:40],
+                            expected='trajik.Scheme(law=...), e.g. Scheme("eq11")')
+    tolerances = Tolerances() if tolerances is None else tolerances
+    if not isinstance(tolerances, Tolerances):
+        raise InvalidScheme("tolerances", "is not a Tolerances", got=type(tolerances).__name__,
+                            expected="trajik.Tolerances(start=..., task_error=...)")
+    settings = PassageSettings.of(passage)
+    sampled = sample_reference(reference, task, dt, t_start, t_end, integrator)
+    q_start = chain.check_q(q0, "q0")
+    qd_start = np.zeros(chain.dof) if qd0 is None else chain.check_q(qd0, "qd0")
     events: list[Event] = []
-    if passage:  # the analysis needs a checked start; otherwise the run's first sample tells
-        start_err, events = start_events(*start)
-    info: dict[str, Any] = {"trajik_version": __version__, "chain": chain.name}
-    extra_events: list[Event] = []
-    report = None
-    if passage:
-        if not np.isfinite(fallback_speed) or fallback_speed <= 0:
-            raise InvalidScheme("run.fallback_speed", "must be a positive speed",
-                                got=fallback_speed)
-        # imported here: the analysis predicts the crossings with a track of its own
-        from trajik.singular.analysis import analyze
-
-        report = analyze(chain, reference, task, q0=q_start, dt=max(dt, 0.005),
-                         t_start=float(t[0]), t_end=float(t[-1]),
-                         tolerance=admissibility_tolerance)
-        info["singularities"] = report.as_dict()
-        bad = [c for c in report.crossings if not c.admissible]
-        if bad:
-            gain = _first_order_gain(scheme)
-            worst = max(abs(c.rho_p if c.kind == "kernel-tangent" else c.rho_v) for c in bad)
-            damping = max(gain * worst / (2.0 * fallback_speed), 1e-3)
-            scheme = dataclasses.replace(scheme, inverse="dls-adaptive", damping=damping,
-                                         threshold=max(scheme.threshold, 2.0 * damping))
-            window = 0.0
-            info["fallback"] = {"inverse": "dls-adaptive", "damping": damping}
-            extra_events = [Event(
-                "inadmissible-crossing",
-                f"{c}; fell back to damped least squares (damping {damping:.3g}): bounded "
-                "joints, inexact task near the crossing", c.t, c.t,
-                int(np.argmin(np.abs(t - c.t))), int(np.argmin(np.abs(t - c.t))),
-                abs(c.rho_p if c.kind == "kernel-tangent" else c.rho_v)) for c in bad]
-    info.update(task=task.describe(), scheme=scheme.describe(), integrator=integrator, dt=dt,
-                start_error=start_err, passage_window=window)
-    # the band is held open around each crossing the analysis predicted and will be passed
-    predicted = None
-    if window > 0 and report is not None:
-        predicted = np.array([c.t for c in report.crossings if c.admissible and c.converged])
-    traj = integrate(chain, task, scheme, t, ref, q_start, qd_start, integrator, window,
-                     error_tolerance, events + extra_events, info, crossings=predicted)
-    if start_err is None:
-        start_err, start_ev = start_events(*start, first=(traj.e[0], float(traj.sigma[0])))
-        traj = _amended(traj, start_ev, start_error=start_err)
-    if window > 0 and report is not None:
-        traj = _amended(traj, _missed_crossings(traj, report.crossings, dt, integrator, scheme))
-    return traj
+    start_err: float | None = None
+    passage_plan = None
+    if settings is not None:  # the analysis needs a checked start
+        start_err, events = check_start(chain, sampled, scheme, q_start, tolerances)
+        passage_plan = plan(chain, reference, scheme, sampled, q_start, settings)
+        scheme = passage_plan.scheme
+    traj = integrate(chain, scheme, sampled, q_start, qd_start,
+                     band=None if passage_plan is None else passage_plan.band,
+                     task_error=tolerances.task_error)
+    if start_err is None:  # the run's first sample tells, unless sigma is small there
+        start_err, events = check_start(chain, sampled, scheme, q_start, tolerances,
+                                        first=(traj.e[0], float(traj.sigma[0])))
+    info: dict[str, Any] = {"start_error": start_err}
+    if passage_plan is not None:
+        events += [*passage_plan.events, *passage_plan.amend(traj, sampled.dt, integrator)]
+        info.update(passage_plan.info)
+    return _amended(traj, events, info)
 
 
-def _amended(traj: JointTrajectory, events: list[Event], **info: Any) -> JointTrajectory:
+def _amended(traj: JointTrajectory, events: list[Event], info: dict[str, Any]
+             ) -> JointTrajectory:
     # traj with more events (in time order, the status updated) and info entries
     if not events:
         traj.info.update(info)  # a result of this call: nobody else holds its info yet
@@ -201,45 +189,3 @@ def _amended(traj: JointTrajectory, events: list[Event], **info: Any) -> JointTr
     merged = sorted(traj.events + tuple(events), key=lambda ev: (ev.index_start, ev.index_end))
     return dataclasses.replace(traj, events=tuple(merged), info={**traj.info, **info},
                                status=status_of(merged, traj.status == "diverged"))
-
-
-# How far from the analysed crossing time the run's own crossing may be (s, or steps of dt):
-# the analysis predicts it on a coarser grid.
-_CROSSING_SLACK_S = 0.02
-_CROSSING_SLACK_STEPS = 10
-
-
-def _missed_crossings(traj: JointTrajectory, crossings: Any, dt: float, integrator: str,
-                      scheme: Scheme) -> list[Event]:
-    """A warning for each admissible crossing the run did not pass through.
-
-    Near a fold the run can turn back (the velocity-reversing branch, also an exact solution
-    of the task) when its state lags the reference, e.g. with forward Euler and a second-order
-    law: the task is tracked, but not along the branch the passage is meant to follow.
-    """
-    slack = max(_CROSSING_SLACK_S, _CROSSING_SLACK_STEPS * dt)
-    passed = traj.events_of("singular-crossing")
-    out = []
-    for c in crossings:
-        if not (c.admissible and c.converged) or not traj.t[0] + slack <= c.t <= traj.t[-1] - slack:
-            continue
-        if any(ev.t_start - slack <= c.t <= ev.t_end + slack for ev in passed):
-            continue
-        k = int(np.argmin(np.abs(traj.t - c.t)))
-        hint = ("use integrator='rk4' or a smaller dt" if integrator == "euler" and
-                scheme.is_second_order else "use a smaller dt or a wider passage_window")
-        out.append(Event(
-            "missed-crossing",
-            f"the analysis predicts a {c.kind} crossing at t = {c.t:.4g} s, but the run did "
-            f"not pass it (smallest sigma there {float(traj.sigma[k]):.3g}): it turned back "
-            f"onto the other branch; {hint}", c.t, c.t, k, k, float(traj.sigma[k])))
-    return out
-
-
-def _first_order_gain(scheme: Scheme) -> float:
-    if scheme.law == "resolved-acceleration" or scheme.law == "second-order":
-        return float(np.max(np.asarray(scheme.Kp, dtype=float) /
-                            np.asarray(scheme.Kd, dtype=float)))
-    if scheme.law == "resolved-rate":
-        return 1.0
-    return float(np.max(np.asarray(scheme.K, dtype=float)))

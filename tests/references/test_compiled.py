@@ -139,7 +139,7 @@ def test_a_compiled_pose_hold_equals_the_generic_hold(profile):
 def test_the_runs_direct_fill_equals_adapting_the_samples(task, integrator):
     ref = _pose(Sinusoidal())
     assert ref._program is not None
-    t, _, filled = sample_reference(ref, task, 0.01, None, None, integrator)
+    t, _, _, filled, _ = sample_reference(ref, task, 0.01, None, None, integrator)
     t_ref = t if integrator == "euler" else t[0] + 0.005 * np.arange(2 * len(t) - 1)
     want = task.adapt(ref.sample(t_ref))
     # the rows stop at the first sample at rest (t > 1.2 s), which stands for the later ones
@@ -161,7 +161,7 @@ def _expanded(rows, n):
     ConstantVector([0.1, -0.2, 0.3], t_end=1.0),
 ], ids=["hold", "constant"])
 def test_the_direct_fill_of_vector_references(ref, task):
-    t, _, filled = sample_reference(ref, task, 0.01, None, None, "euler")
+    t, _, _, filled, _ = sample_reference(ref, task, 0.01, None, None, "euler")
     for a, b in zip(filled, task.adapt(ref.sample(t)), strict=True):
         np.testing.assert_array_equal(_expanded(a, len(t)), b)
 
@@ -173,7 +173,7 @@ def test_constant_parts_compile_and_sample_as_constants():
     np.testing.assert_array_equal(s.R, np.broadcast_to(R_A, (5, 3, 3)))
     for d in (s.v, s.a, s.j, s.w, s.wd):
         np.testing.assert_array_equal(d, 0.0)
-    _, _, filled = sample_reference(ref, Task.pose(), 0.25, None, None, "euler")
+    _, _, _, filled, _ = sample_reference(ref, Task.pose(), 0.25, None, None, "euler")
     # constant: one row stands for the whole grid
     np.testing.assert_array_equal(filled.x, np.concatenate([[0.1, 0.2, 0.3], R_A.ravel()])[None])
 
@@ -219,7 +219,7 @@ def test_a_profile_of_ones_own_falls_back_and_keeps_exact_derivatives():
                                turn.sample(t).w, atol=1e-7)
     # the run takes the generic path and gets the same rows
     pose = HoldPose(PoseFromParts(ref, turn), until=1.0)
-    tt, _, filled = sample_reference(pose, Task.pose(), 0.01, None, None, "euler")
+    tt, _, _, filled, _ = sample_reference(pose, Task.pose(), 0.01, None, None, "euler")
     for a, b in zip(filled, Task.pose().adapt(pose.sample(tt)), strict=True):
         np.testing.assert_array_equal(a, b)
 
@@ -237,7 +237,7 @@ def test_references_that_do_not_compile_still_run():
     assert FormulaReference(["t", "0", "0"], t_end=1.0)._program is None
     moves = waypoints([[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]], [0.5])
     assert moves._program is None
-    _, _, filled = sample_reference(moves, Task.position_only(), 0.01, None, None, "euler")
+    _, _, _, filled, _ = sample_reference(moves, Task.position_only(), 0.01, None, None, "euler")
     np.testing.assert_allclose(filled.x[-1], [0.1, 0.0, 0.0], atol=1e-15)
 
 

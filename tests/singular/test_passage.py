@@ -1,4 +1,4 @@
-"""Generic singular passage (SPEC 4.1) against known answers: x_d = f(q*(t)) through a crossing."""
+"""Generic singular passage (docs/theory.md §4.1) against known answers: x_d = f(q*(t))."""
 
 import dataclasses
 
@@ -123,7 +123,7 @@ def test_a_crossing_the_run_did_not_pass_is_reported():
     # the run near it is a warning that names the fix
     from types import SimpleNamespace
 
-    from trajik.tracking import _missed_crossings
+    from trajik.singular.passage import _missed_crossings
 
     scheme = Scheme("resolved-acceleration", Kp=100.0, Kd=20.0)
     traj, _ = _solve("PUMA elbow fold", scheme, 0.001, 0.0, integrator="euler", passage=True)

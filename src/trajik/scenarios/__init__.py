@@ -26,10 +26,10 @@ from __future__ import annotations
 
 from trajik.scenarios._doc import parse_toml
 from trajik.scenarios.check import Finding, check_scenario
-from trajik.scenarios.core import Scenario, load_scenario, method_available, parse_scenario, solve
+from trajik.scenarios.core import Scenario, load_scenario, parse_scenario, solve
 from trajik.scenarios.outputs import RunOutcome, redraw, run_scenario, write_outputs
 from trajik.scenarios.task import CHARTS
 
 __all__ = ["CHARTS", "Finding", "RunOutcome", "Scenario", "check_scenario",
-           "load_scenario", "method_available", "parse_scenario", "parse_toml", "redraw",
+           "load_scenario", "parse_scenario", "parse_toml", "redraw",
            "run_scenario", "solve", "write_outputs"]

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import importlib
-import inspect
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -21,7 +19,6 @@ from trajik.scenarios.reference import build_reference
 from trajik.scenarios.robot import build_chain
 from trajik.scenarios.settings import (
     MAX_SAMPLES,
-    METHODS,
     OutputSettings,
     RunSettings,
     build_output,
@@ -30,9 +27,10 @@ from trajik.scenarios.settings import (
 )
 from trajik.scenarios.task import build_task
 from trajik.schemes import Scheme, solve_ik
+from trajik.singular.inversion import normal_form_trajectory
 from trajik.tracking import time_grid, track
 
-__all__ = ["Scenario", "load_scenario", "method_available", "parse_scenario", "solve"]
+__all__ = ["Scenario", "load_scenario", "parse_scenario", "solve"]
 
 _TOP_KEYS = ("name", "description", *SECTIONS)
 _DEG = np.pi / 180.0
@@ -189,12 +187,8 @@ def parse_scenario(document: Mapping[str, Any], *, source: Path | None = None,
             got=[round(float(v), 6) for v in shown],
             expected='a configuration on the reference start, run.q0 = "ik" to solve for one, '
             "or run.allow_start_error = true")
-    if run.method == "normal-form" and method_available(run.method):
+    if run.method == "normal-form":
         _check_normal_form(chain, task)
-    if not method_available(run.method):
-        raise ScenarioError("run.method", "is not available in this version of trajik",
-                            got=run.method, expected=" or ".join(
-                                repr(m) for m in METHODS if method_available(m)))
     return Scenario(name=title, description=description, document=dict(document),
                     source=source, chain=chain, task=task, reference=reference, scheme=scheme,
                     run=run, output=output, t_start=t0, t_end=t1, start_error=start_error,
@@ -230,16 +224,6 @@ def _solve_start(run: RunSettings, chain: Chain, task: Task,
     return replace(run, q0=sol.q), note
 
 
-def _normal_form_solver() -> Callable[..., JointTrajectory] | None:
-    """:func:`trajik.singular.inversion.normal_form_trajectory`, when installed."""
-    try:
-        module = importlib.import_module("trajik.singular.inversion")
-    except ImportError:  # pragma: no cover - the module ships with trajik
-        return None
-    solver = getattr(module, "normal_form_trajectory", None)
-    return solver if callable(solver) else None
-
-
 def _check_normal_form(chain: Chain, task: Task) -> None:
     """The normal form solves the IRb-6 in its chart (3): refuse anything else."""
     from trajik import presets
@@ -255,20 +239,6 @@ def _check_normal_form(chain: Chain, task: Task) -> None:
             task.value(chain, probe), chart.value(irb6, probe), atol=1e-12):
         raise ScenarioError("run.method", "'normal-form' needs the IRb-6 chart (3) as task",
                             got=task.name, expected="task.type = 'chart', task.chart = 'irb6'")
-
-
-def method_available(method: str) -> bool:
-    """True when the solver for ``run.method`` exists in this version of trajik.
-
-    ``"clik"`` is :func:`~trajik.tracking.track`; ``"generic"`` is ``track(..., passage=True)``
-    (the generic singular passage); ``"normal-form"`` is
-    :func:`trajik.singular.inversion.normal_form_trajectory` (the IRb-6's explicit normal form).
-    """
-    if method == "clik":
-        return True
-    if method == "generic":
-        return "passage" in inspect.signature(track).parameters
-    return method == "normal-form" and _normal_form_solver() is not None
 
 
 def solve(scenario: Scenario) -> JointTrajectory:
@@ -292,16 +262,9 @@ def solve(scenario: Scenario) -> JointTrajectory:
                                   t_start=scenario.t_start, t_end=scenario.t_end)
     with library_errors("run", "run"):
         if run.method == "normal-form":
-            solver = _normal_form_solver()
-            if solver is None:
-                raise ScenarioError("run.method", "is not available in this version of trajik",
-                                    got=run.method, expected="'clik' or 'generic'")
             t = time_grid(scenario.t_start, scenario.t_end, run.dt)
-            return solver(scenario.reference, t, chain=scenario.chain)
-        extra: dict[str, Any] = dict(run.passage)
-        if run.method == "generic":
-            extra["passage"] = True
+            return normal_form_trajectory(scenario.reference, t, chain=scenario.chain)
+        passage = run.passage_settings if run.method == "generic" else False
         return track(scenario.chain, scenario.reference, scenario.scheme, qd0=run.qd0,
                      integrator=run.integrator,  # type: ignore[arg-type]
-                     start_tolerance=run.start_tolerance,
-                     allow_start_error=run.allow_start_error, **common, **extra)
+                     tolerances=run.tolerances, passage=passage, **common)

@@ -9,10 +9,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from trajik.exceptions import InvalidScheme, ScenarioError
+from trajik.integration import Tolerances
 from trajik.models import Chain
 from trajik.scenarios._doc import Table, as_number, library_errors, suggest, type_name
 from trajik.scenarios.robot import q_in_si
 from trajik.schemes.scheme import INVERSES, LAWS, Scheme
+from trajik.singular.passage import PassageSettings
 
 __all__ = ["DEFAULT_FIGURES", "FIGURES", "FORMATS", "METHODS", "OutputSettings", "RunSettings",
            "build_output", "build_run", "build_scheme"]
@@ -20,7 +22,7 @@ __all__ = ["DEFAULT_FIGURES", "FIGURES", "FORMATS", "METHODS", "OutputSettings",
 SCHEME_KEYS = ("law", "inverse", "K", "Kp", "Kd", "Kv", "damping", "threshold", "null_gain",
                "q_rest", "degrees")
 RUN_KEYS = ("dt", "integrator", "t_start", "t_end", "q0", "q_guess", "qd0", "degrees",
-            "method", "start_tolerance", "allow_start_error", "passage_window",
+            "method", "start_tolerance", "allow_start_error", "error_tolerance", "passage_window",
             "admissibility_tolerance", "fallback_speed")
 #: Keys of the generic singular passage (``method = "generic"``).
 PASSAGE_KEYS = ("passage_window", "admissibility_tolerance", "fallback_speed")
@@ -126,6 +128,20 @@ class RunSettings:
     degrees: bool
     passage: dict[str, float]
     admissibility_tolerance: float = 1e-6
+    error_tolerance: float = 1e-2
+
+    @property
+    def tolerances(self) -> Tolerances:
+        """The run's :class:`~trajik.Tolerances`: start, task error, start error allowed."""
+        return Tolerances(start=self.start_tolerance, task_error=self.error_tolerance,
+                          allow_start_error=self.allow_start_error)
+
+    @property
+    def passage_settings(self) -> PassageSettings:
+        """The generic passage's :class:`~trajik.PassageSettings` from the run's keys."""
+        return PassageSettings(window=self.passage.get("passage_window"),
+                               admissibility_tolerance=self.admissibility_tolerance,
+                               fallback_speed=self.passage.get("fallback_speed", 1.0))
 
 
 def build_run(table: Table, chain: Chain) -> RunSettings:
@@ -162,7 +178,8 @@ def build_run(table: Table, chain: Chain) -> RunSettings:
         t_end=table.optional_number("t_end"), q0=q0, q_guess=q_guess, qd0=qd0, method=method,
         start_tolerance=table.number("start_tolerance", 1e-6, positive=True),
         allow_start_error=table.boolean("allow_start_error", False), degrees=degrees,
-        passage=passage, admissibility_tolerance=passage.get("admissibility_tolerance", 1e-6))
+        passage=passage, admissibility_tolerance=passage.get("admissibility_tolerance", 1e-6),
+        error_tolerance=table.number("error_tolerance", 1e-2, positive=True))
 
 
 @dataclass(frozen=True)

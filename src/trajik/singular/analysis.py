@@ -1,4 +1,4 @@
-"""Singular crossings of a reference, their type and admissibility (SPEC section 4.1).
+"""Singular crossings of a reference, their type and admissibility (docs/theory.md §4.1).
 
 :func:`analyze` predicts the joint path with a bounded solver (adaptive damped least squares),
 finds where the task Jacobian becomes singular along it (sign changes of ``det J``, or minima of the
@@ -23,10 +23,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from trajik.exceptions import InvalidInput
+from trajik.integration import solve_grid
 from trajik.kinematics.tasks import Task
 from trajik.models import Chain
 from trajik.schemes.scheme import Scheme
-from trajik.tracking import track
 
 __all__ = ["Crossing", "SingularityReport", "analyze"]
 
@@ -204,10 +204,10 @@ def analyze(
         raise InvalidInput("analysis", "needs a finite span and a positive step",
                            got=(t0, t1, dt))
     steps = int(np.ceil((t1 - t0) / dt - 1e-9))  # dt is the largest step: fit the span exactly
-    predicted = track(chain, reference, Scheme("inverse", inverse="dls-adaptive", K=20.0,
-                                               damping=0.02, threshold=sigma_threshold),
-                      q0=q0, dt=(t1 - t0) / steps, task=task, t_start=t0, t_end=t1,
-                      integrator="rk4", allow_start_error=True)
+    predicted = solve_grid(chain, reference, Scheme("inverse", inverse="dls-adaptive", K=20.0,
+                                                    damping=0.02, threshold=sigma_threshold),
+                           q0=q0, dt=(t1 - t0) / steps, task=task, t_start=t0, t_end=t1,
+                           integrator="rk4")
     J = task.jacobian(chain, predicted.q)
     det = np.linalg.det(J)
     sigma = np.linalg.svd(J, compute_uv=False)[:, -1]

@@ -1,6 +1,6 @@
 """The inversion algorithm of Muszyński & Tchoń (steps 1-7) for the IRb-6 on a track.
 
-SPEC section 3: (1) resolved-motion-rate control ``qd = J^-1 yd_d`` from ``q(0)`` while the chart
+docs/theory.md §3: (1) resolved-motion-rate control ``qd = J^-1 yd_d`` from ``q(0)`` while the chart
 Jacobian is regular; (2) when its smallest singular value falls below a threshold the trajectory
 has entered a neighbourhood of the singular set ``q2 = ±90°``; (3)-(6) there the normal form
 (:func:`trajik.singular.irb6.solve_normal_form`) maps ``y_d`` to ``η_d``, inverts (25) and maps
@@ -25,13 +25,13 @@ from numpy.typing import ArrayLike, NDArray
 from trajik import presets
 from trajik._version import __version__
 from trajik.exceptions import InvalidInput, InvalidModel, InvalidReference
+from trajik.integration import solve_grid
 from trajik.kinematics import Task, manipulability, smallest_singular_value
 from trajik.models import Chain
 from trajik.results.events import Event, limit_events, status_of
 from trajik.results.trajectory import JointTrajectory
 from trajik.schemes.scheme import Scheme
 from trajik.singular import irb6
-from trajik.tracking import track
 
 __all__ = ["Inversion", "Piece", "Seam", "invert_irb6", "normal_form_trajectory"]
 
@@ -251,8 +251,8 @@ def invert_irb6(
     i, pending = 0, None  # pending: the normal-form piece whose leave seam is still to measure
     tic = time.perf_counter()
     while True:
-        reg = track(chain, reference, scheme, q0=q_start, qd0=qd_start, dt=dt, task=task,
-                    integrator=integrator, t_start=float(t[i]), t_end=float(t[-1]))
+        reg = solve_grid(chain, reference, scheme, q0=q_start, qd0=qd_start, dt=dt, task=task,
+                         integrator=integrator, t_start=float(t[i]), t_end=float(t[-1]))
         if pending is not None:
             state = (reg.q[0], reg.qd[0], reg.qdd[0])
             seams.append(_seam("leave", i, t, state, pending, -1, task, chain))

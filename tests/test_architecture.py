@@ -1,0 +1,106 @@
+"""The import graph of trajik: layers one way, no cycles, lazy imports included.
+
+Read from the sources (every ``import`` statement, at module level or inside a function), so a
+lazy import cannot hide a cycle. ``from package import submodule`` is an edge to the submodule
+only: the package's ``__init__`` is not what it reads.
+"""
+
+import ast
+import pathlib
+
+import pytest
+
+SRC = pathlib.Path(__file__).resolve().parents[1] / "src" / "trajik"
+
+# Lowest first: a module may import its own layer and the layers below, never one above.
+LAYERS = (
+    ("trajik._kernels", "trajik.exceptions", "trajik._version", "trajik.validation",
+     "trajik._checks", "trajik._files"),
+    ("trajik.models",),
+    ("trajik.kinematics",),
+    ("trajik.presets", "trajik.references", "trajik.schemes", "trajik.results",
+     "trajik.objectives"),
+    ("trajik.integration",),
+    ("trajik.singular",),
+    ("trajik.tracking", "trajik.timing", "trajik.online"),
+    ("trajik.demos", "trajik.scenarios", "trajik.batch"),
+    ("trajik.cli", "trajik"),
+)
+
+
+def _modules():
+    mods = {}
+    for path in SRC.rglob("*.py"):
+        parts = path.relative_to(SRC.parent).with_suffix("").parts
+        name = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+        mods[name] = path
+    return mods
+
+
+def _graph():
+    mods = _modules()
+    graph = {}
+    for name, path in mods.items():
+        package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+        edges = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                edges |= {a.name for a in node.names}
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:
+                    up = package.split(".")[: len(package.split(".")) - node.level + 1]
+                    base = ".".join([*up, base] if base else up)
+                subs = {f"{base}.{a.name}" for a in node.names} & mods.keys()
+                edges |= subs if subs else {base}
+        graph[name] = {m for m in edges if m in mods and m != name}
+    return graph
+
+
+def _layer(module):
+    best = None
+    for rank, prefixes in enumerate(LAYERS):
+        for prefix in prefixes:
+            if module == prefix or module.startswith(prefix + "."):
+                if best is None or len(prefix) > best[1]:
+                    best = (rank, len(prefix))
+    if best is None:
+        pytest.fail(f"{module} is in no layer of tests/test_architecture.py: place it")
+    return best[0]
+
+
+def test_every_import_goes_down_or_sideways():
+    graph = _graph()
+    wrong = [f"{a} (layer {_layer(a)}) imports {b} (layer {_layer(b)})"
+             for a, targets in sorted(graph.items()) for b in sorted(targets)
+             if a != "trajik" and b != "trajik" and _layer(b) > _layer(a)]
+    assert not wrong, "\n".join(wrong)
+
+
+def test_no_import_cycle():
+    graph = _graph()
+    state, stack, cycles = {}, [], []
+
+    def visit(u):
+        state[u] = "open"
+        stack.append(u)
+        for v in sorted(graph[u]):
+            if state.get(v) == "open":
+                cycles.append(" -> ".join([*stack[stack.index(v):], v]))
+            elif v not in state:
+                visit(v)
+        stack.pop()
+        state[u] = "done"
+
+    for module in sorted(graph):
+        if module not in state and module != "trajik":
+            visit(module)
+    assert not cycles, "\n".join(cycles)
+
+
+def test_the_graph_is_read():
+    # the checks above are empty if the parser finds no edge: the run layer's known imports
+    graph = _graph()
+    assert "trajik._kernels.loop" in graph["trajik.integration"]
+    assert "trajik.integration" in graph["trajik.singular.analysis"]
+    assert "trajik.singular.passage" in graph["trajik.tracking"]
