@@ -8,7 +8,7 @@ Run from the repository root (see benchmarks/README.md)::
 Two cases, both scheme (11) ``qdd = J^-1 (xdd_d - Jdot qd + Kd (xd_d - J qd) + Kp (x_d - x))``,
 Kp = 100, Kd = 20, exact inverse, forward Euler at 2 ms:
 
-* ``puma3_clik2`` — the PUMA example of SPEC section 2 (``trajik demo puma``): the 3-joint arm's
+* ``puma3_clik2`` — the PUMA example of docs/theory.md §2 (``trajik demo puma``): the 3-joint arm's
   wrist centre along the 0.5 m line, position task;
 * ``puma6_pose_clik2`` — the 6-joint PUMA 560 along a 0.2 m line while its tool turns 0.6 rad
   (a slerp), full-pose task (position and ``log(R_d R^T)``).
@@ -80,7 +80,7 @@ KP, KD, DT = 100.0, 20.0, 0.002
 CASES = {"puma3_clik2": "PUMA arm (3 joints), position, scheme (11)",
          "puma6_pose_clik2": "PUMA 560 (6 joints), full pose, scheme (11)"}
 IMPLS = ("trajik", "trajik_loop", "pinocchio", "rtb")
-# SPEC section 2, standard DH (for the rtb model).
+# docs/theory.md §2, standard DH (for the rtb model).
 PUMA_A = (0.0, 0.4318, 0.0203, 0.0, 0.0, 0.0)
 PUMA_D = (0.0, 0.0, 0.15005, 0.4318, 0.0, 0.0)
 PUMA_ALPHA = tuple(np.deg2rad((90.0, 0.0, -90.0, 90.0, -90.0, 0.0)))

@@ -48,7 +48,7 @@ ROBOTS = {"puma560_arm": "PUMA arm (3 joints)", "puma560": "PUMA 560 (6 joints)"
 OPS = ("fk", "jacobian", "jdot_qdot")
 IMPLS = ("trajik", "trajik kernel", "trajik batch/sample", "pinocchio", "rtb", "rtb ETS")
 BATCH = 1000
-# SPEC section 2, standard DH.
+# docs/theory.md §2, standard DH.
 PUMA_A = (0.0, 0.4318, 0.0203, 0.0, 0.0, 0.0)
 PUMA_D = (0.0, 0.0, 0.15005, 0.4318, 0.0, 0.0)
 PUMA_ALPHA = tuple(np.deg2rad((90.0, 0.0, -90.0, 90.0, -90.0, 0.0)))

@@ -1,4 +1,4 @@
-"""Seed 001's PUMA 560 line with scheme (11), solved through the Python API and plotted."""
+"""The CLIK paper's PUMA 560 line with scheme (11), solved through the Python API and plotted."""
 
 from pathlib import Path
 

@@ -1,4 +1,4 @@
-"""Seed 000's worked example (27) as a demo: every method, honest figures, files written."""
+"""Muszyński & Tchoń's example (27) as a demo: every method, honest figures, files written."""
 
 from __future__ import annotations
 

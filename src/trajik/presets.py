@@ -1,6 +1,6 @@
 """Built-in robots: the PUMA 560 (whole and arm), the ASEA IRb-6 on a track, a planar 2R.
 
-Parameters follow ``SPEC.md``; every preset is a plain :class:`~trajik.models.Chain`.
+Parameters follow ``docs/theory.md``; every preset is a plain :class:`~trajik.models.Chain`.
 
 Examples
 --------
@@ -32,7 +32,7 @@ _PUMA_ALPHA_DEG = (90.0, 0.0, -90.0, 90.0, -90.0, 0.0)
 # The widely used PUMA 560 joint ranges (degrees).
 _PUMA_LIMITS_DEG = ((-160, 160), (-225, 45), (-45, 225), (-110, 170), (-100, 100), (-266, 266))
 
-# IRb-6 geometry (m), SPEC section 3.
+# IRb-6 geometry (m), docs/theory.md §3.
 IRB6_D1, IRB6_A2, IRB6_A3, IRB6_D6 = 0.7, 0.45, 0.67, 0.095
 
 

@@ -1,5 +1,5 @@
 <?xml version="1.0"?>
-<!-- PUMA 560, written by hand from its standard DH table (SPEC section 2): d1 = 0,
+<!-- PUMA 560, written by hand from its standard DH table (docs/theory.md §2): d1 = 0,
      a = (0, 0.4318, 0.0203, 0, 0, 0) m, d = (0, 0, 0.15005, 0.4318, 0, 0) m,
      alpha = (90, 0, -90, 90, -90, 0) deg, no joint offsets.
      Link i is DH frame i-1 turned by q_i about its z axis; joint q(i+1) sits at

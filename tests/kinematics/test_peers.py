@@ -1,6 +1,6 @@
 """trajik's kinematics against two peers as oracles: roboticstoolbox-python and Pinocchio.
 
-The peers never see a trajik model. The DH chains are rebuilt here from the SPEC's tables (rtb as a
+The peers never see a trajik model. The DH chains are rebuilt here from docs/theory.md (rtb as a
 ``DHRobot``; Pinocchio programmatically, composing its own ``SE3`` elementary transforms), and the
 URDF chains are loaded by Pinocchio's own parser from the same file. Neither peer has coupled
 joints, so they are evaluated at the joint variables ``theta = C q + theta0`` and their Jacobians
@@ -74,7 +74,7 @@ _PUMA_ALPHA = tuple(x * DEG for x in (90, 0, -90, 90, -90, 0))
 _IRB6_C = np.eye(6)
 _IRB6_C[3, 2] = _IRB6_C[4, 3] = -1.0  # theta4 = q4 - q3, theta5 = q5 - q4
 
-# SPEC sections 2 and 3, restated.
+# docs/theory.md §2 and §3, restated.
 TABLES = {
     "puma560": DH(_PUMA_A, _PUMA_D, _PUMA_ALPHA, "RRRRRR"),
     "puma560_arm": DH(_PUMA_A[:3], _PUMA_D[:3], _PUMA_ALPHA[:3], "RRR", tool_z=0.4318),

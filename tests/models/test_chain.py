@@ -11,7 +11,7 @@ def test_puma_arm_start_point_matches_spec():
 
 
 def _irb6_closed_form(q):
-    """SPEC section 3, equation (2)."""
+    """docs/theory.md §3, equation (2)."""
     d1, a2, a3, d6 = 0.7, 0.45, 0.67, 0.095
     c2, c3, c4, c5, c6 = np.cos(q[1:6])
     s2, s3, s4, s5, s6 = np.sin(q[1:6])

@@ -27,7 +27,7 @@ def paper():
 
 
 def test_paper_reference_at_the_singular_instant(paper):
-    """Seed 000, (27): at t0 = 3 s, y = (0, -0.8, 1.1, -90°, 180°, 180°)."""
+    """Muszyński & Tchoń, (27): at t0 = 3 s, y = (0, -0.8, 1.1, -90°, 180°, 180°)."""
     s = paper.sample([3.0])
     np.testing.assert_allclose(s.x[0], [0.0, -0.8, 1.1, -math.pi / 2, math.pi, math.pi], atol=1e-15)
 

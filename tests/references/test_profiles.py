@@ -106,7 +106,7 @@ def test_trapezoid_phases():
 
 
 def test_seed001_sinusoidal_line():
-    """SPEC §2: L = 0.5 m in T = 0.5 s, sdot = (L/T)(1 - cos 2πt/T), peak 2L/T = 2 m/s at T/2."""
+    """theory.md §2: L = 0.5 m in T = 0.5 s, sdot = (L/T)(1 - cos 2πt/T), peak 2L/T at T/2."""
     L, T = 0.5, 0.5
     direction = np.array([0.0, 1.0, -1.0]) / math.sqrt(2.0)
     start = np.array([0.4521, -0.15005, 0.4318])

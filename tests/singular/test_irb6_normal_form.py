@@ -1,4 +1,4 @@
-"""The IRb-6 normal form (SPEC section 3) against independent truth.
+"""The IRb-6 normal form (docs/theory.md §3) against independent truth.
 
 Truth used here: a DH product written in this file, central finite differences, sympy
 derivatives of a joint path chosen in advance, the closed forms (2)-(4) and the worked
@@ -45,7 +45,7 @@ def within_limits(q: np.ndarray) -> bool:
     return all(np.all((v[k] > lo) & (v[k] < hi)) for k, (lo, hi) in LIMITS_DEG.items())
 
 
-# --- independent forward kinematics: the DH product of SPEC section 3 ---------------------------
+# --- independent forward kinematics: the DH product of docs/theory.md §3 -------------------------
 def _rz(a: float) -> np.ndarray:
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1.0]])
@@ -79,7 +79,7 @@ def ry(a: float) -> np.ndarray:
 
 
 def rotation_2(q: np.ndarray) -> np.ndarray:
-    """R of (2), as printed in the SPEC (two signs restored relative to the OCR)."""
+    """R of (2), as in docs/theory.md (two signs restored relative to the OCR)."""
     s, c = np.sin(q), np.cos(q)
     c2, s2, c5, s5, c6, s6 = c[1], s[1], c[4], s[4], c[5], s[5]
     return np.array([

@@ -1,7 +1,7 @@
 """The papers' worked examples as ready-made runs (``trajik demo``).
 
-* ``puma`` — seed 001 (:mod:`trajik.demos.puma`);
-* ``irb6`` — seed 000 (:mod:`trajik.demos.irb6`).
+* ``puma`` — the CLIK paper (:mod:`trajik.demos.puma`);
+* ``irb6`` — Muszyński & Tchoń (:mod:`trajik.demos.irb6`).
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Seed 000's worked example (27): the IRb-6 on a track through ``q2 = 90°`` (``trajik demo irb6``).
+"""Muszyński & Tchoń's example (27): the IRb-6 on a track through ``q2 = 90°`` (demo ``irb6``).
 
 The reference (27) is an ellipse segment in the ``y1 y3`` plane, ``t ∈ [0, 6]`` s, crossing the
 singular set ``q2 = 90°`` at ``t0 = 3`` s where the admissibility condition (26) holds. Sampled at
@@ -7,7 +7,7 @@ singular set ``q2 = 90°`` at ``t0 = 3`` s where the admissibility condition (26
 * ``normal-form`` (default) — the normal form through the global transformations (4)-(6): exact,
   with bounded velocities. The paper's glued algorithm (steps 1-7) is run as well and its seams
   are reported in the summary;
-* ``generic`` — :func:`trajik.track` with the generic singular passage of SPEC section 4.1,
+* ``generic`` — :func:`trajik.track` with the generic singular passage of docs/theory.md §4.1,
   first-order CLIK (6) with ``K = 50``, RK4;
 * ``dls`` — CLIK (6) with adaptive damped least squares (damping 0.05 below ``sigma = 0.05``),
   RK4: bounded, not exact;
@@ -172,7 +172,7 @@ def _events(traj: JointTrajectory) -> list[dict[str, Any]]:
 
 def run_irb6(out: Path, method: str = "normal-form",
              overwrite: bool = False) -> tuple[JointTrajectory, list[dict[str, Any]]]:
-    """Run seed 000's example into ``out``: trajectory.csv, summary.json, joints.png, postures.png.
+    """Run Muszyński & Tchoń's example into ``out``: trajectory, summary.json, joints, postures.
 
     All four methods are run and compared; the chosen one is written.
 

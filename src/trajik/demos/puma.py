@@ -1,6 +1,6 @@
-"""Seed 001's worked example: the PUMA 560 arm along a line (``trajik demo puma``).
+"""The CLIK paper's worked example: the PUMA 560 arm along a line (``trajik demo puma``).
 
-* ``puma`` — seed 001: the PUMA 560 arm's wrist centre along a 0.5 m line in 0.5 s with a
+* ``puma`` — the CLIK paper: the PUMA 560 arm's wrist centre along a 0.5 m line in 0.5 s with a
   sinusoidal velocity profile, scheme (11), ``Kp = 100``, ``Kd = 20``, forward Euler at 2 ms, the
   end point held until ``t = 1 s`` so that the null positional error shows.
 """
@@ -42,7 +42,7 @@ class DemoRun:
 
 
 def puma_line(integrator: str = "euler", scheme: Scheme | None = None) -> DemoRun:
-    """Seed 001's example: the set-up of the paper (scheme (11), Euler, 2 ms) by default."""
+    """The CLIK paper's example: the set-up of the paper (scheme (11), Euler, 2 ms) by default."""
     arm = presets.puma560_arm()
     start = arm.fk(np.zeros(3))[:3, 3]
     line = Line(start, start + 0.5 * PUMA_LINE_DIRECTION)
@@ -70,7 +70,7 @@ PUMA_COMPARISON = (
 
 
 def run_puma(out: Path, overwrite: bool = False) -> tuple[JointTrajectory, list[dict[str, Any]]]:
-    """Run seed 001's example into ``out``: trajectory.csv/.npz, summary.json and figures.
+    """Run the CLIK paper's example into ``out``: trajectory.csv/.npz, summary.json and figures.
 
     Returns the paper's run and a comparison table (one row per scheme/integrator).
     """

@@ -21,7 +21,7 @@ too, through numpy, as do the sampled, formula and segment references.
 
 Examples
 --------
-Seed 001's line: 0.5 m in 0.5 s with a sinusoidal velocity, peak speed ``2 L / T``:
+The CLIK paper's line: 0.5 m in 0.5 s with a sinusoidal velocity, peak speed ``2 L / T``:
 
 >>> import numpy as np
 >>> from trajik.references import Line, PathReference, Sinusoidal

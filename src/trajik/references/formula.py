@@ -1,6 +1,6 @@
 """A reference given by formulas in time, differentiated symbolically.
 
-Each component is a string in the single variable ``t`` (s), e.g. seed 000's example (27)::
+Each component is a string in the single variable ``t`` (s), e.g. Muszyński & Tchoń's example (27)::
 
     FormulaReference(["0.7*sin(0.5*t - 1.5)", "-0.8", "1.5 - 0.4*cos(0.5*t - 1.5)",
                       "-165 + 25*t", "180", "180"], t_end=6.0,

@@ -1,7 +1,7 @@
 """Extend a reference past its end: the end value, at rest, until a later time.
 
-Useful to watch a tracking error decay once the motion is over (seed 001 keeps the end point for a
-while after 0.5 s) and for formula references, which do not hold by themselves.
+Useful to watch a tracking error decay once the motion is over (the CLIK paper keeps the end point
+for a while after 0.5 s) and for formula references, which do not hold by themselves.
 """
 
 from __future__ import annotations

@@ -5,7 +5,7 @@ r"""A geometric path run in time by a timing law: the position reference of a to
     x = p(s), \quad \dot x = p'\dot s, \quad \ddot x = p''\dot s^2 + p'\ddot s, \quad
     \dddot x = p'''\dot s^3 + 3p''\dot s\ddot s + p'\dddot s
 
-with :math:`s = s(t)` from the profile. Seed 001's straight line with sinusoidal velocity,
+with :math:`s = s(t)` from the profile. The CLIK paper's straight line with sinusoidal velocity,
 :math:`\dot s\,L = (L/T)(1 - \cos 2\pi t/T)`, is ``PathReference(Line(a, b), Sinusoidal(), T)``.
 """
 

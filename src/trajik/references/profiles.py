@@ -166,7 +166,7 @@ class Sinusoidal(_CompiledProfile):
     r"""Sinusoidal (cycloidal) velocity: :math:`s = \tau - \sin(2\pi\tau)/(2\pi)`.
 
     Velocity :math:`\dot s = (1 - \cos 2\pi t/T)/T`: zero velocity and acceleration at both ends,
-    peak ``2/T`` at ``T/2``. This is the profile of seed 001's straight line. The jerk is
+    peak ``2/T`` at ``T/2``. This is the profile of the CLIK paper's straight line. The jerk is
     ``4π²/T³`` at the ends inside the motion and 0 outside it (a jump).
     """
 

@@ -1,7 +1,7 @@
 """Figures of a joint trajectory, as the papers show them (matplotlib, imported lazily).
 
-* :func:`plot_errors` — seed 001's Fig. 2: ``||e(t)||`` and ``||edot(t)||``;
-* :func:`plot_joints` — seed 000's Fig. 3: positions, velocities, accelerations per joint;
+* :func:`plot_errors` — the CLIK paper's Fig. 2: ``||e(t)||`` and ``||edot(t)||``;
+* :func:`plot_joints` — Muszyński & Tchoń's Fig. 3: positions, velocities, accelerations per joint;
 * :func:`plot_sigma` — the smallest singular value of the task Jacobian.
 
 Angles are drawn in degrees (a display edge); lengths in metres.

@@ -1,4 +1,4 @@
-"""Postures of a chain along a joint trajectory, projected on a plane (seed 000's Fig. 4).
+"""Postures of a chain along a joint trajectory, projected on a plane (Muszyński & Tchoń's Fig. 4).
 
 Each drawn posture is the polyline through the chain's joint-frame origins and its tool point,
 from :meth:`trajik.models.Chain.frames`; prismatic joints are drawn as the guide they slide along

@@ -1,6 +1,6 @@
 """References with a known joint-space answer: ``x_d = f(q*(t))`` for a chosen joint path.
 
-The test generator of SPEC section 4.1: choose a smooth joint path ``q*(t)`` that crosses a
+The test generator of docs/theory.md §4.1: choose a smooth joint path ``q*(t)`` that crosses a
 singular set transversally, set ``x_d = f(q*)``, ``xd_d = J q*'``, ``xdd_d = J q*'' + Jdot q*'``
 (exact, through the task's own kernels), solve from ``q*(0)`` and compare with ``q*``.
 """

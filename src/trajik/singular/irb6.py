@@ -1,6 +1,6 @@
 """The explicit normal form of the ASEA IRb-6 on a track (Muszyński & Tchoń, 1998).
 
-SPEC section 3. The kinematics ``y = k(q)`` in the robot's own chart (2)-(3) are carried by
+docs/theory.md §3. The kinematics ``y = k(q)`` in the robot's own chart (2)-(3) are carried by
 explicit, globally invertible coordinate changes onto the hyperbolic normal form (24)
 ``η = h(ζ) = (ζ1 ζ2, ζ2, ζ3, ζ4, ζ5, ζ6)``, singular at ``ζ2 = 0`` (``q2 = 90°``). Inverting
 ``h`` is a division (25), so a task trajectory is solved through the singular instant in closed
