@@ -192,6 +192,9 @@ def test_time_step_floor_follows_the_largest_time():
     assert abs(((t + dt) - t) - dt) < 1e-7 * dt
     with pytest.raises(InvalidInput, match="must be a number, not a bool"):
         validation.time_step(True, "dt")
+    with pytest.raises(InvalidInput, match="too long"):
+        validation.time_step(1e300, "duration")
+    assert validation.time_step(validation.MAX_SPAN_S, "duration") == 1e9
 
 
 def test_times_scalar_shape_and_order():

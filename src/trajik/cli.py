@@ -2,13 +2,16 @@
 
 Exit codes: 0 solved cleanly, 1 solved with events the user must see (limits, singular stretches,
 divergence), 2 bad input — reported as one line ``path.to.key: what is wrong (got X; expected Y)``
-on stderr, without a traceback unless ``--debug``.
+on stderr, without a traceback unless ``--debug`` — and 130 when interrupted (Ctrl-C or a
+``kill``), after saying which files were kept (each written whole; a run directory without its
+manifest is incomplete).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import signal
 import sys
 import threading
 import time
@@ -19,10 +22,10 @@ from typing import Any
 
 import numpy as np
 
-from trajik import __version__, presets
+from trajik import __version__, _files, presets
 from trajik.exceptions import InvalidInput, TrajikError
 
-EXIT_OK, EXIT_EVENTS, EXIT_BAD_INPUT = 0, 1, 2
+EXIT_OK, EXIT_EVENTS, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
 DEFAULT_RUNS_DIR = "trajik-runs"
 _IRB6_METHODS = ("normal-form", "generic", "dls", "resolved-rate")
 
@@ -46,11 +49,31 @@ def _fresh_dir(base: Path) -> Path:
     return Path(f"{base}-{k}")
 
 
-def _refuse_existing(out: Path, force: bool, field: str) -> None:
-    if out.exists() and (not out.is_dir() or any(out.iterdir())) and not force:
-        raise InvalidInput(field, "exists and is not empty; nothing was overwritten",
-                           got=str(out), expected="a new directory, or --force to replace its "
-                           "files")
+def _refuse_existing(out: Path, force: bool, field: str, names: Sequence[str] = ()) -> None:
+    _files.claim_directory(out, names, overwrite=force, field=field, clear=False)
+
+
+#: Directories the running command writes into, for the report of an interruption.
+_WRITING: list[Path] = []
+
+
+def _interrupted() -> int:
+    """Say what an interruption kept (every file is whole; no manifest: the run is incomplete)."""
+    _error("interrupted")
+    for d in _WRITING:
+        if not d.is_dir():
+            continue
+        kept = sorted(p.name for p in d.iterdir() if not p.name.startswith("."))
+        if (d / _files.MANIFEST).is_file():
+            _error(f"{d}/: complete ({', '.join(n for n in kept if n != _files.MANIFEST)})")
+        elif kept:
+            _error(f"{d}/: incomplete, no {_files.MANIFEST}; kept {', '.join(kept)} (each "
+                   "file whole)")
+    return EXIT_INTERRUPTED
+
+
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
 
 
 class _Progress:
@@ -139,6 +162,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     else:
         root = Path(args.out)
         _refuse_existing(root, args.force, "--out")
+    _WRITING[:] = [root]
     code = EXIT_OK
     for name in names:
         runner = runners[name]
@@ -208,6 +232,8 @@ def _load_all(paths: Sequence[str], debug: bool) -> list[Any] | None:
 
 
 def _run_dirs(args: argparse.Namespace, scenarios: list[Any]) -> list[Path]:
+    from trajik.scenarios.outputs import output_names
+
     dirs = []
     for path, s in zip(args.scenarios, scenarios, strict=True):
         stem = Path(path).stem
@@ -225,7 +251,7 @@ def _run_dirs(args: argparse.Namespace, scenarios: list[Any]) -> list[Path]:
                                "names (or output.directory)")
         seen[key] = path
         field = "--out" if args.out is not None else f"{path}: output.directory"
-        _refuse_existing(d, args.force, field)
+        _refuse_existing(d, args.force, field, output_names(s))
     return dirs
 
 
@@ -246,6 +272,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if scenarios is None:
         return EXIT_BAD_INPUT
     dirs = _run_dirs(args, scenarios)
+    _WRITING[:] = dirs
     progress = _Progress(len(scenarios), scenarios[0].name if len(scenarios) == 1 else
                          f"{min(args.jobs, len(scenarios))} in parallel")
     results: list[dict[str, Any]] = []
@@ -303,7 +330,10 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from trajik.scenarios.settings import DEFAULT_FIGURES
 
     names = tuple(args.figures.split(",")) if args.figures else DEFAULT_FIGURES
-    files = redraw(args.directory, names, out=args.out, report=args.report)
+    if args.out is not None:
+        _WRITING[:] = [Path(args.out)]
+    files = redraw(args.directory, names, out=args.out, report=args.report,
+                   overwrite=args.force)
     where = args.out or args.directory
     print(f"{where}/: redrew {', '.join(p.name for p in files)}")
     return EXIT_OK
@@ -374,12 +404,15 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "plot", parents=[common], help="re-draw the figures of a saved run",
         description="Re-draw the figures of a run directory from its trajectory.npz (replacing "
-        "the PNG files, and report.html when there is one).",
+        "the PNG files, and report.html when there is one). An existing non-empty --out "
+        "needs --force, which replaces only files trajik wrote there.",
         epilog="example: trajik plot runs/puma_line --figures errors,joints")
     p.add_argument("directory", metavar="DIR")
     p.add_argument("--figures", help="comma-separated figures (default: all)")
     p.add_argument("--out", help="directory for the figures (default: DIR)")
     p.add_argument("--report", action="store_true", help="also (re)write report.html")
+    p.add_argument("--force", action="store_true",
+                   help="replace trajik's figures and report in a non-empty --out")
     p.set_defaults(func=_cmd_plot)
     return parser
 
@@ -394,8 +427,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return EXIT_BAD_INPUT
+    previous = signal.getsignal(signal.SIGTERM)
+    if threading.current_thread() is threading.main_thread():
+        # a kill is an interruption like Ctrl-C: the files being written are dropped whole
+        signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         return int(args.func(args))
+    except KeyboardInterrupt:
+        return _interrupted()
     except TrajikError as exc:
         if args.debug:
             raise
@@ -406,6 +445,10 @@ def main(argv: Sequence[str] | None = None) -> int:
         # flush from raising again on the closed pipe
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    finally:
+        _WRITING.clear()
+        if threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":  # pragma: no cover

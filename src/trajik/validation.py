@@ -29,6 +29,7 @@ from trajik.exceptions import InvalidInput
 
 __all__ = [
     "MAX_SAMPLE_BYTES",
+    "MAX_SPAN_S",
     "MIN_STEP_S",
     "ROTATION_TOL",
     "array",
@@ -49,6 +50,10 @@ ROTATION_TOL = 1e-9
 #: it ``t + dt`` keeps fewer than ~7 significant digits of ``dt`` and the reference kernels'
 #: ``1 / T**3`` terms approach overflow.
 MIN_STEP_S = 1e-9
+
+#: Longest time step or span (s): over 30 years is a unit mistake, and the reference kernels'
+#: ``T**3`` terms overflow from about 5e102 s.
+MAX_SPAN_S = 1e9
 
 #: Largest memory (bytes) a run's sample arrays may take before trajik refuses to allocate.
 MAX_SAMPLE_BYTES = 4 * 2**30
@@ -351,6 +356,8 @@ def time_step(dt: Any, name: str = "dt", *, largest_time: float = 0.0,
               error: type[InvalidInput] = InvalidInput) -> float:
     """A positive time step or span (s) that double precision resolves beside ``largest_time``.
 
+    At most :data:`MAX_SPAN_S`.
+
     Parameters
     ----------
     dt : float
@@ -375,6 +382,9 @@ def time_step(dt: Any, name: str = "dt", *, largest_time: float = 0.0,
     if out < floor:
         raise error(name, "is too small for double precision to resolve", got=out,
                     expected=f"a time >= {floor:.3g} s")
+    if out > MAX_SPAN_S:
+        raise error(name, "is too long (over 30 years: a unit mistake?)", got=out,
+                    expected=f"a time <= {MAX_SPAN_S:g} s")
     return out
 
 

@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from trajik import validation
+from trajik._files import read_bytes
 from trajik.exceptions import InvalidModel
 from trajik.models.chain import Chain, Joint, JointKind
 from trajik.models.limits import JointLimits, LinearLimit
@@ -130,14 +131,18 @@ def chain_from_urdf(
 # -- reading --------------------------------------------------------------------------------------
 def _parse(source: str | os.PathLike[str]) -> ET.Element:
     try:
-        if isinstance(source, str) and source.lstrip().startswith("<"):
-            root = ET.fromstring(source)
+        # a byte-order mark before the XML text is no reason to take it for a file name
+        if isinstance(source, str) and source.lstrip("\ufeff \t\r\n").startswith("<"):
+            root = ET.fromstring(source.lstrip("\ufeff"))
         else:
+            if not isinstance(source, (str, os.PathLike)):
+                raise InvalidModel("urdf.source", "must be a path or the XML text",
+                                   got=type(source).__name__)
             path = Path(source)
-            if not path.is_file():
+            if not path.exists():
                 raise InvalidModel("urdf.source", "file not found", got=str(path),
                                    expected="a path to a URDF file or the XML text")
-            root = ET.parse(path).getroot()
+            root = ET.fromstring(read_bytes(path, "urdf.source", error=InvalidModel))
     except ET.ParseError as err:
         line, column = err.position
         raise InvalidModel("urdf", f"malformed XML at line {line}, column {column}",

@@ -61,6 +61,18 @@ _OPERATORS = {"+", "-", "*", "/", "**", "^", "(", ")", ","}
 _ORDER_NAMES = ("value", "first derivative", "second derivative", "third derivative")
 _ALLOWED = f"t, pi, e, numbers, + - * / ** ^ ( ) , and {', '.join(FUNCTIONS)}"
 
+#: Longest formula (characters) and most tokens one may have: SymPy's parse and three
+#: symbolic derivatives grow faster than linearly with the size (a 2000-term sum takes > 30 s).
+MAX_FORMULA_CHARS = 2000
+MAX_FORMULA_TOKENS = 400
+#: Largest expression (nodes) differentiated once more: keeps the three derivatives of one
+#: formula within a few seconds.
+MAX_DERIVATIVE_NODES = 1200
+#: Most decimal digits an exact number built from a formula may have (:func:`_check_digits`):
+#: SymPy evaluates integer powers exactly, so ``9**9**9`` would build a number of 370 million
+#: digits before anything else happens.
+MAX_DIGITS = 2000
+
 
 @dataclass(frozen=True, eq=False, init=False)
 class FormulaReference(VectorReference):
@@ -136,6 +148,8 @@ class FormulaReference(VectorReference):
         t1 = validation.real(t_end, "t_end", error=InvalidReference)
         if t1 <= t0:
             raise InvalidReference("t_end", "must be after t_start", got=t1, expected=f"> {t0!r}")
+        validation.time_step(t1 - t0, "t_end", largest_time=max(abs(t0), abs(t1)),
+                             error=InvalidReference)
         mask = degree_mask(degrees, len(exprs), "expression")
         if not isinstance(hold_after_end, (bool, np.bool_)):
             raise InvalidReference("hold_after_end", "must be a bool", got=hold_after_end)
@@ -183,6 +197,11 @@ class FormulaReference(VectorReference):
             block = np.empty((t.size, self.dim))
             for i, col in enumerate(columns):
                 value = np.asarray(col)
+                if value.dtype == object:  # exact numbers SymPy kept (9**400): float or fail
+                    try:
+                        value = value.astype(np.float64)
+                    except (TypeError, ValueError, OverflowError):
+                        value = np.full(t.shape, np.nan)
                 if np.iscomplexobj(value) or not np.all(np.isfinite(value)):
                     bad = np.flatnonzero(~np.isfinite(np.broadcast_to(value, t.shape).real))
                     at = float(t[bad[0]]) if bad.size else float("nan")
@@ -199,6 +218,10 @@ class FormulaReference(VectorReference):
 def _check_tokens(index: int, text: str) -> None:
     """Reject anything but numbers, ``t``, the constants, the functions and the operators."""
     field_name = f"expressions[{index}]"
+    if len(text) > MAX_FORMULA_CHARS:
+        raise InvalidReference(field_name, f"is too long ({len(text)} characters)",
+                               got=text, expected=f"at most {MAX_FORMULA_CHARS} (split it, or "
+                               "sample it into a CSV for SampledReference)")
     try:
         tokens = list(tokenize.generate_tokens(io.StringIO(text).readline))
     except (tokenize.TokenError, SyntaxError) as exc:
@@ -224,6 +247,52 @@ def _check_tokens(index: int, text: str) -> None:
             raise InvalidReference(
                 field_name, f"unexpected {tok.string!r}", got=text, expected=_ALLOWED
             )
+    _check_size(field_name, text, [tok.string for tok in tokens if tok.string.strip()])
+
+
+def _check_size(field_name: str, text: str, tokens: list[str]) -> None:
+    """Refuse formulas with too many tokens to hand to SymPy."""
+    if len(tokens) > MAX_FORMULA_TOKENS:
+        raise InvalidReference(field_name, f"is too large ({len(tokens)} tokens)", got=text,
+                               expected=f"at most {MAX_FORMULA_TOKENS} numbers, names and "
+                               "operators")
+
+
+class _TooLarge(Exception):
+    pass
+
+
+def _check_digits(expr: Any) -> float:
+    """``log10`` of a bound on the magnitude of any exact number SymPy may build from ``expr``.
+
+    SymPy evaluates powers of exact numbers exactly (``9**9**9`` has 370 million digits), also
+    once a symbol cancels (``(0*t + 9)**9**9``), so the bound treats a symbol as a number of
+    magnitude 1 and every function but ``abs``, ``sign``, ``min`` and ``max`` (which return
+    their argument's exact magnitude) as a float. Raises :class:`_TooLarge` as soon as a
+    part's bound exceeds :data:`MAX_DIGITS` digits.
+    """
+    import sympy
+
+    if isinstance(expr, sympy.Rational):
+        size = 0.30103 * max(int(expr.p).bit_length(), int(expr.q).bit_length())
+    elif isinstance(expr, sympy.Number):
+        size = math.log10(abs(float(expr))) if expr != 0 and abs(float(expr)) > 1 else 0.0
+    elif isinstance(expr, sympy.Pow):
+        base, exponent = _check_digits(expr.base), _check_digits(expr.exp)
+        size = base * 10.0**exponent if base > 0 else 0.0
+    elif isinstance(expr, sympy.Add):
+        size = max(_check_digits(a) for a in expr.args) + math.log10(len(expr.args))
+    elif isinstance(expr, sympy.Mul):
+        size = sum(_check_digits(a) for a in expr.args)
+    elif isinstance(expr, (sympy.Abs, sympy.sign, sympy.Min, sympy.Max)):
+        size = max((_check_digits(a) for a in expr.args), default=0.0)
+    else:
+        for a in expr.args:
+            _check_digits(a)
+        size = 0.0
+    if size > MAX_DIGITS:
+        raise _TooLarge
+    return size
 
 
 def _compile(expressions: tuple[str, ...]) -> tuple[Callable[[Array], list[Any]], ...]:
@@ -234,7 +303,7 @@ def _compile(expressions: tuple[str, ...]) -> tuple[Callable[[Array], list[Any]]
     t = sympy.Symbol("t", real=True)
     names: dict[str, Any] = {"__builtins__": {}}
     # What the standard transformations emit (auto_number, auto_symbol) must resolve too.
-    for helper in ("Integer", "Float", "Rational", "Symbol", "Function"):
+    for helper in ("Integer", "Float", "Rational", "Symbol", "Function", "Add", "Mul", "Pow"):
         names[helper] = getattr(sympy, helper)
     for alias, target in {**FUNCTIONS, **_CONSTANTS}.items():
         names[alias] = getattr(sympy, target)
@@ -244,12 +313,27 @@ def _compile(expressions: tuple[str, ...]) -> tuple[Callable[[Array], list[Any]]
     for i, text in enumerate(expressions):
         _check_tokens(i, text.strip())
         try:
+            # unevaluated first: the size of the exact numbers is bounded before SymPy
+            # computes any of them
+            raw = parse_expr(text.strip(), local_dict={"t": t}, global_dict=names,
+                             transformations=transformations, evaluate=False)
+            try:
+                if isinstance(raw, sympy.Expr):  # a bare function name is refused below
+                    _check_digits(raw)
+            except _TooLarge:
+                raise InvalidReference(
+                    f"expressions[{i}]", "builds numbers too large to compute exactly "
+                    "(powers of powers, or an exponent too high)", got=text,
+                    expected=f"exact numbers of at most {MAX_DIGITS} digits, e.g. t**6 or "
+                    "exp(6*log(t))") from None
             expr = parse_expr(
                 text.strip(),
                 local_dict={"t": t},
                 global_dict=names,
                 transformations=transformations,
             )
+        except InvalidReference:
+            raise
         except Exception as exc:  # user text: every failure is an input error
             what = "syntax error" if isinstance(exc, SyntaxError) else type(exc).__name__
             raise InvalidReference(
@@ -262,7 +346,17 @@ def _compile(expressions: tuple[str, ...]) -> tuple[Callable[[Array], list[Any]]
         parsed.append(expr)
 
     orders = [parsed]
-    for _ in range(3):
+    for order in range(3):
+        for i, e in enumerate(orders[-1]):
+            # SymPy's time to differentiate grows with the expression (about 1 ms per node
+            # here, faster than linearly): products of many factors explode by the third order
+            size = sum(1 for _ in sympy.preorder_traversal(e))
+            if size > MAX_DERIVATIVE_NODES:
+                raise InvalidReference(
+                    f"expressions[{i}]", f"its derivatives grow too large to compute (the "
+                    f"{_ORDER_NAMES[order]} has {size} terms and operations)",
+                    got=expressions[i], expected=f"at most {MAX_DERIVATIVE_NODES}: expand or "
+                    "simplify it, or sample it into a CSV for SampledReference")
         orders.append([sympy.diff(e, t) for e in orders[-1]])
     # Kinks of abs/sign/min/max differentiate to impulses; away from them the derivative is 0.
     orders = [[e.replace(sympy.DiracDelta, lambda *_: sympy.S.Zero) for e in o] for o in orders]

@@ -8,6 +8,7 @@ velocity, acceleration and jerk are continuous; smoothing uses the cubic smoothi
 from __future__ import annotations
 
 import csv
+import io
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import BSpline, make_interp_spline, make_smoothing_spline
 
 from trajik import validation
+from trajik._files import read_text
 from trajik.exceptions import InvalidReference
 from trajik.references._validate import degree_mask
 from trajik.references.base import Samples, VectorReference, hold_outside
@@ -83,6 +85,9 @@ class SampledReference(VectorReference):
             raise InvalidReference("x", "must be numeric", got=x) from None
         values = validation.array(x, "x", shape=(times.size,) if ndim == 1 else (times.size, None),
                                   copy=True, error=InvalidReference)
+        if values.size == 0:
+            raise InvalidReference("x", "holds no values", got=f"shape {values.shape}",
+                                   expected="(N,) or (N, m) with N >= 2 and m >= 1")
         values = values.reshape(times.size, -1)
         values.setflags(write=False)
         validation.times(times, "t", increasing=True, error=InvalidReference)
@@ -229,11 +234,17 @@ class SampledReference(VectorReference):
                 "must be finite",
                 got=rows[r][1][index[j]],
             )
+        if not rows:
+            raise InvalidReference(f"{file.name}", "has a header but no data rows",
+                                   expected="a row of numbers per sample")
         steps = np.diff(data[:, 0])
-        bad = np.flatnonzero(steps <= 0.0)
+        floor = validation.MIN_STEP_S * np.maximum(1.0, np.abs(data[1:, 0]))
+        bad = np.flatnonzero(steps < floor)
         if bad.size:
             r = int(bad[0]) + 1
-            problem = "duplicate time" if steps[r - 1] == 0.0 else "time goes backwards"
+            problem = ("duplicate time" if steps[r - 1] == 0.0 else "time goes backwards"
+                       if steps[r - 1] < 0.0 else
+                       "time too close to the previous one for double precision")
             raise InvalidReference(
                 f"{file.name}: line {rows[r][0]}, column {time_column!r}",
                 problem,
@@ -283,18 +294,38 @@ def _fit(t: Array, x: Array, lam: float | None, k: int) -> BSpline:
         return make_interp_spline(t, x, k=k, axis=0)
     # One fit per component (batched fits need a newer scipy); the knots depend on t alone.
     fits = [make_smoothing_spline(t, x[:, j], lam=lam) for j in range(x.shape[1])]
+    for j, fit in enumerate(fits):
+        _check_smoothing_fit(t, x[:, j], fit(t), lam, j)
     coeffs = np.stack([f.c for f in fits], axis=-1)
     return BSpline(fits[0].t, coeffs, fits[0].k)
 
 
+def _check_smoothing_fit(t: Array, x: Array, fit: Array, lam: float, column: int) -> None:
+    """Refuse a smoothing spline that fits worse than the straight line it tends to.
+
+    The spline minimises ``RSS + lam * J`` and a line has ``J = 0``, so its residual can never
+    exceed the least-squares line's; when it does, the solve has broken down numerically
+    (a huge ``lam`` pulls the fit towards zero rather than towards the line).
+    """
+    A = np.column_stack([t - t.mean(), np.ones_like(t)])
+    line = A @ np.linalg.lstsq(A, x, rcond=None)[0]
+    rms_fit = float(np.sqrt(np.mean((fit - x) ** 2)))
+    rms_line = float(np.sqrt(np.mean((line - x) ** 2)))
+    scale = float(np.max(np.abs(x))) or 1.0
+    if not np.isfinite(rms_fit) or rms_fit > 1.001 * rms_line + 1e-12 * scale:
+        raise InvalidReference(
+            "smoothing", f"is too large for these samples: the fit of column {column} is "
+            f"numerically unreliable (rms residual {rms_fit:.3g}, above the {rms_line:.3g} of a "
+            "straight line, the limit of ever larger smoothing)", got=lam,
+            expected="a smaller value (the smoothing spline's lambda)")
+
+
 def _read_csv(file: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
     """Header and ``(line number, cells)`` of the non-blank data rows."""
+    text = read_text(file, "path", error=InvalidReference)
     try:
-        with file.open(newline="") as handle:
-            lines = list(csv.reader(handle))
-    except FileNotFoundError:
-        raise InvalidReference("path", "file not found", got=str(file)) from None
-    except (OSError, UnicodeDecodeError, csv.Error) as exc:
+        lines = list(csv.reader(io.StringIO(text, newline="")))
+    except csv.Error as exc:
         raise InvalidReference("path", f"cannot read the file ({exc})", got=str(file)) from None
     numbered = [(i + 1, row) for i, row in enumerate(lines) if any(c.strip() for c in row)]
     if not numbered:

@@ -15,7 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from trajik.results.trajectory import JointTrajectory, guard_path
+from trajik._files import atomic_open
+from trajik.results.trajectory import JointTrajectory
 
 __all__ = ["plot_errors", "plot_joints", "plot_sigma", "pyplot", "save_figure"]
 
@@ -31,10 +32,13 @@ def pyplot() -> Any:
 
 
 def save_figure(fig: Any, path: str | Path, overwrite: bool) -> Path:
-    """Save ``fig`` to ``path`` (refusing to replace a file unless ``overwrite``) and close it."""
-    p = guard_path(path, overwrite)
-    fig.savefig(p, dpi=110, bbox_inches="tight")
-    pyplot().close(fig)
+    """Save ``fig`` to ``path`` as PNG, atomically (a file there needs ``overwrite``); close it."""
+    p = Path(path)
+    try:
+        with atomic_open(p, "wb", overwrite=overwrite) as fh:
+            fig.savefig(fh, format="png", dpi=110, bbox_inches="tight")
+    finally:
+        pyplot().close(fig)
     return p
 
 

@@ -15,7 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from trajik.results.trajectory import JointTrajectory, guard_path
+from trajik._files import atomic_open
+from trajik.results.trajectory import JointTrajectory
 
 __all__ = ["render_report", "write_report"]
 
@@ -161,7 +162,9 @@ def write_report(path: str | Path, traj: JointTrajectory, *, title: str,
     Path
         The report written.
     """
-    p = guard_path(path, overwrite)
-    p.write_text(render_report(traj, title=title, figures=figures, summary=summary,
-                               scenario=scenario, description=description), encoding="utf-8")
+    p = Path(path)
+    text = render_report(traj, title=title, figures=figures, summary=summary,
+                         scenario=scenario, description=description)
+    with atomic_open(p, "w", overwrite=overwrite) as fh:
+        fh.write(text)
     return p

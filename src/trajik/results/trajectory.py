@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import csv
+import io
 import json
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -11,6 +13,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from trajik._files import atomic_open, check_target, read_bytes
 from trajik.exceptions import InvalidInput
 from trajik.results.events import Event
 
@@ -18,12 +21,11 @@ __all__ = ["JointTrajectory", "guard_path"]
 
 
 def guard_path(path: str | Path, overwrite: bool) -> Path:
-    """``path`` as a Path, refusing to replace an existing file unless ``overwrite``."""
-    p = Path(path)
-    if p.exists() and not overwrite:
-        raise InvalidInput("path", "exists and would be overwritten", got=str(p),
-                           expected="a new path, or overwrite=True (--force on the CLI)")
-    return p
+    """``path`` as a Path, refusing an existing file unless ``overwrite``, a link or a directory.
+
+    The checks of :func:`trajik._files.check_target`, the route every writer takes.
+    """
+    return check_target(path, overwrite)
 
 
 @dataclass(frozen=True, eq=False)
@@ -118,11 +120,11 @@ class JointTrajectory:
 
         SI units (s, rad, m); with ``degrees``, revolute coordinates in deg, deg/s, deg/s².
         """
-        p = guard_path(path, overwrite)
+        p = Path(path)
         scale = np.where(np.asarray(self.prismatic, dtype=bool), 1.0,
                          np.rad2deg(1.0) if degrees else 1.0)
         data = np.column_stack([self.t, self.q * scale, self.qd * scale, self.qdd * scale])
-        with p.open("w", newline="") as fh:
+        with atomic_open(p, "w", overwrite=overwrite, newline="") as fh:
             w = csv.writer(fh)
             w.writerow(self.csv_header(degrees))
             for row in data:
@@ -130,10 +132,21 @@ class JointTrajectory:
         return p
 
     def to_npz(self, path: str | Path, overwrite: bool = False) -> Path:
-        """Write every per-sample array to a compressed ``.npz``."""
-        p = guard_path(path, overwrite)
+        """Write every per-sample array to a compressed ``.npz``.
+
+        ``.npz`` is appended to a name without it (as :func:`numpy.savez` does), and the path
+        returned is the file written.
+        """
+        p = Path(path)
+        if p.suffix != ".npz":
+            p = p.with_name(p.name + ".npz")
+        with atomic_open(p, "wb", overwrite=overwrite) as fh:
+            self._savez(fh)
+        return p
+
+    def _savez(self, fh: Any) -> None:
         np.savez_compressed(
-            p, t=self.t, q=self.q, qd=self.qd, qdd=self.qdd, x=self.x, e=self.e,
+            fh, t=self.t, q=self.q, qd=self.qd, qdd=self.qdd, x=self.x, e=self.e,
             edot=self.edot, sigma=self.sigma, manipulability=self.manipulability,
             limit_slack=self.limit_slack, flags=self.flags,
             coordinates=np.array(self.coordinates), prismatic=np.array(self.prismatic),
@@ -142,12 +155,27 @@ class JointTrajectory:
             info=np.array(json.dumps({**self.info, "events": [ev.as_dict() for ev in self.events]},
                                      default=_json_default)),
         )
-        return p
 
     @classmethod
     def from_npz(cls, path: str | Path) -> JointTrajectory:
-        """Read a trajectory written by :meth:`to_npz`."""
-        with np.load(Path(path), allow_pickle=False) as z:
+        """Read a trajectory written by :meth:`to_npz`.
+
+        Raises
+        ------
+        InvalidInput
+            Naming ``path`` when the file is missing, not a regular file, truncated, or not
+            an ``.npz`` that :meth:`to_npz` wrote.
+        """
+        data = read_bytes(path, "path")
+        try:
+            return cls._from_npz(io.BytesIO(data))
+        except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile) as exc:
+            raise InvalidInput("path", f"is not a trajectory .npz written by trajik "
+                               f"({type(exc).__name__}: {exc})", got=str(path)) from None
+
+    @classmethod
+    def _from_npz(cls, source: Any) -> JointTrajectory:
+        with np.load(source, allow_pickle=False) as z:
             info = json.loads(str(z["info"]))
             info_events = info.pop("events", [])
             events = tuple(Event(**{**ev, "value": float("nan") if ev["value"] is None
@@ -193,11 +221,13 @@ class JointTrajectory:
     def write_summary(self, path: str | Path, overwrite: bool = False,
                       extra: dict[str, Any] | None = None) -> Path:
         """Write :meth:`summary` (plus ``extra``) as JSON."""
-        p = guard_path(path, overwrite)
+        p = Path(path)
         doc = self.summary()
         if extra:
             doc.update(extra)
-        p.write_text(json.dumps(doc, indent=2, default=_json_default) + "\n")
+        text = json.dumps(doc, indent=2, default=_json_default) + "\n"
+        with atomic_open(p, "w", overwrite=overwrite) as fh:
+            fh.write(text)
         return p
 
 

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from trajik import validation
+from trajik import _files, validation
 from trajik.exceptions import InvalidInput, ScenarioError, TrajikError
 
 if sys.version_info >= (3, 11):
@@ -74,13 +74,10 @@ def suggest(key: str, valid: Iterable[str]) -> str | None:
 
 def read_text(path: Path) -> str:
     """The text of a scenario file; a missing or unreadable file is a :class:`ScenarioError`."""
-    try:
-        return path.read_text(encoding="utf-8")
-    except FileNotFoundError:
+    if not path.exists():
         raise ScenarioError("scenario", "file not found", got=str(path),
-                            expected="a path to a .toml scenario") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError("scenario", f"cannot read the file ({exc})", got=str(path)) from None
+                            expected="a path to a .toml scenario")
+    return _files.read_text(path, "scenario", max_bytes=16 * 2**20, error=ScenarioError)
 
 
 def parse_toml(text: str) -> dict[str, Any]:

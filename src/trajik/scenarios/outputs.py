@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from trajik import __version__
+from trajik import __version__, _files
 from trajik.exceptions import InvalidInput, ScenarioError, TrajikError
 from trajik.models import Chain
 from trajik.results.events import Event
@@ -21,8 +21,8 @@ from trajik.scenarios.core import Scenario, solve
 from trajik.scenarios.robot import build_chain
 from trajik.scenarios.settings import DEFAULT_FIGURES, FIGURES
 
-__all__ = ["RunOutcome", "check_directory", "draw_figures", "redraw", "run_scenario",
-           "write_outputs"]
+__all__ = ["RunOutcome", "check_directory", "draw_figures", "output_names", "redraw",
+           "run_scenario", "write_outputs"]
 
 
 @dataclass(frozen=True)
@@ -37,19 +37,31 @@ class RunOutcome:
 def write_outputs(scenario: Scenario, traj: JointTrajectory, directory: str | Path, *,
                   overwrite: bool = False,
                   timings: Mapping[str, float] | None = None) -> tuple[Path, ...]:
-    """Write the outputs ``[output]`` asks for into ``directory``.
+    """Write the outputs ``[output]`` asks for into ``directory``, and its manifest last.
 
     ``trajectory.csv``, ``trajectory.npz``, ``summary.json`` (with the scenario, the trajik
-    version and the timings), the figures (``errors.png``, ``joints.png``, ``sigma.png``) and
-    ``report.html`` (self-contained).
+    version and the timings), the figures (``errors.png``, ``joints.png``, ``sigma.png``),
+    ``report.html`` (self-contained) and the manifest :data:`trajik._files.MANIFEST` listing
+    them with their sizes and hashes. Each file is written whole or not at all; a directory
+    without the manifest holds an interrupted run.
+
+    With ``overwrite`` the files an earlier run listed in its manifest are removed first (see
+    :func:`trajik._files.claim_directory`); other files are never touched.
 
     Returns
     -------
     tuple of Path
-        The files written.
+        The files written (the manifest not included).
+
+    Raises
+    ------
+    InvalidInput
+        Naming ``output.directory`` when the directory is not empty and ``overwrite`` is False,
+        when it would replace a file trajik did not write, or is a file.
     """
     out = Path(directory)
-    out.mkdir(parents=True, exist_ok=True)
+    _files.claim_directory(out, output_names(scenario), overwrite=overwrite,
+                           field="output.directory", error=ScenarioError)
     opts = scenario.output
     files: list[Path] = []
     tic = time.perf_counter()
@@ -75,7 +87,21 @@ def write_outputs(scenario: Scenario, traj: JointTrajectory, directory: str | Pa
                                   figures=figures, summary=summary,
                                   scenario=scenario.text or extra["scenario"],
                                   description=scenario.description, overwrite=overwrite))
+    _files.write_manifest(out, files, extra={"trajik_version": __version__,
+                                             "scenario_name": scenario.name})
     return tuple(files)
+
+
+def output_names(scenario: Scenario) -> tuple[str, ...]:
+    """The names of the files :func:`write_outputs` writes for ``scenario`` (manifest aside)."""
+    opts = scenario.output
+    names = [f"trajectory.{ext}" for ext in ("csv", "npz") if ext in opts.formats]
+    names += [f"{n}.png" for n in opts.figures]
+    if "json" in opts.formats:
+        names.append("summary.json")
+    if opts.report:
+        names.append("report.html")
+    return tuple(names)
 
 
 def draw_figures(traj: JointTrajectory, directory: Path, names: tuple[str, ...],
@@ -109,12 +135,15 @@ def draw_figures(traj: JointTrajectory, directory: Path, names: tuple[str, ...],
     return out
 
 
-def check_directory(directory: Path, overwrite: bool, field: str = "output.directory") -> None:
-    """Refuse an existing, non-empty output directory unless ``overwrite``."""
-    if directory.exists() and (not directory.is_dir() or any(directory.iterdir())) \
-            and not overwrite:
-        raise ScenarioError(field, "exists and is not empty; nothing was overwritten",
-                            got=str(directory), expected="a new directory, or --force")
+def check_directory(directory: Path, overwrite: bool, field: str = "output.directory",
+                    names: tuple[str, ...] = ()) -> None:
+    """Refuse ``directory`` unless a run writing ``names`` may use it; nothing is changed.
+
+    See :func:`trajik._files.claim_directory`: an existing, non-empty directory needs
+    ``overwrite``, and even then no file trajik did not write is replaced.
+    """
+    _files.claim_directory(directory, names, overwrite=overwrite, field=field, clear=False,
+                           error=ScenarioError)
 
 
 def run_scenario(scenario: Scenario, directory: str | Path, *,
@@ -134,7 +163,7 @@ def run_scenario(scenario: Scenario, directory: str | Path, *,
     RunOutcome
     """
     out = Path(directory)
-    check_directory(out, overwrite)
+    check_directory(out, overwrite, names=output_names(scenario))
     tic = time.perf_counter()
     traj = solve(scenario)
     solve_s = time.perf_counter() - tic
@@ -164,7 +193,8 @@ def _event(d: Mapping[str, Any]) -> Event:
 
 
 def redraw(run_dir: str | Path, names: tuple[str, ...] = DEFAULT_FIGURES,
-           out: str | Path | None = None, report: bool = False) -> tuple[Path, ...]:
+           out: str | Path | None = None, report: bool = False,
+           overwrite: bool = False) -> tuple[Path, ...]:
     """Re-draw the figures of a saved run from its ``trajectory.npz`` (``trajik plot``).
 
     Parameters
@@ -175,9 +205,13 @@ def redraw(run_dir: str | Path, names: tuple[str, ...] = DEFAULT_FIGURES,
         Figures among :data:`~trajik.scenarios.settings.FIGURES`; ``"postures"`` rebuilds the
         robot from the scenario stored in ``summary.json``.
     out : str or Path, optional
-        Where to draw (``run_dir`` by default); existing figures there are replaced.
+        Where to draw (``run_dir`` by default, whose own figures are replaced). Another
+        directory follows the rule of a run's: when not empty it needs ``overwrite``, and
+        only files trajik wrote there (its manifest) are replaced.
     report : bool
         Also write ``report.html`` (it is always refreshed when one exists in ``out``).
+    overwrite : bool
+        ``--force``: replace trajik's files in a non-empty ``out``.
 
     Returns
     -------
@@ -187,7 +221,8 @@ def redraw(run_dir: str | Path, names: tuple[str, ...] = DEFAULT_FIGURES,
     Raises
     ------
     InvalidInput
-        ``DIR`` without a readable ``trajectory.npz``, or an unknown figure (``--figures``).
+        ``DIR`` without a readable ``trajectory.npz`` (or one changed since the run wrote
+        it), an unknown figure (``--figures``), or an ``--out`` that may not be written.
     """
     run = Path(run_dir)
     npz = run / "trajectory.npz"
@@ -195,17 +230,17 @@ def redraw(run_dir: str | Path, names: tuple[str, ...] = DEFAULT_FIGURES,
         raise InvalidInput("DIR", "has no trajectory.npz", got=str(run),
                            expected="a directory written by 'trajik run' (output.formats with "
                            "'npz')")
+    _files.verify(run, "trajectory.npz")
     unknown = [n for n in names if n not in FIGURES]
     if unknown:
         raise InvalidInput("--figures", "unknown figure", got=unknown[0],
                            expected="comma-separated names among " + ", ".join(FIGURES))
     try:
         traj = JointTrajectory.from_npz(npz)
-    except (OSError, ValueError, KeyError) as exc:
-        raise InvalidInput("DIR", f"trajectory.npz cannot be read ({exc})",
+    except InvalidInput as exc:
+        raise InvalidInput("DIR", f"trajectory.npz cannot be read ({exc.problem})",
                            got=str(npz)) from None
-    summary_file = run / "summary.json"
-    summary = json.loads(summary_file.read_text()) if summary_file.is_file() else {}
+    summary = _summary_of_run(run)
     if summary.get("events") and not traj.events:  # trajectory.npz does not keep them
         traj = dataclasses.replace(traj, events=tuple(_event(e) for e in summary["events"]))
     chain = _chain_of_run(summary) if "postures" in names else None
@@ -213,13 +248,35 @@ def redraw(run_dir: str | Path, names: tuple[str, ...] = DEFAULT_FIGURES,
         raise InvalidInput("--figures", "postures need the robot, which the run's summary.json "
                            "does not describe", got="postures", expected="a run of 'trajik run'")
     target = Path(out) if out is not None else run
-    target.mkdir(parents=True, exist_ok=True)
+    own_run = target.exists() and target.resolve() == run.resolve()
+    writes = report or (target / "report.html").exists()
+    written = (*(f"{n}.png" for n in names), *(("report.html",) if writes else ()))
+    # the run's own figures are trajik's; another directory is claimed like a run's
+    _files.claim_directory(target, written, overwrite=overwrite or own_run, field="--out",
+                           clear=False)
     title = str(summary.get("scenario_name", run.name))
     figures = draw_figures(traj, target, names, overwrite=True, title=title, chain=chain)
     files = list(figures.values())
-    if report or (target / "report.html").exists():
+    if writes:
         shown = {n: target / f"{n}.png" for n in FIGURES if (target / f"{n}.png").is_file()}
         files.append(write_report(target / "report.html", traj, title=title, figures=shown,
                                   summary={**traj.summary(), **summary} if summary else None,
                                   scenario=summary.get("scenario"), overwrite=True))
+    _files.add_to_manifest(target, files)
     return tuple(files)
+
+
+def _summary_of_run(run: Path) -> dict[str, Any]:
+    """The run's ``summary.json`` as a dict (empty without one), or a named error if damaged."""
+    summary_file = run / "summary.json"
+    if not summary_file.is_file():
+        return {}
+    try:
+        summary = json.loads(_files.read_text(summary_file, "DIR"))
+    except json.JSONDecodeError:
+        raise InvalidInput("DIR", "summary.json is damaged (not JSON)",
+                           got=str(summary_file)) from None
+    if not isinstance(summary, dict):
+        raise InvalidInput("DIR", "summary.json is damaged (not a JSON object)",
+                           got=str(summary_file))
+    return summary

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik.exceptions import InvalidInput
 from trajik.kinematics.tasks import Task
 from trajik.models import Chain
@@ -39,18 +40,36 @@ def solve_ik(chain: Chain, task: Task, x_target: ArrayLike, q_guess: ArrayLike, 
         Target in the task's value layout.
     q_guess : array_like, shape (dof,)
     tol : float
-        Stop when the task error norm is below ``tol``.
+        Stop when the task error norm is below ``tol`` (> 0, task units).
+    max_iterations : int
+        At least 1.
+    damping : float
+        Initial Levenberg–Marquardt damping (> 0): it keeps ``J^T J + damping I`` invertible
+        for redundant chains and at singular configurations.
 
     Returns
     -------
     IKSolution
+
+    Raises
+    ------
+    InvalidInput
+        Naming the parameter (``x_target``, ``q_guess``, ``tol``, ``max_iterations``,
+        ``damping``) that is malformed.
     """
-    target = np.asarray(x_target, dtype=float)
-    if target.shape != (task.nx,) or not np.all(np.isfinite(target)):
-        raise InvalidInput("x_target", "must be a finite task value", got=target.shape,
-                           expected=f"({task.nx},)")
-    q = chain.check_q(q_guess, "q_guess")
-    lam = damping
+    if not isinstance(chain, Chain):
+        raise InvalidInput("chain", "must be a trajik Chain", got=type(chain).__name__,
+                           expected="e.g. trajik.presets.get('puma560')")
+    if not isinstance(task, Task):
+        raise InvalidInput("task", "must be a trajik Task", got=type(task).__name__,
+                           expected="e.g. Task.position()")
+    target = validation.array(x_target, "x_target", shape=(task.nx,))
+    q = validation.array(q_guess, "q_guess", shape=(chain.dof,)).copy()
+    validation.real(tol, "tol", positive=True)
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, (int, np.integer)) \
+            or max_iterations < 1:
+        raise InvalidInput("max_iterations", "must be a whole number >= 1", got=max_iterations)
+    lam = validation.real(damping, "damping", positive=True)
     st = task.evaluate(chain, q, x_ref=target)
     err = float(np.linalg.norm(st.e))
     for it in range(1, max_iterations + 1):
@@ -60,9 +79,12 @@ def solve_ik(chain: Chain, task: Task, x_target: ArrayLike, q_guess: ArrayLike, 
         H = J.T @ J
         g = J.T @ st.e
         while True:
-            step = np.linalg.solve(H + lam * np.eye(chain.dof), g)
-            trial = task.evaluate(chain, q + step, x_ref=target)
-            new_err = float(np.linalg.norm(trial.e))
+            try:
+                step = np.linalg.solve(H + lam * np.eye(chain.dof), g)
+                trial = task.evaluate(chain, q + step, x_ref=target)
+                new_err = float(np.linalg.norm(trial.e))
+            except (np.linalg.LinAlgError, InvalidInput):  # singular, or a non-finite step
+                new_err = np.inf
             if new_err < err:
                 q = q + step
                 st, err = trial, new_err
