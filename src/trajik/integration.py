@@ -20,15 +20,22 @@ from trajik._kernels import flags as _flags
 from trajik._kernels import loop as _loop
 from trajik._kernels.packing import BandArrays, LimitArrays, Outputs
 from trajik._version import __version__
-from trajik.exceptions import InvalidReference, InvalidScheme, SingularityError, StartMismatch
+from trajik.exceptions import (
+    InvalidInput,
+    InvalidReference,
+    InvalidScheme,
+    SingularityError,
+    StartMismatch,
+)
 from trajik.kinematics.tasks import Task, TaskReference
 from trajik.models import Chain
 from trajik.results.events import EVENT_GAP, Event, limit_events, runs, status_of
 from trajik.results.trajectory import JointTrajectory
 from trajik.schemes.scheme import Scheme
 
-__all__ = ["INTEGRATORS", "Band", "Sampled", "Tolerances", "check_start", "default_task",
-           "integrate", "sample_reference", "solve_grid", "time_grid"]
+__all__ = ["INTEGRATORS", "Band", "Sampled", "Tolerances", "build_result", "check_start",
+           "default_task", "integrate", "output_buffers", "run_settings", "sample_reference",
+           "solve_grid", "time_grid"]
 
 # Whether the compiled loop has run in this process (its first call compiles it or loads it from
 # Numba's cache, which the timings should say).
@@ -100,6 +107,29 @@ def _positive(value: Any, name: str) -> float:
     if not ok:
         raise InvalidScheme(name, "must be a positive number", got=value, expected="e.g. 1e-6")
     return float(value)
+
+
+def run_settings(chain: Any, scheme: Any, tolerances: Any
+                 ) -> tuple[Chain, Scheme, Tolerances]:
+    """The objects of a run checked: ``(chain, scheme, tolerances)`` with the defaults filled.
+
+    Raises
+    ------
+    InvalidInput, InvalidScheme
+        Naming ``chain``, ``scheme`` or ``tolerances`` when one is of the wrong type.
+    """
+    if not isinstance(chain, Chain):
+        raise InvalidInput("chain", "is not a Chain", got=type(chain).__name__,
+                           expected="a trajik.Chain, e.g. trajik.presets.puma560_arm()")
+    scheme = Scheme() if scheme is None else scheme
+    if not isinstance(scheme, Scheme):
+        raise InvalidScheme("scheme", "is not a Scheme", got=repr(scheme)[:40],
+                            expected='trajik.Scheme(law=...), e.g. Scheme("eq11")')
+    tolerances = Tolerances() if tolerances is None else tolerances
+    if not isinstance(tolerances, Tolerances):
+        raise InvalidScheme("tolerances", "is not a Tolerances", got=type(tolerances).__name__,
+                            expected="trajik.Tolerances(start=..., task_error=...)")
+    return chain, scheme, tolerances
 
 
 class Sampled(NamedTuple):
@@ -297,14 +327,8 @@ def integrate(chain: Chain, scheme: Scheme, sampled: Sampled, q_start: NDArray[n
     task, t, ref = sampled.task, sampled.t, sampled.ref
     dof = chain.dof
     assert chain.limits is not None
-    S = scheme.packed(task.m, dof, chain.limits.velocity)
     N = len(t)
-    n_band = N if band is not None else 0  # the passage's own outputs: only with it on
-    lim_lo, lim_hi, lim_C = chain.limits.packed
-    e = np.empty
-    out = Outputs(Q=e((N, dof)), QD=e((N, dof)), QDD=e((N, dof)), X=e((N, task.nx)),
-                  E=e((N, task.m)), ED=e((N, task.m)), SIG=e(N), MAN=e(N), SIGNED=e(n_band),
-                  ALPHA=e((n_band, 2)), SLACK=e((N, lim_lo.size)), STOP=np.zeros(1))
+    out = output_buffers(chain, task, N, passage=band is not None)
     FLAGS = np.zeros(N, dtype=np.int64)
     packed_band = (BandArrays(0.0, np.zeros(task.m), _NO_CROSSINGS) if band is None else
                    BandArrays(float(band.steps), np.asarray(band.gain, dtype=np.float64),
@@ -312,22 +336,50 @@ def integrate(chain: Chain, scheme: Scheme, sampled: Sampled, q_start: NDArray[n
     global _loop_loaded
     warm = _loop_loaded  # False: this call compiles the loop or loads it from the cache
     tic = time.perf_counter()
-    n = _loop.integrate(chain.packed, task.packed(dof), S, sampled.integrator == "rk4", t,
-                        (ref.x, ref.xd, ref.xdd), q_start, qd_start, packed_band,
-                        LimitArrays(lim_lo, lim_hi, lim_C), task_error, out, FLAGS)
+    n = _loop.integrate(chain.packed, task.packed(dof),
+                        scheme.packed(task.m, dof, chain.limits.velocity),
+                        sampled.integrator == "rk4", t, (ref.x, ref.xd, ref.xdd), q_start,
+                        qd_start, packed_band, LimitArrays(*chain.limits.packed), task_error,
+                        out, FLAGS)
     loop_s = time.perf_counter() - tic
     _loop_loaded = True
+    if n == 0:
+        raise SingularityError(
+            f"q0: the task Jacobian is singular (or the law diverges) at the start "
+            f"configuration (smallest singular value {out.SIG[0]:.3g}); start away from "
+            "the singularity, or use inverse='dls-adaptive' or a transpose law")
+    timings = {"loop_s": loop_s, "us_per_step": 1e6 * loop_s / max(N, 1),
+               "includes_jit_compile_or_cache_load": not warm}
+    return build_result(chain, scheme, task, sampled.integrator, sampled.dt, t, out, FLAGS, n,
+                        task_error, band, timings)
+
+
+def output_buffers(chain: Chain, task: Task, N: int, passage: bool = False) -> Outputs:
+    """Fresh (uninitialised) loop outputs for ``N`` samples; the passage's own only with it."""
+    assert chain.limits is not None
+    dof, n_band, e = chain.dof, N if passage else 0, np.empty
+    return Outputs(Q=e((N, dof)), QD=e((N, dof)), QDD=e((N, dof)), X=e((N, task.nx)),
+                   E=e((N, task.m)), ED=e((N, task.m)), SIG=e(N), MAN=e(N), SIGNED=e(n_band),
+                   ALPHA=e((n_band, 2)), SLACK=e((N, len(chain.limits.limit_names))),
+                   STOP=np.zeros(1))
+
+
+def build_result(chain: Chain, scheme: Scheme, task: Task, integrator: str, dt: float,
+                 t: NDArray[np.float64], out: Outputs, FLAGS: NDArray[np.int64], n: int,
+                 task_error: float, band: Band | None = None,
+                 timings: dict[str, Any] | None = None) -> JointTrajectory:
+    """The :class:`~trajik.results.JointTrajectory` of the loop's first ``n`` samples.
+
+    ``n`` below ``len(t)``: the run diverged at sample ``n`` (``FLAGS[n]`` and ``out`` say
+    why). Events come from the per-sample flags, in time order.
+    """
+    assert chain.limits is not None
     events: list[Event] = []
-    diverged = n < N
+    diverged = n < len(t)
     if diverged:
-        if n == 0:
-            raise SingularityError(
-                f"q0: the task Jacobian is singular (or the law diverges) at the start "
-                f"configuration (smallest singular value {out.SIG[0]:.3g}); start away from "
-                "the singularity, or use inverse='dls-adaptive' or a transpose law")
         events.append(_divergence(t, n, FLAGS, out))
-        t, FLAGS = t[:n], FLAGS[:n]
-        out = Outputs(*(a[:n] if a is not out.STOP else a for a in out))
+    t, FLAGS = t[:n], FLAGS[:n]
+    out = Outputs(*(a[:n] if a is not out.STOP else a for a in out))
     Q, QD, QDD, X, E, ED, SIG, MAN, SIGNED, ALPHA, SLACK, _ = out
     bits = int(np.bitwise_or.reduce(FLAGS)) if len(FLAGS) else 0  # what to look for
     # A second-order law's qdd is its output, finite at every sample the loop kept (it stops
@@ -350,11 +402,10 @@ def integrate(chain: Chain, scheme: Scheme, sampled: Sampled, q_start: NDArray[n
     events.sort(key=lambda ev: (ev.index_start, ev.index_end))
     info: dict[str, Any] = {
         "trajik_version": __version__, "chain": chain.name, "task": task.describe(),
-        "scheme": scheme.describe(), "integrator": sampled.integrator,
-        "dt": sampled.dt,
-        "passage_window": 0.0 if band is None else float(band.steps),
-        "timings": {"loop_s": loop_s, "us_per_step": 1e6 * loop_s / max(N, 1),
-                    "includes_jit_compile_or_cache_load": not warm}}
+        "scheme": scheme.describe(), "integrator": integrator, "dt": dt,
+        "passage_window": 0.0 if band is None else float(band.steps)}
+    if timings is not None:
+        info["timings"] = timings
     return JointTrajectory(
         t=t, q=Q, qd=QD, qdd=QDD, x=X, e=E, edot=ED, sigma=SIG, manipulability=MAN,
         limit_slack=SLACK, flags=FLAGS, coordinates=tuple(chain.coordinates or ()),

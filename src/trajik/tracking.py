@@ -16,12 +16,13 @@ from typing import Any, TypeVar
 import numpy as np
 from numpy.typing import ArrayLike
 
-from trajik.exceptions import InvalidInput, InvalidScheme
+from trajik.exceptions import InvalidInput
 from trajik.integration import (
     Integrator,
     Tolerances,
     check_start,
     integrate,
+    run_settings,
     sample_reference,
     time_grid,
 )
@@ -145,17 +146,7 @@ def track(
     >>> traj.status, bool(traj.error_norm.max() < 5e-3)
     ('ok', True)
     """
-    if not isinstance(chain, Chain):
-        raise InvalidInput("chain", "is not a Chain", got=type(chain).__name__,
-                           expected="a trajik.Chain, e.g. trajik.presets.puma560_arm()")
-    scheme = Scheme() if scheme is None else scheme
-    if not isinstance(scheme, Scheme):
-        raise InvalidScheme("scheme", "is not a Scheme", got=repr(scheme)[:40],
-                            expected='trajik.Scheme(law=...), e.g. Scheme("eq11")')
-    tolerances = Tolerances() if tolerances is None else tolerances
-    if not isinstance(tolerances, Tolerances):
-        raise InvalidScheme("tolerances", "is not a Tolerances", got=type(tolerances).__name__,
-                            expected="trajik.Tolerances(start=..., task_error=...)")
+    chain, scheme, tolerances = run_settings(chain, scheme, tolerances)
     settings = PassageSettings.of(passage)
     sampled = sample_reference(reference, task, dt, t_start, t_end, integrator)
     q_start = chain.check_q(q0, "q0")

@@ -129,7 +129,7 @@ def integrate(chain, task, scheme, rk4, t, ref, q0, qd0, band, limits, err_tol, 
                       Jd=e((6, dof)))
     c = kernel_ready
     return _run(tuple(c(a) for a in chain), is_identity(chain.coupling), _ready(task),
-                _ready(scheme), bool(rk4), c(t), tuple(c(a) for a in ref),
+                _ready(scheme), bool(rk4), c(t), 0, t.shape[0], tuple(c(a) for a in ref),
                 np.array(q0, dtype=np.float64), np.array(qd0, dtype=np.float64),
                 (float(band.steps), c(band.K), c(band.crossings)), tuple(c(a) for a in limits),
                 float(err_tol) ** 2, tuple(outputs), FLAGS, work_buffers(nj, dof, m),
@@ -142,15 +142,18 @@ def _ready(bundle):
 
 
 @njit(cache=True, fastmath={"contract"})
-def _run(chain, identity, task, scheme, rk4, t, ref, q, qd, band_arrays, limits, err_tol2,
-         outputs, FLAGS, work, sample, stages, passage):
+def _run(chain, identity, task, scheme, rk4, t, first, stop, ref, q, qd, band_arrays, limits,
+         err_tol2, outputs, FLAGS, work, sample, stages, passage):
     """The loop of :func:`integrate`; ``q``, ``qd`` (the state) are updated in place.
 
     ``chain``, ``task``, ``scheme``, ``band_arrays``, ``limits`` and ``outputs`` are the bundles
     of :mod:`trajik._kernels.packing`, ``ref`` the reference rows ``(x_d, xd_d, xdd_d)``,
     ``work`` a :class:`~trajik._kernels.laws.Work`, ``sample`` the task value, error and rate at
     the sample, ``stages`` the :class:`Stages` of RK4 and ``passage`` the :class:`Passage`
-    (used with the band on). The law is evaluated at one call site,
+    (used with the band on). Samples ``first`` to ``stop - 1`` of the time grid ``t`` are run,
+    their reference rows starting at row 0 of ``ref``; with one more time in ``t`` than
+    ``stop`` (an online tracker's step), the state is integrated past the last sample and
+    ``FLAGS`` needs that extra entry. The law is evaluated at one call site,
     :func:`~trajik._kernels.laws.evaluate_law` (inlined): stage 0 at the sample (Euler's only
     stage), stages 1-3 inside an RK4 step.
     """
@@ -172,26 +175,27 @@ def _run(chain, identity, task, scheme, rk4, t, ref, q, qd, band_arrays, limits,
     # the bundles again, of borrowed arrays, for the law
     task = (pos_rows, orient, iseq, rev, A, b)
     scheme = (law, inv, second, transpose, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax)
-    N = t.shape[0]
+    N = stop
     dof = q.shape[0]
     m, nx = task_dims(pos_rows, orient, A)
     step = 2 if rk4 else 1
     n_stages = 4 if rk4 else 1
     last_row = xref.shape[0] - 1  # rows past it: the last one (a reference at rest)
     passage_on = passage_m > 0.0
-    reach = passage_m * (t[1] - t[0]) if N > 1 else 0.0  # the band's half-width in time
+    reach = passage_m * (t[1] - t[0]) if t.shape[0] > 1 else 0.0  # the band's half-width in time
     prev_signed = 0.0
-    sig = man = detJ = signed = h = 0.0
+    sig = man = detJ = signed = h = sig_s = 0.0
     band = order2 = False
-    for n in range(N):
-        r = min(step * n, last_row)
+    for n in range(first, stop):
+        k = n - first  # the sample's rows in ref start at step * k
+        r = min(step * k, last_row)
         for stage in range(n_stages):
             # the state to evaluate, its reference row, and where its task values go
             if stage == 0:
                 sq, sqd, rr, sx, se, sed = q, qd, r, x, e, edot
             else:
                 c = 0.5 if stage < 3 else 1.0
-                rr = min(step * n + (1 if stage < 3 else 2), last_row)
+                rr = min(step * k + (1 if stage < 3 else 2), last_row)
                 for j in range(dof):
                     st.q[j] = q[j] + c * h * st.kq[stage - 1, j]
                     st.qd[j] = qd[j] + c * h * st.kv[stage - 1, j] if order2 else qd[j]
@@ -251,6 +255,9 @@ def _run(chain, identity, task, scheme, rk4, t, ref, q, qd, band_arrays, limits,
                 ps.have_prev[0] = 0
             if stage > 0:
                 if (fl & FLAG_SINGULAR) != 0 and passage_m <= 0.0:
+                    # the stage landed on a singularity: said at the sample it would reach
+                    FLAGS[n + 1] = FLAG_SINGULAR
+                    SIG[n + 1] = sig_s
                     return n + 1
                 for j in range(dof):
                     st.kq[stage, j] = st.qd[j] if order2 else w.out[j]
@@ -310,7 +317,7 @@ def _run(chain, identity, task, scheme, rk4, t, ref, q, qd, band_arrays, limits,
                 return n
             for j in range(dof):
                 ps.qd_last[j] = QD[n, j]
-            if n == N - 1:
+            if n == N - 1 and t.shape[0] == N:
                 return N
             h = t[n + 1] - t[n]
             # first order: the state is q; second order: (q, qd); a band step is first order.
@@ -334,7 +341,7 @@ def _run(chain, identity, task, scheme, rk4, t, ref, q, qd, band_arrays, limits,
                     qd[j] += h / 6.0 * (kv[0, j] + 2.0 * kv[1, j] + 2.0 * kv[2, j] + kv[3, j])
         if second and band:
             # hybrid: overwrite the velocity state with the passage velocity at the new state
-            rr = min(step * (n + 1), last_row)
+            rr = min(step * (k + 1), last_row)
             passage_velocity(fixed, axis, kind, coupling, offset,
                              pos_rows, orient, iseq, rev, A, b, K_band, q,
                              xref[rr], vref[rr], aref[rr], ps.u_prev, ps.v_prev, ps.have_prev,
