@@ -114,7 +114,7 @@ def test_bad_input_is_named():
         tracker.step(np.zeros(3), [0.0, np.nan, 0.0])
     with pytest.raises(InvalidInput, match="^x_d: must be real numbers"):
         tracker.step(np.zeros(3, dtype=complex), np.zeros(3))
-    with pytest.raises(InvalidScheme, match="^dt: must be a positive"):
+    with pytest.raises(InvalidScheme, match="^dt: must be a number, not a bool"):
         Tracker(arm, q0=np.zeros(3), dt=True)
     with pytest.raises(InvalidScheme, match="^integrator: unknown"):
         Tracker(arm, q0=np.zeros(3), dt=0.002, integrator="rk45")

@@ -136,7 +136,7 @@ def test_redundant_pinv_minimum_norm_and_null_space():
 
 
 def test_bad_time_steps_are_named():
-    with pytest.raises(InvalidScheme, match="dt: must be a positive"):
+    with pytest.raises(InvalidScheme, match="^dt: must be positive"):
         time_grid(0.0, 1.0, -0.1)
     with pytest.raises(InvalidScheme, match="dt: does not divide"):
         time_grid(0.0, 1.0, 0.3)
@@ -155,7 +155,7 @@ def test_bad_gains_are_named():
 
 
 def test_gains_are_checked_when_the_scheme_is_made():
-    with pytest.raises(InvalidScheme, match="scheme.Kd: gains must be finite and positive"):
+    with pytest.raises(InvalidScheme, match=r"scheme.Kd\[1\]: gains must be positive"):
         Scheme("resolved-acceleration", Kd=[20.0, 0.0, 20.0])
     with pytest.raises(InvalidScheme, match="scheme.K: must be a number"):
         Scheme("inverse", K="fast")
@@ -172,9 +172,9 @@ def test_settings_of_the_wrong_type_are_named():
         track(arm, np.zeros((10, 3)), q0=np.zeros(3), dt=0.002)
     with pytest.raises(InvalidScheme, match="tolerances.task_error"):
         Tolerances(task_error=0.0)
-    with pytest.raises(InvalidScheme, match="tolerances.task_error: must be a positive number"):
+    with pytest.raises(InvalidScheme, match="tolerances.task_error: must be a number, not a str"):
         Tolerances(task_error="1 cm")
-    with pytest.raises(InvalidScheme, match="tolerances.start: must be a positive number"):
+    with pytest.raises(InvalidScheme, match="tolerances.start: must be finite"):
         Tolerances(start=float("nan"))  # NaN would switch the start check off
     with pytest.raises(InvalidScheme, match="passage.admissibility_tolerance"):
         PassageSettings(admissibility_tolerance=float("nan"))
@@ -182,10 +182,26 @@ def test_settings_of_the_wrong_type_are_named():
         track(arm, ref, "eq11", q0=np.zeros(3), dt=0.002)
     with pytest.raises(InvalidInput, match="^chain: is not a Chain"):
         track(None, ref, q0=np.zeros(3), dt=0.002)
-    with pytest.raises(InvalidModel, match="^q0: must be one configuration"):
+    with pytest.raises(InvalidModel, match="^q0: has the wrong shape"):
         track(arm, ref, q0=np.zeros((2, 3)), dt=0.002)
     with pytest.raises(InvalidScheme, match="^passage: must be True, False or a PassageSettings"):
         track(arm, ref, q0=np.zeros(3), dt=0.002, passage="yes")
+
+
+def test_inputs_that_used_to_run_silently_are_refused():
+    arm, ref = puma_line()
+    with pytest.raises(InvalidScheme, match="^dt: must be a number, not a bool"):
+        track(arm, ref, q0=np.zeros(3), dt=True)  # it used to run with a 1 s step
+    with pytest.raises(InvalidModel, match="^q0: "):
+        track(arm, ref, q0=np.array([0.0, 0.0, 0.0j]), dt=0.002)  # it used its real part
+    with pytest.raises(InvalidModel, match="^q0: "):
+        track(arm, ref, q0=[0.0, [0.0], 0.0], dt=0.002)  # ragged
+    with pytest.raises(InvalidScheme, match="^dt: gives .* samples, which would need .* GB"):
+        track(arm, ref, q0=np.zeros(3), dt=1.0, t_end=1e8)  # before allocating anything
+    with pytest.raises(InvalidScheme, match="^dt: is too small for double precision"):
+        track(arm, ref, q0=np.zeros(3), dt=0.002, t_end=1e300)
+    with pytest.raises(InvalidScheme, match="^dt: is too small for double precision"):
+        track(arm, ref, q0=np.zeros(3), dt=1e-300)
 
 
 @pytest.mark.parametrize("old, new", [

@@ -16,6 +16,7 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik._kernels import flags as _flags
 from trajik._kernels import loop as _loop
 from trajik._kernels.packing import BandArrays, LimitArrays, Outputs
@@ -94,19 +95,11 @@ class Tolerances:
 
     def __post_init__(self) -> None:
         for name in ("start", "task_error"):
-            object.__setattr__(self, name, _positive(getattr(self, name), f"tolerances.{name}"))
+            object.__setattr__(self, name, validation.real(
+                getattr(self, name), f"tolerances.{name}", positive=True, error=InvalidScheme))
         if not isinstance(self.allow_start_error, (bool, np.bool_)):
             raise InvalidScheme("tolerances.allow_start_error", "must be True or False",
                                 got=self.allow_start_error)
-
-
-def _positive(value: Any, name: str) -> float:
-    # a real, finite, positive number (no bool, no string, no complex)
-    ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
-        value, (bool, np.bool_)) and bool(np.isfinite(value)) and value > 0
-    if not ok:
-        raise InvalidScheme(name, "must be a positive number", got=value, expected="e.g. 1e-6")
-    return float(value)
 
 
 def run_settings(chain: Any, scheme: Any, tolerances: Any
@@ -159,16 +152,15 @@ def time_grid(t_start: float, t_end: float, dt: float) -> NDArray[np.float64]:
     >>> time_grid(0.0, 0.01, 0.005)
     array([0.   , 0.005, 0.01 ])
     """
-    dt = _number(dt, "dt")
-    t_start = _number(t_start, "t_start")
-    t_end = _number(t_end, "t_end")
-    if not np.isfinite(dt) or dt <= 0:
-        raise InvalidScheme("dt", "must be a positive time step (s)", got=dt,
-                            expected="e.g. 0.002")
-    if not (np.isfinite(t_start) and np.isfinite(t_end)) or t_end <= t_start:
+    t_start = validation.real(t_start, "t_start", error=InvalidScheme)
+    t_end = validation.real(t_end, "t_end", error=InvalidScheme)
+    dt = validation.time_step(dt, "dt", largest_time=max(abs(t_start), abs(t_end)),
+                              error=InvalidScheme)
+    if t_end <= t_start:
         raise InvalidScheme("t_end", "must be after t_start", got=(t_start, t_end))
     horizon = t_end - t_start
     n = round(horizon / dt)
+    validation.guard_samples(n + 1, _BYTES_PER_SAMPLE, "dt", error=InvalidScheme)
     if n < 1 or abs(n * dt - horizon) > 1e-9 * max(1.0, horizon):
         raise InvalidScheme("dt", f"does not divide the horizon {horizon:g} s", got=dt,
                             expected=f"a step such as {horizon / max(n, 1):.6g} s")
@@ -178,11 +170,8 @@ def time_grid(t_start: float, t_end: float, dt: float) -> NDArray[np.float64]:
     return t
 
 
-def _number(value: Any, field_name: str) -> float:
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise InvalidScheme(field_name, "must be a number (s)", got=value) from None
+# What a sample of a run takes (a 7-joint pose task, RK4): the outputs and the reference rows.
+_BYTES_PER_SAMPLE = 800
 
 
 def _span(reference: Any, name: str, default: float | None) -> float | None:
@@ -226,8 +215,10 @@ def sample_reference(reference: Any, task: Task | None, dt: float, t_start: floa
                                got=type(reference).__name__,
                                expected="a trajik.references object, e.g. PathReference, "
                                "SampledReference.from_csv or FormulaReference")
-    t0 = _span(reference, "t_start", 0.0) if t_start is None else _number(t_start, "t_start")
-    t1 = _span(reference, "t_end", None) if t_end is None else _number(t_end, "t_end")
+    t0 = (_span(reference, "t_start", 0.0) if t_start is None else
+          validation.real(t_start, "t_start", error=InvalidScheme))
+    t1 = (_span(reference, "t_end", None) if t_end is None else
+          validation.real(t_end, "t_end", error=InvalidScheme))
     if t1 is None:
         raise InvalidReference("t_end", "the reference has no end time", expected="t_end=...")
     assert t0 is not None
@@ -323,7 +314,7 @@ def integrate(chain: Chain, scheme: Scheme, sampled: Sampled, q_start: NDArray[n
     ``band``: the singular passage's (None: no passage). The result's ``info`` describes the
     run (chain, task, scheme, integrator, dt, timings) and its events are in time order.
     """
-    task_error = _positive(task_error, "task_error")
+    task_error = validation.real(task_error, "task_error", positive=True, error=InvalidScheme)
     task, t, ref = sampled.task, sampled.t, sampled.ref
     dof = chain.dof
     assert chain.limits is not None
@@ -462,7 +453,9 @@ def _check_reference(ref: TaskReference) -> None:
     for name, arr in (("x", ref.x), ("xd", ref.xd), ("xdd", ref.xdd)):
         # a sum is NaN or inf when an entry is (one pass, no temporary); only then (or on an
         # overflow of huge finite values) look at the entries
-        if not np.isfinite(np.sum(arr)) and not np.all(np.isfinite(arr)):
+        with np.errstate(over="ignore", invalid="ignore"):  # an overflow is what we look for
+            total = np.sum(arr)
+        if not np.isfinite(total) and not np.all(np.isfinite(arr)):
             k = int(np.argmax(~np.isfinite(arr).all(axis=1)))
             raise InvalidReference(f"reference.{name}", f"is not finite at sample {k}",
                                    expected="a reference defined over the whole horizon")

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik._kernels import flags as _flags
 from trajik._kernels import loop as _loop
 from trajik._kernels.borrow import kernel_ready
@@ -85,14 +86,10 @@ class Tracker:
         if integrator not in INTEGRATORS:
             raise InvalidScheme("integrator", "unknown integrator", got=integrator,
                                 expected="'euler' or 'rk4'")
-        ok = isinstance(dt, (int, float, np.integer, np.floating)) and not isinstance(
-            dt, (bool, np.bool_)) and bool(np.isfinite(dt)) and dt > 0
-        if not ok:
-            raise InvalidScheme("dt", "must be a positive time step (s)", got=dt,
-                                expected="e.g. 0.002")
         self.chain, self.scheme = chain, scheme
         self.task = Task.position_only() if task is None else task
-        self.dt, self.integrator = float(dt), integrator
+        self.dt = validation.time_step(dt, "dt", error=InvalidScheme)
+        self.integrator = integrator
         self.tolerances = tolerances
         self._tol2 = self.tolerances.task_error ** 2
         self._kernel: Any = None  # the compiled loop's entry, found at the first step

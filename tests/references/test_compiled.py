@@ -242,11 +242,12 @@ def test_references_that_do_not_compile_still_run():
 
 
 def test_a_reference_that_overflows_is_refused_naming_the_sample():
-    # finite inputs, but 1e300 m in 1e-9 s (the shortest duration trajik resolves): the speed
-    # overflows from the second sample on
-    ref = PathReference(Line([0.0, 0.0, 0.0], [1e300, 0.0, 0.0]), Sinusoidal(), duration=1e-9)
-    with pytest.raises(InvalidReference, match=r"reference\.xd.*not finite at sample 1"):
-        sample_reference(ref, Task.position_only(), 1e-10, None, None, "euler")
+    # finite inputs, but 1e300 m in 1e-8 s, sampled at 1e-9 s (the shortest step trajik
+    # resolves): the speed (L/T)(1 - cos(2 pi k / 10)) = 1e308 (1 - cos(0.2 pi k)) passes the
+    # largest double (1.8e308) first at sample k = 4 (1.81e308; k = 3 gives 1.31e308)
+    ref = PathReference(Line([0.0, 0.0, 0.0], [1e300, 0.0, 0.0]), Sinusoidal(), duration=1e-8)
+    with pytest.raises(InvalidReference, match=r"reference\.xd: is not finite at sample 4"):
+        sample_reference(ref, Task.position_only(), 1e-9, None, None, "euler")
 
 
 def test_a_line_whose_direction_overflows_is_refused():

@@ -249,10 +249,7 @@ class Chain:
         >>> presets.planar2r().check_q([0.1, 0.2], "q0")
         array([0.1, 0.2])
         """
-        if np.ndim(q) != 1:
-            raise InvalidModel(name, "must be one configuration (a vector)", got=np.shape(q),
-                               expected=f"({self.dof},)")
-        return self.check_q_batch(q, name)[0][0].copy()
+        return np.array(validation.array(q, name, shape=(self.dof,), error=InvalidModel))
 
     def check_q_batch(self, q: ArrayLike, name: str = "q") -> tuple[NDArray[np.float64], bool]:
         """One configuration (dof,) or a batch (N, dof), as ``(Q (N, dof), is_batch)``.
@@ -262,10 +259,11 @@ class Chain:
         """
         # C-contiguous and writeable: a read-only array (a result's q) would compile the
         # kernels once more for its type
-        if np.ndim(q) == 1:
-            out = validation.array(q, name, shape=(self.dof,), error=InvalidModel)
+        out = validation.array(q, name, error=InvalidModel)
+        if out.ndim == 1:
+            out = validation.array(out, name, shape=(self.dof,), error=InvalidModel)
             return kernel_ready(out)[None, :], False
-        out = validation.array(q, name, shape=(None, self.dof), error=InvalidModel)
+        out = validation.array(out, name, shape=(None, self.dof), error=InvalidModel)
         return kernel_ready(out), True
 
     # -- kinematics -------------------------------------------------------------------------

@@ -6,12 +6,14 @@ The laws are tabled in :mod:`trajik.schemes.laws` and compiled in :mod:`trajik._
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik._kernels import linalg as _la
 from trajik._kernels.packing import SchemeArrays
 from trajik.exceptions import InvalidScheme
@@ -24,26 +26,8 @@ INVERSES: dict[str, int] = {"exact": _la.EXACT, "pinv": _la.PINV, "dls": _la.DLS
                             "dls-adaptive": _la.DLS_ADAPTIVE}
 
 
-def _gain(value: Any, n: int | None, field_name: str,
-          allow_zero: bool = False) -> NDArray[np.float64]:
-    # n None: any length (the scheme's own check, before it knows the task)
-    try:
-        arr = np.array(value, dtype=float)  # a copy the loop may take as it is
-    except (TypeError, ValueError):
-        raise InvalidScheme(field_name, "must be a number or a vector of numbers",
-                            got=value) from None
-    if n is None:
-        n = arr.size if arr.ndim == 1 else 1
-    if arr.ndim == 0:
-        arr = np.full(n, float(arr))
-    if arr.shape != (n,):
-        raise InvalidScheme(field_name, "has the wrong length", got=arr.shape,
-                            expected=f"a scalar or {n} values (a diagonal gain)")
-    bad = ~np.isfinite(arr) | (arr < 0 if allow_zero else arr <= 0)
-    if np.any(bad):
-        raise InvalidScheme(field_name, "gains must be finite and " +
-                            ("non-negative" if allow_zero else "positive"), got=arr.tolist())
-    return arr
+# a diagonal gain, its errors of the scheme's class
+_gain = functools.partial(validation.gain, error=InvalidScheme)
 
 
 @dataclass(frozen=True)
@@ -101,9 +85,8 @@ class Scheme:
             raise InvalidScheme("scheme.inverse", "unknown generalised inverse",
                                 got=self.inverse, expected="one of " + ", ".join(INVERSES))
         for name in ("damping", "threshold", "null_gain"):
-            v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
-                raise InvalidScheme(f"scheme.{name}", "must be a finite number >= 0", got=v)
+            object.__setattr__(self, name, validation.real(
+                getattr(self, name), f"scheme.{name}", nonnegative=True, error=InvalidScheme))
         for name in law.gains:
             _gain(getattr(self, name), None, f"scheme.{name}", allow_zero=name == "Kv")
         if "Kv" not in law.gains:

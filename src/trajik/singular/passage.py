@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from trajik import validation
 from trajik.exceptions import InvalidScheme
 from trajik.integration import Band, Sampled
 from trajik.models import Chain
@@ -62,12 +63,11 @@ class PassageSettings:
 
     def __post_init__(self) -> None:
         if self.window is not None:
-            object.__setattr__(self, "window", _positive(self.window, "passage.window",
-                                                         "a number of steps, e.g. 8"))
-        for name, hint in (("admissibility_tolerance", "e.g. 1e-6"),
-                           ("fallback_speed", "a joint speed, e.g. 1.0 (rad/s)")):
-            object.__setattr__(self, name, _positive(getattr(self, name), f"passage.{name}",
-                                                     hint))
+            object.__setattr__(self, "window", validation.real(
+                self.window, "passage.window", positive=True, error=InvalidScheme))
+        for name in ("admissibility_tolerance", "fallback_speed"):
+            object.__setattr__(self, name, validation.real(
+                getattr(self, name), f"passage.{name}", positive=True, error=InvalidScheme))
 
     @classmethod
     def of(cls, passage: bool | PassageSettings) -> PassageSettings | None:
@@ -79,14 +79,6 @@ class PassageSettings:
         raise InvalidScheme("passage", "must be True, False or a PassageSettings",
                             got=type(passage).__name__,
                             expected="passage=True, or passage=PassageSettings(window=...)")
-
-
-def _positive(value: Any, name: str, hint: str) -> float:
-    ok = isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
-        value, (bool, np.bool_)) and bool(np.isfinite(value)) and value > 0
-    if not ok:
-        raise InvalidScheme(name, "must be a positive number", got=value, expected=hint)
-    return float(value)
 
 
 @dataclass(frozen=True)
