@@ -15,8 +15,8 @@ class Event(NamedTuple):
 
     ``kind`` is one of ``"limit"``, ``"velocity-limit"``, ``"near-singular"``, ``"singular"``,
     ``"gimbal-lock"``, ``"diverged"``, ``"singular-crossing"``, ``"inadmissible-crossing"``,
-    ``"missed-crossing"``, ``"start-error"``, ``"task-error"``; ``value`` is the worst value of
-    the quantity the message names (SI).
+    ``"missed-crossing"``, ``"start-error"``, ``"task-error"``, ``"retimed"``; ``value`` is the
+    worst value of the quantity the message names (SI).
     ``severity`` is ``"warning"`` (the user must look: limits, inexact or failed stretches) or
     ``"info"`` (a fact of an exact solution, e.g. a singular crossing passed exactly).
     """

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import csv
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from trajik.exceptions import InvalidInput
 from trajik.results.events import Event
@@ -162,6 +163,60 @@ class JointTrajectory:
                 limit_names=tuple(str(s) for s in z["limit_names"]), status=str(z["status"]),
                 events=events, info=info,
             )
+
+    def to_ros2_yaml(self, path: str | Path, goal: bool = False, *, dt: float | None = None,
+                     drop_start: bool = False, names: Sequence[str] | None = None,
+                     path_tolerance: float | ArrayLike = 0.0,
+                     goal_tolerance: float | ArrayLike = 0.0, goal_time_tolerance: float = 0.0,
+                     overwrite: bool = False) -> Path:
+        """Write the trajectory as ROS 2 YAML: a ``trajectory_msgs/msg/JointTrajectory``.
+
+        With ``goal``, a ``control_msgs/action/FollowJointTrajectory`` goal instead
+        (``trajectory`` plus the tolerances, :func:`trajik.results.ros2.goal_yaml`), for
+        ``ros2 action send_goal <action> control_msgs/action/FollowJointTrajectory
+        "$(cat goal.yaml)"``. Positions, velocities, accelerations in SI units;
+        ``time_from_start`` from the first sample, whole ``sec``/``nanosec``.
+
+        Parameters
+        ----------
+        path : str or Path
+        goal : bool
+        dt : float, optional
+            Resample to this controller period (s; quintic Hermite in ``q, qd, qdd``).
+        drop_start : bool
+            Leave out the point at ``time_from_start = 0``.
+        names : sequence of str, optional
+            Joint names (default: :attr:`coordinates`, else ``joint1..n``).
+        path_tolerance, goal_tolerance : float or array_like, shape (dof,)
+            Position tolerances of the goal (0: the controller's default, -1: not checked).
+        goal_time_tolerance : float
+            Of the goal (s).
+        overwrite : bool
+        """
+        from trajik.results import ros2
+
+        p = guard_path(path, overwrite)
+        points = ros2.controller_points(self, dt=dt, drop_start=drop_start, names=names)
+        text = (ros2.goal_yaml(points, path_tolerance=path_tolerance,
+                               goal_tolerance=goal_tolerance,
+                               goal_time_tolerance=goal_time_tolerance)
+                if goal else ros2.trajectory_yaml(points))
+        p.write_text(text)
+        return p
+
+    def to_ros2_bag(self, path: str | Path, *, topic: str | None = None,
+                    dt: float | None = None, drop_start: bool = False,
+                    names: Sequence[str] | None = None) -> Path:
+        """Write a ROS 2 bag (MCAP) holding the trajectory as one ``JointTrajectory`` message.
+
+        Needs ``rosbags`` (``pip install "trajik[ros]"``); ``topic`` defaults to
+        ``/joint_trajectory_controller/joint_trajectory``; the other parameters as
+        :meth:`to_ros2_yaml`. ``path`` is the bag's directory and must not exist.
+        """
+        from trajik.results import ros2
+
+        points = ros2.controller_points(self, dt=dt, drop_start=drop_start, names=names)
+        return ros2.write_bag(points, Path(path), topic or ros2.DEFAULT_TOPIC)
 
     def summary(self) -> dict[str, Any]:
         """Headline figures: errors, speeds, limit slack, status and events (SI units)."""
