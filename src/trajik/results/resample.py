@@ -37,7 +37,7 @@ def hermite5(t: ArrayLike, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, t_new: A
     Returns
     -------
     q, qd, qdd : ndarray, shape (M, dof)
-        The interpolant and its derivatives at ``t_new``; exactly the samples at ``t_new = t``.
+        The interpolant and its derivatives at ``t_new``; the samples themselves where ``t_new`` is a sample time.
 
     Raises
     ------
@@ -81,7 +81,14 @@ def hermite5(t: ArrayLike, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, t_new: A
     pos = y0 + tau * (v0 + tau * (c2 + tau * (c3 + tau * (c4 + tau * c5))))
     vel = v0 + tau * (2.0 * c2 + tau * (3.0 * c3 + tau * (4.0 * c4 + tau * 5.0 * c5)))
     acc = 2.0 * c2 + tau * (6.0 * c3 + tau * (12.0 * c4 + tau * 20.0 * c5))
-    return pos, vel / h, acc / (h * h)
+    vel /= h
+    acc /= h * h
+    # at a sample time, the sample itself (the polynomial would round it off)
+    j = np.clip(np.searchsorted(T, S, side="right") - 1, 0, T.size - 1)
+    hit = T[j] == S
+    if hit.any():
+        pos[hit], vel[hit], acc[hit] = Q[j[hit]], QD[j[hit]], QDD[j[hit]]
+    return pos, vel, acc
 
 
 def coarse_times(t: NDArray[np.float64], dt: float, field: str = "dt") -> NDArray[np.float64]:

@@ -1,0 +1,64 @@
+"""The quintic Hermite interpolant: exact on quintics, scipy's BPoly as oracle, checked input."""
+
+import numpy as np
+import pytest
+from scipy.interpolate import BPoly
+
+from trajik.exceptions import InvalidInput
+from trajik.results.resample import coarse_times, hermite5
+
+
+def _quintic(t, c):
+    powers = np.arange(6)
+    q = (t[:, None] ** powers) @ c
+    qd = (t[:, None] ** np.clip(powers - 1, 0, None) * powers) @ c
+    qdd = (t[:, None] ** np.clip(powers - 2, 0, None) * powers * np.clip(powers - 1, 0, None)) @ c
+    return q, qd, qdd
+
+
+def test_a_quintic_is_reproduced_exactly(rng):
+    c = rng.normal(size=(6, 2))
+    knots = np.sort(rng.uniform(-1.0, 2.0, size=7))
+    t_new = np.linspace(knots[0], knots[-1], 101)
+    got = hermite5(knots, *_quintic(knots, c), t_new)
+    for have, want in zip(got, _quintic(t_new, c), strict=True):
+        np.testing.assert_allclose(have, want, rtol=1e-9, atol=1e-9)
+
+
+def test_matches_scipy_bpoly_from_derivatives(rng):
+    t = np.cumsum(rng.uniform(0.1, 0.5, size=9))
+    q, qd, qdd = rng.normal(size=(3, 9, 3))
+    t_new = np.sort(rng.uniform(t[0], t[-1], size=200))
+    got = hermite5(t, q, qd, qdd, t_new)
+    for j in range(3):
+        poly = BPoly.from_derivatives(t, np.stack([q[:, j], qd[:, j], qdd[:, j]], axis=1))
+        for order in range(3):
+            np.testing.assert_allclose(got[order][:, j], poly(t_new, order), rtol=1e-10,
+                                       atol=1e-10)
+
+
+def test_the_samples_themselves_come_back(rng):
+    t = np.linspace(0.0, 1.0, 11)
+    q, qd, qdd = rng.normal(size=(3, 11, 4))
+    got = hermite5(t, q, qd, qdd, t)
+    for have, want in zip(got, (q, qd, qdd), strict=True):
+        np.testing.assert_allclose(have, want, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize(("t", "t_new", "field"), [
+    ([0.0, 0.0, 1.0], [0.5], "t"),
+    ([0.0, 1.0, 2.0], [2.5], "t_new"),
+    ([0.0], [0.0], "t"),
+])
+def test_bad_input_is_named(t, t_new, field):
+    n = len(t)
+    with pytest.raises(InvalidInput, match=field):
+        hermite5(t, np.zeros((n, 2)), np.zeros((n, 2)), np.zeros((n, 2)), t_new)
+
+
+def test_coarse_times_keep_the_end():
+    t = np.linspace(0.0, 1.0, 501)
+    np.testing.assert_allclose(coarse_times(t, 0.3), [0.0, 0.3, 0.6, 0.9, 1.0])
+    np.testing.assert_allclose(coarse_times(t, 0.25), [0.0, 0.25, 0.5, 0.75, 1.0])
+    with pytest.raises(InvalidInput, match="dt"):
+        coarse_times(t, 0.0)
