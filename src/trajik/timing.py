@@ -32,7 +32,7 @@ from trajik.kinematics.measures import manipulability, smallest_singular_value
 from trajik.kinematics.tasks import Task
 from trajik.models import Chain
 from trajik.results.events import Event, limit_events, runs, status_of
-from trajik.results.resample import hermite5
+from trajik.results.resample import coarse_times, hermite5
 from trajik.results.trajectory import JointTrajectory
 
 __all__ = ["retime"]
@@ -114,8 +114,9 @@ def retime(traj: JointTrajectory, chain: Chain, reference: Any = None, *,
     task : Task, optional
         The task of the run; rebuilt from ``traj.info["task"]`` when omitted.
     dt : float, optional
-        Sampling time of the result (s); the original one by default. The new duration is
-        rounded up to a whole number of steps (the timing slowed by under one step).
+        Sampling time of the result (s); the original one by default. The last step is
+        shorter when the new duration is not a whole number of steps (the timing itself is
+        not stretched: the limits stay reached).
     attempts : int
         How many times to solve with tightened limits before giving up.
 
@@ -322,13 +323,10 @@ def _warp(traj: JointTrajectory, moving: Sequence[tuple[int, int]], vmax: NDArra
 
 def _sampled(warp: _Warp, dt: float, t_start: float
              ) -> tuple[NDArray[np.float64], ...]:
-    """New times ``t_start + k dt`` and ``s, sdot, sddot`` there, the timing stretched to fit."""
-    total = float(warp.t0[-1])
-    n = max(int(np.ceil(total / dt - 1e-9)), 1)
-    c = n * dt / total  # >= 1: slower by under one step, so within the limits still
-    tau = dt * np.arange(n + 1, dtype=float)
-    s, sd, sdd = warp.at(np.minimum(tau / c, total))
-    return t_start + tau, s, sd / c, sdd / (c * c)
+    """New times ``t_start + k dt`` and the end, and ``s, sdot, sddot`` there."""
+    tau = coarse_times(np.array([0.0, float(warp.t0[-1])]), dt)
+    s, sd, sdd = warp.at(tau)
+    return t_start + tau, s, sd, sdd
 
 
 def _compose(traj: JointTrajectory, s: NDArray[np.float64], sd: NDArray[np.float64],

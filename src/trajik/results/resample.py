@@ -37,7 +37,8 @@ def hermite5(t: ArrayLike, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, t_new: A
     Returns
     -------
     q, qd, qdd : ndarray, shape (M, dof)
-        The interpolant and its derivatives at ``t_new``; the samples themselves where ``t_new`` is a sample time.
+        The interpolant and its derivatives at ``t_new``; the samples themselves where
+        ``t_new`` is a sample time.
 
     Raises
     ------
