@@ -8,6 +8,7 @@ on stderr, without a traceback unless ``--debug``.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 import threading
@@ -21,6 +22,7 @@ import numpy as np
 
 from trajik import __version__, presets
 from trajik.exceptions import InvalidInput, TrajikError
+from trajik.scenarios.settings import FORMATS
 
 EXIT_OK, EXIT_EVENTS, EXIT_BAD_INPUT = 0, 1, 2
 DEFAULT_RUNS_DIR = "trajik-runs"
@@ -190,15 +192,24 @@ def _execute(scenario: Any, out: Path, force: bool, debug: bool = False) -> dict
     }
 
 
-def _worker(path: str, out: str, force: bool) -> dict[str, Any]:
+def _worker(path: str, out: str, force: bool, formats: Sequence[str] = ()) -> dict[str, Any]:
     """Process-pool entry: load, solve and write one scenario."""
     from trajik.scenarios import load_scenario
 
     try:
-        scenario = load_scenario(Path(path))
+        scenario = _with_formats(load_scenario(Path(path)), formats)
     except TrajikError as exc:
         return {"name": Path(path).stem, "error": f"{path}: {exc}", "code": EXIT_BAD_INPUT}
     return _execute(scenario, Path(out), force)
+
+
+def _with_formats(scenario: Any, formats: Sequence[str]) -> Any:
+    """The scenario writing ``formats`` (``--format``) too, beside its own."""
+    extra = tuple(f for f in formats if f not in scenario.output.formats)
+    if not extra:
+        return scenario
+    output = dataclasses.replace(scenario.output, formats=scenario.output.formats + extra)
+    return dataclasses.replace(scenario, output=output)
 
 
 def _load_all(paths: Sequence[str], debug: bool) -> list[Any] | None:
@@ -255,6 +266,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     scenarios = _load_all(args.scenarios, args.debug)
     if scenarios is None:
         return EXIT_BAD_INPUT
+    formats = tuple(args.format or ())
+    scenarios = [_with_formats(s, formats) for s in scenarios]
     dirs = _run_dirs(args, scenarios)
     progress = _Progress(len(scenarios), scenarios[0].name if len(scenarios) == 1 else
                          f"{min(args.jobs, len(scenarios))} in parallel")
@@ -267,7 +280,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 results.append(res)
         else:
             with ProcessPoolExecutor(max_workers=min(args.jobs, len(scenarios))) as pool:
-                futures = [pool.submit(_worker, p, str(d), args.force)
+                futures = [pool.submit(_worker, p, str(d), args.force, formats)
                            for p, d in zip(args.scenarios, dirs, strict=True)]
                 for fut in as_completed(futures):
                     res = fut.result()
@@ -368,6 +381,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace files of an earlier run")
     p.add_argument("--jobs", type=int, default=max(1, os.cpu_count() or 1),
                    help="parallel processes (default: the number of CPUs)")
+    p.add_argument("--format", action="append", choices=FORMATS, metavar="FORMAT",
+                   help="also write this format (repeatable): " + ", ".join(FORMATS) + "; "
+                   "ros2 writes trajectory.ros2.yaml (trajectory_msgs/JointTrajectory) and "
+                   "goal.ros2.yaml (a FollowJointTrajectory goal) beside the CSV")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser(

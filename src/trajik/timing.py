@@ -291,7 +291,11 @@ def _warp(traj: JointTrajectory, moving: Sequence[tuple[int, int]], vmax: NDArra
             sd0.append(np.ones(1))
             sdd.append(np.zeros(1))
             dur.append(np.array([t[a] - t[last]]))
-        grid = t[a:b + 1]
+        # the sample times and the midpoints between them: the limits hold at grid points only
+        knots = t[a:b + 1]
+        grid = np.empty(2 * knots.size - 1)
+        grid[0::2] = knots
+        grid[1::2] = 0.5 * (knots[:-1] + knots[1:])
         algo = toppra.algorithm.TOPPRA([vel, acc], _Path(traj, a, b), gridpoints=grid,
                                        solver_wrapper="seidel")
         _, sd, _ = algo.compute_parameterization(0.0, 0.0)

@@ -33,7 +33,7 @@ __all__ = ["MISSING", "Table", "json_safe", "library_errors", "parse_toml", "rea
            "suggest", "type_name"]
 
 MISSING: Any = object()
-SECTIONS = ("robot", "task", "reference", "scheme", "run", "output")
+SECTIONS = ("robot", "task", "reference", "scheme", "run", "output", "retime")
 _TOML_POSITION = re.compile(r"\(at line (\d+), column (\d+)\)")
 _CLASS_PREFIX = re.compile(r"^[A-Z]\w*(\.through)?\.")
 _LEADING_FIELD = re.compile(r"^([A-Za-z_][\w.\[\]-]*): (.*)$", re.DOTALL)

@@ -23,8 +23,10 @@ from trajik.scenarios.settings import (
     MAX_SAMPLES,
     METHODS,
     OutputSettings,
+    RetimeSettings,
     RunSettings,
     build_output,
+    build_retime,
     build_run,
     build_scheme,
 )
@@ -64,6 +66,8 @@ class Scenario:
         How ``q0`` was solved, when ``run.q0 = "ik"``.
     text : str
         The TOML text as written, when read from a file.
+    retime : RetimeSettings or None
+        ``[retime]``: the solved trajectory is re-timed within these joint limits.
     """
 
     name: str
@@ -81,6 +85,7 @@ class Scenario:
     start_error: float
     ik_note: str = field(default="")
     text: str = field(default="", repr=False)
+    retime: RetimeSettings | None = None
 
     @property
     def q0(self) -> NDArray[np.float64]:
@@ -173,6 +178,7 @@ def parse_scenario(document: Mapping[str, Any], *, source: Path | None = None,
         x_start = task.adapt(reference.sample([t0])).x[0]
     scheme = build_scheme(Table.child(top, "scheme"), chain, task.m, run.degrees)
     output = build_output(Table.child(top, "output"))
+    retime = build_retime(Table.child(top, "retime"), chain)
     note = ""
     if run.q0 is None:
         run, note = _solve_start(run, chain, task, x_start)
@@ -198,7 +204,7 @@ def parse_scenario(document: Mapping[str, Any], *, source: Path | None = None,
     return Scenario(name=title, description=description, document=dict(document),
                     source=source, chain=chain, task=task, reference=reference, scheme=scheme,
                     run=run, output=output, t_start=t0, t_end=t1, start_error=start_error,
-                    ik_note=note)
+                    ik_note=note, retime=retime)
 
 
 def _horizon(run: RunSettings, reference: Any) -> tuple[float, float]:
@@ -272,11 +278,12 @@ def method_available(method: str) -> bool:
 
 
 def solve(scenario: Scenario) -> JointTrajectory:
-    """Solve the scenario with its ``run.method``.
+    """Solve the scenario with its ``run.method``, then re-time it when it has ``[retime]``.
 
     ``"clik"`` and ``"generic"`` call :func:`trajik.tracking.track` (``passage=True`` for the
     generic singular passage); ``"normal-form"`` the IRb-6 normal-form solver on the grid
-    ``t_start + k dt`` (it needs no scheme and no integrator: it is exact).
+    ``t_start + k dt`` (it needs no scheme and no integrator: it is exact). ``[retime]``
+    passes the result through :func:`trajik.timing.retime` (the ``timing`` extra).
 
     Returns
     -------
@@ -287,6 +294,22 @@ def solve(scenario: Scenario) -> JointTrajectory:
     ScenarioError
         For errors the solver reports about the input (named by TOML key).
     """
+    traj = _solved(scenario)
+    settings = scenario.retime
+    if settings is None:
+        return traj
+    from trajik.timing import retime
+
+    with library_errors("retime", "retime"):
+        return retime(traj, scenario.chain, scenario.reference, task=scenario.task,
+                      velocity=settings.velocity if isinstance(settings.velocity, str)
+                      else np.array(settings.velocity),
+                      acceleration=settings.acceleration
+                      if isinstance(settings.acceleration, str)
+                      else np.array(settings.acceleration), dt=settings.dt)
+
+
+def _solved(scenario: Scenario) -> JointTrajectory:
     run = scenario.run
     common: dict[str, Any] = dict(q0=scenario.q0, dt=run.dt, task=scenario.task,
                                   t_start=scenario.t_start, t_end=scenario.t_end)

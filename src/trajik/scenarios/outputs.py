@@ -40,8 +40,9 @@ def write_outputs(scenario: Scenario, traj: JointTrajectory, directory: str | Pa
     """Write the outputs ``[output]`` asks for into ``directory``.
 
     ``trajectory.csv``, ``trajectory.npz``, ``summary.json`` (with the scenario, the trajik
-    version and the timings), the figures (``errors.png``, ``joints.png``, ``sigma.png``) and
-    ``report.html`` (self-contained).
+    version and the timings), ``trajectory.ros2.yaml`` and ``goal.ros2.yaml`` (ROS 2's
+    ``JointTrajectory`` and a ``FollowJointTrajectory`` goal), the figures (``errors.png``,
+    ``joints.png``, ``sigma.png``) and ``report.html`` (self-contained).
 
     Returns
     -------
@@ -57,6 +58,10 @@ def write_outputs(scenario: Scenario, traj: JointTrajectory, directory: str | Pa
         files.append(traj.to_csv(out / "trajectory.csv", overwrite, degrees=opts.degrees))
     if "npz" in opts.formats:
         files.append(traj.to_npz(out / "trajectory.npz", overwrite))
+    if "ros2" in opts.formats:
+        files.append(traj.to_ros2_yaml(out / "trajectory.ros2.yaml", overwrite=overwrite))
+        files.append(traj.to_ros2_yaml(out / "goal.ros2.yaml", goal=True, drop_start=True,
+                                       overwrite=overwrite))
     figures = draw_figures(traj, out, opts.figures, overwrite, scenario.name, scenario.chain)
     files += figures.values()
     all_timings = {**traj.info.get("timings", {}), **(timings or {}),

@@ -14,8 +14,9 @@ from trajik.scenarios._doc import Table, as_number, library_errors, suggest, typ
 from trajik.scenarios.robot import q_in_si
 from trajik.schemes.scheme import INVERSES, LAWS, Scheme
 
-__all__ = ["DEFAULT_FIGURES", "FIGURES", "FORMATS", "METHODS", "OutputSettings", "RunSettings",
-           "build_output", "build_run", "build_scheme"]
+__all__ = ["DEFAULT_FIGURES", "DEFAULT_FORMATS", "FIGURES", "FORMATS", "METHODS",
+           "OutputSettings", "RetimeSettings", "RunSettings", "build_output", "build_retime",
+           "build_run", "build_scheme"]
 
 SCHEME_KEYS = ("law", "inverse", "K", "Kp", "Kd", "Kv", "damping", "threshold", "null_gain",
                "q_rest", "degrees")
@@ -26,7 +27,10 @@ RUN_KEYS = ("dt", "integrator", "t_start", "t_end", "q0", "q_guess", "qd0", "deg
 PASSAGE_KEYS = ("passage_window", "admissibility_tolerance", "fallback_speed")
 OUTPUT_KEYS = ("directory", "formats", "figures", "report", "degrees")
 METHODS = ("clik", "normal-form", "generic")
-FORMATS = ("csv", "npz", "json")
+FORMATS = ("csv", "npz", "json", "ros2")
+#: Formats written when ``output.formats`` is not given.
+DEFAULT_FORMATS = ("csv", "npz", "json")
+RETIME_KEYS = ("velocity", "acceleration", "dt")
 #: Figures a run can draw: :mod:`trajik.results.plots` (errors, joints, sigma) and
 #: :func:`trajik.results.postures.plot_postures`.
 FIGURES = ("errors", "joints", "sigma", "postures")
@@ -187,8 +191,61 @@ def build_output(table: Table) -> OutputSettings:
         raise ScenarioError(table.key("directory"), "must not be empty", got=directory)
     return OutputSettings(
         directory=directory,
-        formats=tuple(table.strings("formats", list(FORMATS), choices=FORMATS, unique=True)),
+        formats=tuple(table.strings("formats", list(DEFAULT_FORMATS), choices=FORMATS,
+                                    unique=True)),
         figures=tuple(table.strings("figures", list(DEFAULT_FIGURES), choices=FIGURES,
                                    unique=True)),
         report=table.boolean("report", True),
         degrees=table.boolean("degrees", False))
+
+
+@dataclass(frozen=True)
+class RetimeSettings:
+    """Joint limits to re-time the solved trajectory within (:func:`trajik.timing.retime`).
+
+    ``velocity`` and ``acceleration`` are ``"robot"`` (the chain's own limits) or one positive
+    value per coordinate (SI: rad/s, m/s; rad/s², m/s²); ``dt`` the result's sampling time
+    (None: the run's).
+    """
+
+    velocity: str | tuple[float, ...]
+    acceleration: str | tuple[float, ...]
+    dt: float | None = None
+
+
+def build_retime(table: Table, chain: Chain) -> RetimeSettings | None:
+    """Read a ``[retime]`` table (None when the scenario has none)."""
+    if not table.data:
+        return None
+    table.allow(RETIME_KEYS, "the re-timing")
+    limits: dict[str, str | tuple[float, ...]] = {}
+    for key in ("velocity", "acceleration"):
+        value = table.get(key, "robot")
+        field = table.key(key)
+        expected = f'"robot", a number > 0 or {chain.dof} numbers > 0 (SI units)'
+        if isinstance(value, str):
+            if value != "robot":
+                raise ScenarioError(field, "unknown limit", got=value, expected=expected)
+            if getattr(chain.limits, key, None) is None:
+                raise ScenarioError(field, f"the robot has no {key} limits", got=value,
+                                    expected=f"{chain.dof} numbers > 0 (SI units)")
+            limits[key] = value
+            continue
+        values = value if isinstance(value, list) else [value] * chain.dof
+        if len(values) != chain.dof:
+            raise ScenarioError(field, "has the wrong length", got=len(values),
+                                expected=expected)
+        numbers = []
+        for i, v in enumerate(values):
+            where = f"{field}[{i}]" if isinstance(value, list) else field
+            if isinstance(v, bool) or not isinstance(v, (int, float)):
+                raise ScenarioError(where, f"must be a number, not {type_name(v)}", got=v,
+                                    expected=expected)
+            number = as_number(v, where)
+            if number <= 0:
+                raise ScenarioError(where, "limits must be positive", got=v,
+                                    expected=expected)
+            numbers.append(number)
+        limits[key] = tuple(numbers)
+    return RetimeSettings(velocity=limits["velocity"], acceleration=limits["acceleration"],
+                          dt=table.optional_number("dt", positive=True))
