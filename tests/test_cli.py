@@ -139,6 +139,24 @@ def test_run_puma_line_reproduces_demo_puma(tmp_path, capsys):
     assert "puma_line: ok" in capsys.readouterr().out
 
 
+def test_run_format_ros2_writes_the_yaml_beside_the_csv(tmp_path, capsys):
+    yaml = pytest.importorskip("yaml")
+    a = write(tmp_path, "a.toml", SMALL)
+    b = write(tmp_path, "b.toml", SMALL.replace("length = 0.2", "length = 0.1"))
+    assert main(["run", str(a), str(b), "--out", str(tmp_path / "runs"), "--jobs", "2",
+                 "--format", "ros2"]) == 0
+    for name in ("a", "b"):
+        run_dir = tmp_path / "runs" / name
+        rows = (run_dir / "trajectory.csv").read_text().splitlines()
+        doc = yaml.safe_load((run_dir / "trajectory.ros2.yaml").read_text())
+        assert len(doc["points"]) == len(rows) - 1
+        assert doc["points"][-1]["positions"] == [float(v) for v in rows[-1].split(",")[1:4]]
+        goal = yaml.safe_load((run_dir / "goal.ros2.yaml").read_text())
+        assert len(goal["trajectory"]["points"]) == len(rows) - 2  # without t = 0
+    assert main(["run", str(a), "--out", str(tmp_path / "x"), "--format", "bag"]) == 2
+    assert "invalid choice" in capsys.readouterr().err
+
+
 def test_run_several_in_parallel_with_progress(tmp_path, capsys):
     a = write(tmp_path, "a.toml", SMALL)
     b = write(tmp_path, "b.toml", SMALL.replace("length = 0.2", "length = 0.1"))

@@ -545,3 +545,47 @@ def test_check_reports_the_crossing_of_the_irb6_ellipse_and_its_admissibility():
     bad = check_scenario(parse_scenario(shifted, base_dir=EXAMPLES))
     errors = [f for f in bad if f.level == "error"]
     assert len(errors) == 1 and "INADMISSIBLE" in errors[0].message
+
+
+# -- [retime] and the ros2 format ------------------------------------------------------------
+def _retime_document(**retime):
+    from trajik.scenarios import parse_toml
+
+    doc = parse_toml((Path(__file__).resolve().parents[1] / "examples" / "scenarios"
+                      / "puma_line.toml").read_text())
+    doc["retime"] = retime
+    doc["output"] = {"formats": ["csv", "ros2"], "figures": [], "report": False}
+    return doc
+
+
+@pytest.mark.parametrize(("retime", "field"), [
+    ({"velocity": 0, "acceleration": 5.0}, "retime.velocity"),
+    ({"velocity": [1.0, -1.0, 1.0], "acceleration": 5.0}, "retime.velocity[1]"),
+    ({"velocity": [1.0, 1.0], "acceleration": 5.0}, "retime.velocity"),
+    ({"velocity": 1.0, "acceleration": "robot"}, "retime.acceleration"),  # the PUMA has none
+    ({"velocity": 1.0, "acceleration": "fast"}, "retime.acceleration"),
+    ({"velocity": 1.0, "acceleration": 5.0, "speed": 1}, "retime.speed"),
+])
+def test_bad_retime_tables_name_the_key(retime, field):
+    from trajik.scenarios import parse_scenario
+
+    with pytest.raises(ScenarioError, match=f"^{re.escape(field)}:"):
+        parse_scenario(_retime_document(**retime))
+
+
+@pytest.mark.timing
+def test_a_retimed_run_writes_ros2_within_the_limits(tmp_path):
+    pytest.importorskip("toppra")
+    yaml = pytest.importorskip("yaml")
+    from trajik.scenarios import parse_scenario, run_scenario
+
+    scenario = parse_scenario(_retime_document(velocity=[1.0, 1.0, 1.0], acceleration=5.0))
+    out = run_scenario(scenario, tmp_path / "run")
+    traj = out.trajectory
+    assert np.abs(traj.qd).max() <= 1.0 and np.abs(traj.qdd).max() <= 5.0
+    assert traj.t[-1] > 1.0 and traj.events_of("retimed")
+    names = sorted(p.name for p in out.files)
+    assert names == ["goal.ros2.yaml", "trajectory.csv", "trajectory.ros2.yaml"]
+    doc = yaml.safe_load((tmp_path / "run" / "trajectory.ros2.yaml").read_text())
+    assert len(doc["points"]) == len(traj.t)
+    assert doc["points"][-1]["positions"] == traj.q[-1].tolist()

@@ -11,7 +11,7 @@ from trajik import presets
 from trajik.scenarios import parse_scenario, parse_toml
 from trajik.scenarios.reference import _ORIENTATION_KEYS, REFERENCE_KEYS
 from trajik.scenarios.robot import _DH_KEYS, ROBOT_KEYS
-from trajik.scenarios.settings import OUTPUT_KEYS, RUN_KEYS, SCHEME_KEYS
+from trajik.scenarios.settings import OUTPUT_KEYS, RETIME_KEYS, RUN_KEYS, SCHEME_KEYS
 from trajik.scenarios.task import TASK_KEYS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -23,7 +23,8 @@ ALL_KEYS = sorted(
     {k for keys in (*ROBOT_KEYS.values(), *TASK_KEYS.values(), *REFERENCE_KEYS.values())
      for k in keys}
     | set(_DH_KEYS) | set(_ORIENTATION_KEYS) | set(SCHEME_KEYS) | set(RUN_KEYS)
-    | set(OUTPUT_KEYS) | {"linear", "velocity", "xyz", "rpy", "coefficients", "lower", "upper"})
+    | set(OUTPUT_KEYS) | set(RETIME_KEYS)
+    | {"linear", "velocity", "xyz", "rpy", "coefficients", "lower", "upper"})
 
 
 @pytest.mark.parametrize("key", ALL_KEYS)
@@ -47,7 +48,7 @@ def _base(block):
 
 def test_every_section_has_an_example():
     tables = {re.match(r"\[+([\w.]+)", b.strip()).group(1).split(".")[0] for b in BLOCKS}
-    assert tables == {"robot", "task", "reference", "scheme", "run", "output"}
+    assert tables == {"robot", "task", "reference", "scheme", "run", "output", "retime"}
 
 
 @pytest.mark.parametrize("block", BLOCKS, ids=[b.splitlines()[0] for b in BLOCKS])
