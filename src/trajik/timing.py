@@ -148,8 +148,8 @@ def retime(traj: JointTrajectory, chain: Chain, reference: Any = None, *,
     >>> p0 = arm.fk(np.zeros(3))[:3, 3]
     >>> ref = PathReference(Line(p0, p0 + [0.0, 0.3, -0.3]), Sinusoidal(), duration=0.5)
     >>> fast = track(arm, ref, q0=np.zeros(3), dt=0.002)
-    >>> slow = retime(fast, arm, ref, velocity=1.0, acceleration=5.0)  # doctest: +SKIP
-    >>> bool(np.abs(slow.qd).max() <= 1.0), slow.t[-1] > fast.t[-1]  # doctest: +SKIP
+    >>> slow = retime(fast, arm, ref, velocity=1.0, acceleration=5.0)
+    >>> bool(np.abs(slow.qd).max() <= 1.0), bool(slow.t[-1] > fast.t[-1])
     (True, True)
     """
     tic = time.perf_counter()
