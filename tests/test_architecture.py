@@ -1,8 +1,9 @@
 """The import graph of trajik: layers one way, no cycles, lazy imports included.
 
 Read from the sources (every ``import`` statement, at module level or inside a function), so a
-lazy import cannot hide a cycle. ``from package import submodule`` is an edge to the submodule
-only: the package's ``__init__`` is not what it reads.
+lazy import cannot hide a cycle; imports under ``if TYPE_CHECKING:`` (annotations only) are not
+run and do not count. ``from package import submodule`` is an edge to the submodule only: the
+package's ``__init__`` is not what it reads.
 """
 
 import ast
@@ -43,7 +44,12 @@ def _graph():
     for name, path in mods.items():
         package = name if path.name == "__init__.py" else name.rpartition(".")[0]
         edges = set()
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        typing_only = {id(n) for block in ast.walk(tree) if _is_type_checking(block)
+                       for n in ast.walk(block)}
+        for node in ast.walk(tree):
+            if id(node) in typing_only:  # annotations only: no import at run time
+                continue
             if isinstance(node, ast.Import):
                 edges |= {a.name for a in node.names}
             elif isinstance(node, ast.ImportFrom):
@@ -55,6 +61,12 @@ def _graph():
                 edges |= subs if subs else {base}
         graph[name] = {m for m in edges if m in mods and m != name}
     return graph
+
+
+def _is_type_checking(node):
+    return isinstance(node, ast.If) and (
+        getattr(node.test, "id", None) == "TYPE_CHECKING"
+        or getattr(node.test, "attr", None) == "TYPE_CHECKING")
 
 
 def _layer(module):

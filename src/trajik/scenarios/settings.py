@@ -238,10 +238,7 @@ def build_retime(table: Table, chain: Chain) -> RetimeSettings | None:
         numbers = []
         for i, v in enumerate(values):
             where = f"{field}[{i}]" if isinstance(value, list) else field
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                raise ScenarioError(where, f"must be a number, not {type_name(v)}", got=v,
-                                    expected=expected)
-            number = as_number(v, where)
+            number = validation.real(v, where, error=ScenarioError)
             if number <= 0:
                 raise ScenarioError(where, "limits must be positive", got=v,
                                     expected=expected)
