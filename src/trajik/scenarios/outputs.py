@@ -40,10 +40,11 @@ def write_outputs(scenario: Scenario, traj: JointTrajectory, directory: str | Pa
     """Write the outputs ``[output]`` asks for into ``directory``, and its manifest last.
 
     ``trajectory.csv``, ``trajectory.npz``, ``summary.json`` (with the scenario, the trajik
-    version and the timings), the figures (``errors.png``, ``joints.png``, ``sigma.png``),
-    ``report.html`` (self-contained) and the manifest :data:`trajik._files.MANIFEST` listing
-    them with their sizes and hashes. Each file is written whole or not at all; a directory
-    without the manifest holds an interrupted run.
+    version and the timings), ``trajectory.ros2.yaml`` and ``goal.ros2.yaml`` (ROS 2's
+    ``JointTrajectory`` and a ``FollowJointTrajectory`` goal), the figures (``errors.png``,
+    ``joints.png``, ``sigma.png``), ``report.html`` (self-contained) and the manifest
+    :data:`trajik._files.MANIFEST` listing them with their sizes and hashes. Each file is
+    written whole or not at all; a directory without the manifest holds an interrupted run.
 
     With ``overwrite`` the files an earlier run listed in its manifest are removed first (see
     :func:`trajik._files.claim_directory`); other files are never touched.
@@ -69,6 +70,10 @@ def write_outputs(scenario: Scenario, traj: JointTrajectory, directory: str | Pa
         files.append(traj.to_csv(out / "trajectory.csv", overwrite, degrees=opts.degrees))
     if "npz" in opts.formats:
         files.append(traj.to_npz(out / "trajectory.npz", overwrite))
+    if "ros2" in opts.formats:
+        files.append(traj.to_ros2_yaml(out / "trajectory.ros2.yaml", overwrite=overwrite))
+        files.append(traj.to_ros2_yaml(out / "goal.ros2.yaml", goal=True, drop_start=True,
+                                       overwrite=overwrite))
     figures = draw_figures(traj, out, opts.figures, overwrite, scenario.name, scenario.chain)
     files += figures.values()
     all_timings = {**traj.info.get("timings", {}), **(timings or {}),
@@ -96,6 +101,8 @@ def output_names(scenario: Scenario) -> tuple[str, ...]:
     """The names of the files :func:`write_outputs` writes for ``scenario`` (manifest aside)."""
     opts = scenario.output
     names = [f"trajectory.{ext}" for ext in ("csv", "npz") if ext in opts.formats]
+    if "ros2" in opts.formats:
+        names += ["trajectory.ros2.yaml", "goal.ros2.yaml"]
     names += [f"{n}.png" for n in opts.figures]
     if "json" in opts.formats:
         names.append("summary.json")
