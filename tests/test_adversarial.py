@@ -320,12 +320,13 @@ def test_writes_stay_inside_and_are_whole(tmp_path_factory, trajectory, kind, wr
 
 
 @tiers(40, 600)
-@given(cut=st.integers(0, 4000), junk=st.binary(max_size=20))
-def test_damaged_npz_is_a_named_error(tmp_path_factory, trajectory, cut, junk):
+@given(cut=st.integers(0, 4000), junk=st.binary(max_size=20), flip=st.integers(0, 10**6))
+def test_damaged_npz_is_a_named_error(tmp_path_factory, trajectory, cut, junk, flip):
     d = tmp_path_factory.mktemp("npz")
     p = trajectory.to_npz(d / "t.npz")
-    data = p.read_bytes()
-    p.write_bytes(data[:cut] + junk)
+    data = bytearray(p.read_bytes())
+    data[flip % len(data)] ^= 0x5A  # one byte anywhere: headers, CRCs, compressed arrays
+    p.write_bytes(bytes(data[:cut]) + junk if cut < len(data) else bytes(data) + junk)
     got = outcome(lambda: JointTrajectory.from_npz(p))
     if not isinstance(got, TrajikError):
         np.testing.assert_array_equal(got.q, trajectory.q)

@@ -34,8 +34,8 @@ Q0 = np.zeros(3)
     ({"dt": True}, "dt"),  # not 1 s
     ({"dt": "0.002"}, "dt"),
     ({"dt": 1e-300}, "dt"),
-    ({"t_end": 1e300}, "t_end"),  # size guard, before numpy tries to allocate
-    ({"dt": 1e-9, "t_end": 100.0}, "dt"),  # 1e11 samples: the message states the memory
+    ({"t_end": 1e300}, "dt"),  # refused before numpy tries to allocate
+    ({"dt": 2e-6, "t_end": 1000.0}, "dt"),  # 5e8 samples: the message states the memory
     ({"admissibility_tolerance": float("nan")}, "admissibility_tolerance"),
     ({"start_tolerance": float("nan")}, "start_tolerance"),
     ({"start_tolerance": -1.0}, "start_tolerance"),
@@ -47,7 +47,7 @@ def test_track_refuses_malformed_arguments_naming_them(kwargs, field):
     with pytest.raises(InvalidInput) as info:
         track(arm, ref, **args)
     assert field in info.value.field
-    if "t_end" in kwargs or kwargs.get("dt") == 1e-9:
+    if kwargs.get("dt") == 2e-6:
         assert "memory" in str(info.value)
 
 

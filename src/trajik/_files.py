@@ -339,6 +339,7 @@ def claim_directory(directory: str | Path, names: Iterable[str], *, overwrite: b
     if clear:
         for n in [MANIFEST, *owned]:
             p = d / n
-            # only regular files are ours: a link or directory put there since is left alone
-            if p.is_file() and not p.is_symlink():
+            # a link put in place of a file trajik wrote is removed itself, never followed (its
+            # target stays); a directory put there is left alone
+            if p.is_symlink() or p.is_file():
                 p.unlink()

@@ -241,6 +241,9 @@ def waypoints(
     if bad.size:
         raise InvalidReference(f"durations[{int(bad[0])}]", "must be a positive time (s)",
                                got=float(T[bad[0]]))
+    for i, d in enumerate(T.tolist()):
+        validation.time_step(d, f"durations[{i}]" if np.ndim(durations) else "durations",
+                             error=InvalidReference)
     timing = Sinusoidal() if profile is None else profile
     R = None if rotations is None else validation.array(
         rotations, "rotations", shape=(n + 1, 3, 3), copy=True, error=InvalidReference)

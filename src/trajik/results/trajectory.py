@@ -6,6 +6,7 @@ import csv
 import io
 import json
 import zipfile
+import zlib
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -170,7 +171,8 @@ class JointTrajectory:
         data = read_bytes(path, "path")
         try:
             return cls._from_npz(io.BytesIO(data))
-        except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile) as exc:
+        except (OSError, ValueError, KeyError, TypeError, EOFError, zipfile.BadZipFile,
+                zlib.error) as exc:
             raise InvalidInput("path", f"is not a trajectory .npz written by trajik "
                                f"({type(exc).__name__}: {exc})", got=str(path)) from None
 

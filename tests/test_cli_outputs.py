@@ -1,0 +1,147 @@
+"""What `trajik run` and `trajik plot` write, replace and keep: --force, --out, interrupts."""
+
+import json
+
+import numpy as np
+import pytest
+
+from trajik import _files
+from trajik.cli import EXIT_INTERRUPTED, main
+
+SMALL = """
+[robot]
+preset = "puma560_arm"
+[reference]
+type = "line"
+start = [0.4521, -0.15005, 0.4318]
+direction = [0, 1, -1]
+length = 0.2
+duration = 0.2
+[run]
+dt = 0.005
+q0 = [0, 0, 0]
+[output]
+figures = ["errors"]
+formats = ["csv", "npz", "json"]
+"""
+
+
+def _scenario(tmp_path, text=SMALL, name="s.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def _error_line(err):
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert len(lines) == 1 and "Traceback" not in err, err
+    return lines[0]
+
+
+def test_force_replaces_exactly_the_files_of_the_earlier_run(tmp_path, capsys):
+    s = _scenario(tmp_path)
+    runs = tmp_path / "runs"
+    assert main(["run", str(s), "--out", str(runs)]) == 0
+    run = runs / "s"
+    listed = json.loads((run / _files.MANIFEST).read_text())["files"]
+    assert sorted(listed) == ["errors.png", "report.html", "summary.json", "trajectory.csv",
+                              "trajectory.npz"]
+    (run / "notes.txt").write_text("mine")
+    s.write_text(SMALL.replace('formats = ["csv", "npz", "json"]', 'formats = ["csv"]'))
+    assert main(["run", str(s), "--out", str(runs), "--force"]) == 0
+    # the old npz and summary are gone (plot cannot draw stale data); the user's file stays
+    assert sorted(p.name for p in run.iterdir()) == sorted(
+        ["errors.png", "report.html", "trajectory.csv", "notes.txt", _files.MANIFEST])
+    capsys.readouterr()
+
+
+def test_force_never_writes_through_a_link_nor_replaces_a_foreign_file(tmp_path, capsys):
+    s = _scenario(tmp_path)
+    runs = tmp_path / "runs"
+    assert main(["run", str(s), "--out", str(runs)]) == 0
+    run = runs / "s"
+    outside = tmp_path / "precious.csv"
+    outside.write_text("keep")
+    (run / "trajectory.csv").unlink()
+    (run / "trajectory.csv").symlink_to(outside)
+    capsys.readouterr()
+    assert main(["run", str(s), "--out", str(runs), "--force"]) == 0
+    assert outside.read_text() == "keep"  # the link was removed, not followed
+    assert not (run / "trajectory.csv").is_symlink()
+    capsys.readouterr()
+    mine = tmp_path / "mine"
+    (mine / "s").mkdir(parents=True)
+    (mine / "s" / "trajectory.csv").write_text("someone else's")
+    assert main(["run", str(s), "--out", str(mine), "--force"]) == 2
+    line = _error_line(capsys.readouterr().err)
+    assert "trajectory.csv, which trajik did not write" in line
+    assert (mine / "s" / "trajectory.csv").read_text() == "someone else's"
+
+
+def test_out_that_is_a_file_or_below_one_is_one_line(tmp_path, capsys):
+    s = _scenario(tmp_path)
+    f = tmp_path / "file"
+    f.write_text("x")
+    for out in (f, f / "below"):
+        assert main(["run", str(s), "--out", str(out)]) == 2
+        assert "a file, not a directory" in _error_line(capsys.readouterr().err)
+    assert f.read_text() == "x"
+
+
+def test_plot_out_needs_force_and_replaces_only_trajiks_files(tmp_path, capsys):
+    s = _scenario(tmp_path)
+    runs = tmp_path / "runs"
+    assert main(["run", str(s), "--out", str(runs)]) == 0
+    figs = tmp_path / "figs"
+    figs.mkdir()
+    (figs / "errors.png").write_bytes(b"my own figure")
+    capsys.readouterr()
+    assert main(["plot", str(runs / "s"), "--out", str(figs)]) == 2
+    assert "--out: exists and is not empty" in _error_line(capsys.readouterr().err)
+    assert main(["plot", str(runs / "s"), "--out", str(figs), "--force"]) == 2
+    assert "errors.png, which trajik did not write" in _error_line(capsys.readouterr().err)
+    assert (figs / "errors.png").read_bytes() == b"my own figure"
+    (figs / "errors.png").unlink()
+    assert main(["plot", str(runs / "s"), "--out", str(figs), "--figures", "errors"]) == 0
+    assert (figs / "errors.png").read_bytes()[:4] == b"\x89PNG"
+    assert "errors.png" in json.loads((figs / _files.MANIFEST).read_text())["files"]
+
+
+@pytest.mark.parametrize("damage", ["truncate", "summary", "manifest", "no-manifest"])
+def test_plot_of_a_damaged_run_directory_is_one_line(tmp_path, capsys, damage):
+    s = _scenario(tmp_path)
+    runs = tmp_path / "runs"
+    assert main(["run", str(s), "--out", str(runs)]) == 0
+    run = runs / "s"
+    if damage == "truncate":
+        (run / "trajectory.npz").write_bytes((run / "trajectory.npz").read_bytes()[:100])
+    elif damage == "summary":
+        (run / "summary.json").write_text("{not json")
+    elif damage == "manifest":
+        (run / _files.MANIFEST).write_text("[]")
+    else:
+        (run / _files.MANIFEST).unlink()
+    capsys.readouterr()
+    assert main(["plot", str(run)]) == 2
+    line = _error_line(capsys.readouterr().err)
+    assert line.startswith("trajik: DIR") or _files.MANIFEST in line
+
+
+def test_an_interrupted_run_exits_130_and_says_what_it_kept(tmp_path, capsys, monkeypatch):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt  # as Ctrl-C (or SIGTERM, which the CLI turns into it) would
+
+    monkeypatch.setattr("trajik.scenarios.outputs.write_report", interrupted)
+    s = _scenario(tmp_path)
+    runs = tmp_path / "runs"
+    assert main(["run", str(s), "--out", str(runs)]) == EXIT_INTERRUPTED
+    err = capsys.readouterr().err
+    assert "interrupted" in err and "incomplete" in err and "Traceback" not in err
+    run = runs / "s"
+    assert not (run / _files.MANIFEST).exists()  # so the directory is not taken as complete
+    assert not list(run.glob(".*.part"))
+    data = np.loadtxt(run / "trajectory.csv", delimiter=",", skiprows=1)
+    assert data.shape == (41, 10)  # written whole: every sample, no row cut
+    capsys.readouterr()
+    assert main(["plot", str(run)]) == 2  # an incomplete run is not drawn
+    assert "incomplete" in _error_line(capsys.readouterr().err)
