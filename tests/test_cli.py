@@ -242,14 +242,27 @@ def test_singular_start_found_by_the_solver_is_exit_2(tmp_path, capsys):
     assert line.startswith(f"trajik: {s}: run.q0: the task Jacobian is singular")
 
 
-def test_several_bad_scenarios_each_reported_and_nothing_run(tmp_path, capsys):
+def test_bad_scenarios_are_each_reported_and_the_others_run(tmp_path, capsys):
     good = write(tmp_path, "good.toml", SMALL)
     bad1 = write(tmp_path, "bad1.toml", SMALL.replace("Kp = 100", "Kp = 0"))
     bad2 = write(tmp_path, "bad2.toml", SMALL.replace("dt = 0.005", "dt = -1"))
-    assert main(["run", str(good), str(bad1), str(bad2), "--out", str(tmp_path / "r")]) == 2
-    err = capsys.readouterr().err
-    assert "bad1.toml: scheme.Kp" in err and "bad2.toml: run.dt: must be positive" in err
-    assert not (tmp_path / "r").exists()
+    missing = tmp_path / "missing.toml"
+    out = tmp_path / "r"
+    assert main(["run", str(good), str(bad1), str(bad2), str(missing), "--out", str(out),
+                 "--jobs", "1"]) == 2
+    captured = capsys.readouterr()
+    errors = [line for line in captured.err.splitlines() if line.startswith("trajik: /")]
+    assert errors == [f"trajik: {bad1}: scheme.Kp: gains must be positive (got 0; expected a "
+                      "number > 0 or a list of 3 (a diagonal gain))",
+                      f"trajik: {bad2}: run.dt: must be positive (got -1; expected a number > 0)",
+                      f"trajik: {missing}: scenario: file not found (got '{missing}'; expected a "
+                      "path to a .toml scenario)"]
+    assert "Traceback" not in captured.err
+    assert "good: ok" in captured.out
+    assert sorted(p.name for p in out.iterdir()) == ["batch.csv", "batch.html", "good"]
+    rows = (out / "batch.csv").read_text().splitlines()
+    assert [r.split(",")[:2] for r in rows[1:]] == [["good", "ok"], ["bad1", "failed"],
+                                                    ["bad2", "failed"], ["missing", "failed"]]
 
 
 def test_debug_shows_the_traceback(tmp_path):

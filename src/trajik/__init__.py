@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from trajik import presets
 from trajik._version import __version__
+from trajik.batch import JobResult, track_many
 from trajik.exceptions import TrajikError
 from trajik.kinematics import Task
 from trajik.models import Chain, Joint, JointLimits, LinearLimit, dh_chain
@@ -11,5 +12,6 @@ from trajik.results import JointTrajectory
 from trajik.schemes import Scheme, solve_ik
 from trajik.tracking import track
 
-__all__ = ["Chain", "Joint", "JointLimits", "JointTrajectory", "LinearLimit", "Scheme", "Task",
-           "TrajikError", "__version__", "dh_chain", "presets", "solve_ik", "track"]
+__all__ = ["Chain", "JobResult", "Joint", "JointLimits", "JointTrajectory", "LinearLimit", "Scheme",
+           "Task", "TrajikError", "__version__", "dh_chain", "presets", "solve_ik", "track",
+           "track_many"]

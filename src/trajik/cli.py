@@ -10,10 +10,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-import threading
-import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
@@ -51,42 +48,6 @@ def _refuse_existing(out: Path, force: bool, field: str) -> None:
         raise InvalidInput(field, "exists and is not empty; nothing was overwritten",
                            got=str(out), expected="a new directory, or --force to replace its "
                            "files")
-
-
-class _Progress:
-    """Line-based progress on stderr: shown for several tasks, or one that takes over 1 s."""
-
-    def __init__(self, total: int, label: str) -> None:
-        self.total = total
-        self.done = 0
-        self.start = time.perf_counter()
-        self.shown = total > 1
-        self._timer: threading.Timer | None = None
-        if total > 1:
-            self.line(f"running {total} scenarios ({label})")
-        else:
-            self._timer = threading.Timer(1.0, self._slow, args=(label,))
-            self._timer.daemon = True
-            self._timer.start()
-
-    def _slow(self, label: str) -> None:
-        self.shown = True
-        self.line(f"running {label} ... (the first run compiles the kernels: up to a minute or "
-                  "two)")
-
-    @staticmethod
-    def line(text: str) -> None:
-        print(f"trajik: {text}", file=sys.stderr, flush=True)
-
-    def step(self, name: str, status: str) -> None:
-        self.done += 1
-        if self.shown:
-            elapsed = time.perf_counter() - self.start
-            self.line(f"[{self.done}/{self.total}] {name}: {status} ({elapsed:.1f} s)")
-
-    def close(self) -> None:
-        if self._timer is not None:
-            self._timer.cancel()
 
 
 # -- robots ---------------------------------------------------------------------------------------
@@ -168,117 +129,206 @@ def _cmd_demo(args: argparse.Namespace) -> int:
 
 
 # -- run ------------------------------------------------------------------------------------------
-def _execute(scenario: Any, out: Path, force: bool, debug: bool = False) -> dict[str, Any]:
-    """Solve one scenario into ``out``; a plain dict so that it crosses process boundaries."""
-    from trajik.scenarios import run_scenario
-
-    tic = time.perf_counter()
-    try:
-        outcome = run_scenario(scenario, out, overwrite=force)
-    except TrajikError as exc:
-        if debug:
-            raise
-        where = scenario.source if scenario.source is not None else scenario.name
-        return {"name": scenario.name, "error": f"{where}: {exc}", "code": EXIT_BAD_INPUT}
-    traj = outcome.trajectory
-    return {
-        "name": scenario.name, "status": traj.status, "code": _status_code(traj.status),
-        "samples": len(traj.t), "max_error": float(traj.error_norm.max()),
-        "final_error": float(traj.error_norm[-1]), "events": [str(ev) for ev in traj.events],
-        "files": [p.name for p in outcome.files], "out": str(out),
-        "seconds": time.perf_counter() - tic,
-    }
+EXIT_INTERRUPTED = 130  # the shell's code for a command stopped by Ctrl-C (128 + SIGINT)
 
 
-def _worker(path: str, out: str, force: bool) -> dict[str, Any]:
-    """Process-pool entry: load, solve and write one scenario."""
-    from trajik.scenarios import load_scenario
+def _scenario_text(path: str) -> tuple[str, dict[str, Any]]:
+    """The TOML text of a scenario file and its parsed document (validated in the worker)."""
+    from trajik.scenarios import parse_toml
+    from trajik.scenarios._doc import read_text
 
-    try:
-        scenario = load_scenario(Path(path))
-    except TrajikError as exc:
-        return {"name": Path(path).stem, "error": f"{path}: {exc}", "code": EXIT_BAD_INPUT}
-    return _execute(scenario, Path(out), force)
+    text = read_text(Path(path))
+    return text, parse_toml(text)
 
 
-def _load_all(paths: Sequence[str], debug: bool) -> list[Any] | None:
-    """Every scenario validated, or None after reporting each bad one."""
-    from trajik.scenarios import load_scenario
-
-    loaded, bad = [], False
-    for p in paths:
-        try:
-            loaded.append(load_scenario(Path(p)))
-        except TrajikError as exc:
-            if debug:
-                raise
-            _error(f"{p}: {exc}")
-            bad = True
-    return None if bad else loaded
+def _output_directory(document: dict[str, Any]) -> str | None:
+    output = document.get("output")
+    value = output.get("directory") if isinstance(output, dict) else None
+    return value if isinstance(value, str) and value.strip() else None
 
 
-def _run_dirs(args: argparse.Namespace, scenarios: list[Any]) -> list[Path]:
-    dirs = []
-    for path, s in zip(args.scenarios, scenarios, strict=True):
+def _plan(args: argparse.Namespace) -> tuple[list[Any], Path | None]:
+    """The runs and the directory of the batch summary (None: no summary).
+
+    One RunJob per scenario (per recording with --inputs); a file that cannot even be read is a
+    failed RunRecord in its place.
+    """
+    from trajik.batch.runs import RunJob, failed, recordings, with_recording
+
+    figures = _figures(args.figures)
+    if args.inputs is not None:
+        if len(args.scenarios) != 1:
+            raise InvalidInput("--inputs", "needs exactly one scenario", got=len(args.scenarios),
+                               expected="trajik run SCENARIO.toml --inputs 'DIR/*.csv'")
+        path = args.scenarios[0]
+        text, document = _scenario_text(path)
+        files = recordings(args.inputs)
+        with_recording(document, str(files[0]))  # a scenario whose reference is not csv: stop
+        default = _output_directory(document) or str(Path(DEFAULT_RUNS_DIR) / Path(path).stem)
+        parent = Path(args.out) if args.out is not None else Path(default)
+        return [RunJob(f.stem, path, text, str(parent / f.stem), args.force, str(f), figures)
+                for f in files], parent
+    plan: list[Any] = []
+    for path in args.scenarios:
         stem = Path(path).stem
-        if args.out is not None:
-            dirs.append(Path(args.out) / stem)
-        else:
-            dirs.append(Path(s.output.directory) if s.output.directory else
-                        Path(DEFAULT_RUNS_DIR) / stem)
+        try:
+            text, document = _scenario_text(path)
+        except TrajikError as exc:
+            if args.debug:
+                raise
+            plan.append(failed(RunJob(stem, path, "", ""), exc))
+            continue
+        directory = _output_directory(document)
+        out = (Path(args.out) / stem if args.out is not None else
+               Path(directory) if directory else Path(DEFAULT_RUNS_DIR) / stem)
+        plan.append(RunJob(stem, path, text, str(out), args.force, None, figures))
+    return plan, Path(args.out) if args.out is not None else None
+
+
+def _figures(text: str | None) -> tuple[str, ...] | None:
+    from trajik.scenarios.settings import FIGURES
+
+    if text is None:
+        return None
+    names = tuple(n.strip() for n in text.split(",") if n.strip() and n.strip() != "none")
+    unknown = [n for n in names if n not in FIGURES]
+    if unknown:
+        raise InvalidInput("--figures", "unknown figure", got=unknown[0],
+                           expected="'none' or comma-separated names among " + ", ".join(FIGURES))
+    return names
+
+
+def _triage(args: argparse.Namespace, plan: list[Any]) -> list[Any]:
+    """Refuse runs that would share a directory; skip (--resume) or refuse existing ones."""
+    from trajik.batch.runs import RunJob, failed, finished, skipped
+
     seen: dict[Path, str] = {}
-    for path, d in zip(args.scenarios, dirs, strict=True):
-        key = d.resolve()
+    for job in plan:
+        if not isinstance(job, RunJob):
+            continue
+        key = Path(job.out).resolve()
         if key in seen:
-            raise InvalidInput("--out", f"{seen[key]} and {path} would write to the same "
-                               "directory", got=str(d), expected="scenarios with distinct file "
+            raise InvalidInput("--out", f"{seen[key]} and {job.where} would write to the same "
+                               "directory", got=job.out, expected="scenarios with distinct file "
                                "names (or output.directory)")
-        seen[key] = path
-        field = "--out" if args.out is not None else f"{path}: output.directory"
-        _refuse_existing(d, args.force, field)
-    return dirs
+        seen[key] = job.where
+    triaged: list[Any] = []
+    for job in plan:
+        out = Path(job.out) if isinstance(job, RunJob) else None
+        if out is None or not (out.exists() and (not out.is_dir() or any(out.iterdir()))):
+            triaged.append(job)
+        elif args.resume and finished(out):
+            triaged.append(skipped(job))
+        elif args.force:
+            triaged.append(job)
+        else:
+            field = "--out" if args.out is not None else "output.directory"
+            triaged.append(failed(job, InvalidInput(
+                field, "exists and is not empty; nothing was overwritten", got=job.out,
+                expected="a new directory, --force to replace its files, or --resume to keep "
+                "it")))
+    return triaged
 
 
-def _print_result(res: dict[str, Any]) -> None:
-    if "error" in res:
-        _error(res["error"])
+def _print_record(rec: Any) -> None:
+    if rec.status == "failed":
+        _error(rec.error)
         return
-    print(f"{res['name']}: {res['status']}, {res['samples']} samples, max ||e|| "
-          f"{res['max_error']:.3g}, final ||e|| {res['final_error']:.3g} -> {res['out']}/")
-    for ev in res["events"]:
+    if rec.status in ("skipped", "cancelled"):
+        print(f"{rec.name}: {rec.status}" + (f" ({rec.error})" if rec.error else ""))
+        return
+    print(f"{rec.name}: {rec.status}, {rec.samples} samples, max ||e|| {rec.max_error:.3g}, "
+          f"final ||e|| {rec.final_error:.3g} -> {rec.out}/")
+    for ev in rec.events:
         print(f"  event: {ev}")
 
 
+def _executor(args: argparse.Namespace, n: int) -> Any:
+    """The executor of ``n`` runs: in this process, a local pool, or a Dask cluster."""
+    from contextlib import nullcontext
+
+    from trajik.batch import local_pool
+    from trajik.batch.pool import owned
+
+    workers = min(args.jobs, n)
+    if args.dask is not None:
+        from trajik.batch.cluster import dask_executor
+
+        return dask_executor(args.dask, workers)
+    if n <= 1 or workers == 1 or args.debug:
+        return nullcontext(None)
+    return owned(local_pool(workers))
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
+    from trajik.batch import Interrupted, Progress
+    from trajik.batch.pool import gather
+    from trajik.batch.runs import RunJob, RunRecord, execute, failed, load, run_job
+
     if args.jobs < 1:
         raise InvalidInput("--jobs", "must be at least 1", got=args.jobs)
-    scenarios = _load_all(args.scenarios, args.debug)
-    if scenarios is None:
-        return EXIT_BAD_INPUT
-    dirs = _run_dirs(args, scenarios)
-    progress = _Progress(len(scenarios), scenarios[0].name if len(scenarios) == 1 else
-                         f"{min(args.jobs, len(scenarios))} in parallel")
-    results: list[dict[str, Any]] = []
+    plan, summary_dir = _plan(args)
+    records: list[Any] = _triage(args, plan)
+    todo = [i for i, job in enumerate(records) if isinstance(job, RunJob)]
+    single = None
+    if len(todo) == 1 and args.dask is None:
+        # one run: load it here first, so that bad input is one line before any progress
+        job = records[todo[0]]
+        try:
+            single = (todo[0], job, load(job))
+        except TrajikError as exc:
+            if args.debug:
+                raise
+            records[todo[0]] = failed(job, exc)
+        todo = []
+    jobs = [records[i] for i in todo]
+    label = (single[1].name if single is not None else
+             f"{min(args.jobs, max(len(todo), 1))} workers"
+             + (f", dask {args.dask}" if args.dask else ""))
+    progress = Progress(1 if single is not None else len(todo), label)
+    interrupted = False
     try:
-        if len(scenarios) == 1 or args.jobs == 1:
-            for s, d in zip(scenarios, dirs, strict=True):
-                res = _execute(s, d, args.force, args.debug)
-                progress.step(res["name"], res.get("status", "bad input"))
-                results.append(res)
-        else:
-            with ProcessPoolExecutor(max_workers=min(args.jobs, len(scenarios))) as pool:
-                futures = [pool.submit(_worker, p, str(d), args.force)
-                           for p, d in zip(args.scenarios, dirs, strict=True)]
-                for fut in as_completed(futures):
-                    res = fut.result()
-                    progress.step(res["name"], res.get("status", "bad input"))
-                    results.append(res)
+        if single is not None:
+            i, job, scenario = single
+            records[i] = rec = execute(job, scenario)
+            if args.debug and rec.status == "failed":
+                raise TrajikError(rec.error)
+            progress.step(rec.name, rec.status, failed=rec.status == "failed")
+        elif todo:
+            with _executor(args, len(todo)) as pool:
+                attempts = gather(pool, run_job, jobs, [j.name for j in jobs], progress,
+                                  status=_word)
+            for i, job, got in zip(todo, jobs, attempts, strict=True):
+                records[i] = got.value if got.value is not None else failed(job, got.error)
+    except (Interrupted, KeyboardInterrupt) as exc:
+        interrupted = True
+        done = exc.attempts if isinstance(exc, Interrupted) else []
+        for k, i in enumerate(todo):
+            finished = done[k] if k < len(done) else None
+            if finished is not None and finished.value is not None:
+                records[i] = finished.value
     finally:
         progress.close()
-    order = {s.name: i for i, s in enumerate(scenarios)}
-    for res in sorted(results, key=lambda r: order.get(r["name"], 0)):
-        _print_result(res)
-    return max(int(r["code"]) for r in results)
+    records = [RunRecord(r.name, r.out, "cancelled", EXIT_INTERRUPTED)
+               if isinstance(r, RunJob) else r for r in records]
+    for rec in records:
+        _print_record(rec)
+    if summary_dir is not None and len(records) > 1:
+        from trajik.batch.runs import write_batch_summary
+
+        files = write_batch_summary(summary_dir, records, title=f"trajik run: {len(records)} runs")
+        print(f"batch summary -> {', '.join(str(f) for f in files)}")
+    if interrupted:
+        kept = sum(r.solved and r.status != "skipped" for r in records)
+        cancelled = sum(r.status == "cancelled" for r in records)
+        _error(f"interrupted: {kept} runs finished and kept, {cancelled} cancelled")
+        return EXIT_INTERRUPTED
+    return max((int(r.code) for r in records), default=EXIT_OK)
+
+
+def _word(a: Any) -> str:
+    """Progress word of a finished run."""
+    return a.value.status if a.value is not None else "failed"
 
 
 # -- check ----------------------------------------------------------------------------------------
@@ -357,17 +407,31 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser(
         "run", parents=[common], help="solve scenario files",
         description="Solve TOML scenarios (docs/scenarios.md) into joint trajectories; several "
-        "run in parallel processes. Each writes trajectory.csv, trajectory.npz, summary.json, "
+        "run in parallel worker processes, or on a Dask cluster (docs/batch.md). Each writes "
+        "trajectory.csv, trajectory.npz, summary.json, "
         "figures and report.html into DIR/<scenario-stem>/ (without --out: the scenario's "
         f"output.directory, else ./{DEFAULT_RUNS_DIR}/<stem>/). An existing non-empty "
-        "directory needs --force.",
+        "directory needs --force (or --resume to skip it). A bad scenario is reported and the "
+        "others run; Ctrl-C stops (exit code 130) and keeps the finished runs.",
         epilog="example: trajik run examples/scenarios/puma_line.toml "
         "examples/scenarios/puma_pose.toml --out runs")
     p.add_argument("scenarios", nargs="+", metavar="SCENARIO.toml")
     p.add_argument("--out", metavar="DIR", help="parent directory of the run directories")
     p.add_argument("--force", action="store_true", help="replace files of an earlier run")
     p.add_argument("--jobs", type=int, default=max(1, os.cpu_count() or 1),
-                   help="parallel processes (default: the number of CPUs)")
+                   help="parallel worker processes (default: the number of CPUs)")
+    p.add_argument("--inputs", metavar="DIR|GLOB",
+                   help="recorded trajectories (a directory of .csv/.parquet files, or a quoted "
+                   "glob): each replaces the csv reference of the one SCENARIO, into "
+                   "DIR/<recording>/")
+    p.add_argument("--dask", metavar="local|tcp://HOST:PORT",
+                   help="run on a Dask cluster: 'local' starts (and stops) one with --jobs "
+                   "workers, an address uses a running scheduler (pip install \"trajik[dask]\")")
+    p.add_argument("--resume", action="store_true",
+                   help="skip runs whose directory an earlier run finished")
+    p.add_argument("--figures", metavar="LIST",
+                   help="figures of every run instead of output.figures: comma-separated, or "
+                   "'none' (a batch summary batch.csv / batch.html is written into --out)")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser(

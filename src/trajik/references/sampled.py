@@ -8,9 +8,10 @@ velocity, acceleration and jerk are continuous; smoothing uses the cubic smoothi
 from __future__ import annotations
 
 import csv
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -195,25 +196,7 @@ class SampledReference(VectorReference):
         """
         file = Path(path)
         header, rows = _read_csv(file)
-        if time_column not in header:
-            raise InvalidReference(
-                f"{file.name}: time_column",
-                "not in the header",
-                got=time_column,
-                expected=f"one of {header}",
-            )
-        wanted = [c for c in header if c != time_column] if columns is None else list(columns)
-        missing = [c for c in wanted if c not in header]
-        if missing:
-            raise InvalidReference(
-                f"{file.name}: columns",
-                f"not in the header: {missing}",
-                expected=f"any of {header}",
-            )
-        if not wanted:
-            raise InvalidReference(f"{file.name}: columns", "no value columns", got=header)
-        in_degrees = degree_mask(degrees, len(wanted), "value column")
-        index = [header.index(c) for c in [time_column, *wanted]]
+        index, wanted, in_degrees = _select(file, header, time_column, columns, degrees)
         data = np.empty((len(rows), len(index)))
         for r, (line, cells) in enumerate(rows):
             for j, col in enumerate(index):
@@ -225,24 +208,50 @@ class SampledReference(VectorReference):
                         "not a number",
                         got=cells[col],
                     ) from None
-        if not np.all(np.isfinite(data)):
-            r, j = (int(i[0]) for i in np.nonzero(~np.isfinite(data)))
-            raise InvalidReference(
-                f"{file.name}: line {rows[r][0]}, column {header[index[j]]!r}",
-                "must be finite",
-                got=rows[r][1][index[j]],
-            )
-        steps = np.diff(data[:, 0])
-        bad = np.flatnonzero(steps <= 0.0)
-        if bad.size:
-            r = int(bad[0]) + 1
-            problem = "duplicate time" if steps[r - 1] == 0.0 else "time goes backwards"
-            raise InvalidReference(
-                f"{file.name}: line {rows[r][0]}, column {time_column!r}",
-                problem,
-                got=float(data[r, 0]),
-                expected=f"> {float(data[r - 1, 0])!r} (line {rows[r - 1][0]})",
-            )
+        where = [f"line {line}" for line, _ in rows]
+        _check_table(file, data, [header[i] for i in index], where,
+                     lambda r, j: rows[r][1][index[j]])
+        values = data[:, 1:] * np.where(in_degrees, np.pi / 180.0, 1.0)
+        return cls(data[:, 0], values, smoothing=smoothing, degree=degree, names=wanted)
+
+    @classmethod
+    def from_parquet(
+        cls,
+        path: str | Path,
+        time_column: str = "t",
+        columns: Sequence[str] | None = None,
+        smoothing: float | None = None,
+        degree: int | None = None,
+        degrees: bool | Sequence[bool] = False,
+    ) -> SampledReference:
+        """Read samples from a Parquet file (numeric columns) and fit a spline.
+
+        The same conventions and checks as :meth:`from_csv`, rows counted from 1; needs
+        ``pyarrow`` (``pip install "trajik[parquet]"``), imported on first use.
+
+        Returns
+        -------
+        SampledReference
+
+        Raises
+        ------
+        InvalidReference
+            As :meth:`from_csv`, and for a column that is not numeric, or without ``pyarrow``.
+        """
+        file = Path(path)
+        table = _read_parquet(file)
+        header = [str(n) for n in table.column_names]
+        index, wanted, in_degrees = _select(file, header, time_column, columns, degrees)
+        data = np.empty((table.num_rows, len(index)))
+        for j, col in enumerate(index):
+            try:
+                data[:, j] = np.asarray(table.column(col).to_numpy(zero_copy_only=False),
+                                        dtype=np.float64)
+            except (TypeError, ValueError):
+                raise InvalidReference(f"{file.name}: column {header[col]!r}", "not numeric",
+                                       got=str(table.schema.field(col).type)) from None
+        where = [f"row {r + 1}" for r in range(table.num_rows)]
+        _check_table(file, data, [header[i] for i in index], where, lambda r, j: data[r, j])
         values = data[:, 1:] * np.where(in_degrees, np.pi / 180.0, 1.0)
         return cls(data[:, 0], values, smoothing=smoothing, degree=degree, names=wanted)
 
@@ -315,3 +324,70 @@ def _read_csv(file: Path) -> tuple[list[str], list[tuple[int, list[str]]]]:
             )
         rows.append((line, [c.strip() for c in cells]))
     return header, rows
+
+
+def _select(
+    file: Path,
+    header: list[str],
+    time_column: str,
+    columns: Sequence[str] | None,
+    degrees: bool | Sequence[bool],
+) -> tuple[list[int], list[str], tuple[bool, ...]]:
+    """Indices of the time and value columns, the value columns' names, their degree flags."""
+    if time_column not in header:
+        raise InvalidReference(
+            f"{file.name}: time_column",
+            "not in the header",
+            got=time_column,
+            expected=f"one of {header}",
+        )
+    wanted = [c for c in header if c != time_column] if columns is None else list(columns)
+    missing = [c for c in wanted if c not in header]
+    if missing:
+        raise InvalidReference(
+            f"{file.name}: columns",
+            f"not in the header: {missing}",
+            expected=f"any of {header}",
+        )
+    if not wanted:
+        raise InvalidReference(f"{file.name}: columns", "no value columns", got=header)
+    in_degrees = degree_mask(degrees, len(wanted), "value column")
+    return [header.index(c) for c in [time_column, *wanted]], wanted, in_degrees
+
+
+def _check_table(file: Path, data: Array, names: list[str], where: list[str],
+                 cell: Callable[[int, int], Any]) -> None:
+    """Finite values and strictly increasing times (column 0), the offending row named."""
+    if not np.all(np.isfinite(data)):
+        r, j = (int(i[0]) for i in np.nonzero(~np.isfinite(data)))
+        raise InvalidReference(
+            f"{file.name}: {where[r]}, column {names[j]!r}",
+            "must be finite",
+            got=cell(r, j),
+        )
+    steps = np.diff(data[:, 0])
+    bad = np.flatnonzero(steps <= 0.0)
+    if bad.size:
+        r = int(bad[0]) + 1
+        problem = "duplicate time" if steps[r - 1] == 0.0 else "time goes backwards"
+        raise InvalidReference(
+            f"{file.name}: {where[r]}, column {names[0]!r}",
+            problem,
+            got=float(data[r, 0]),
+            expected=f"> {float(data[r - 1, 0])!r} ({where[r - 1]})",
+        )
+
+
+def _read_parquet(file: Path) -> Any:
+    """The file as a ``pyarrow.Table`` (pyarrow imported here: it is an optional extra)."""
+    try:
+        import pyarrow.parquet as pq
+    except ImportError:
+        raise InvalidReference("path", "reading Parquet needs pyarrow", got=str(file),
+                               expected='pip install "trajik[parquet]", or a CSV file') from None
+    if not file.is_file():
+        raise InvalidReference("path", "file not found", got=str(file))
+    try:
+        return pq.read_table(file)
+    except (OSError, ValueError) as exc:
+        raise InvalidReference("path", f"cannot read the file ({exc})", got=str(file)) from None

@@ -9,7 +9,7 @@ from __future__ import annotations
 import base64
 import html
 import json
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -17,7 +17,7 @@ import numpy as np
 
 from trajik.results.trajectory import JointTrajectory, guard_path
 
-__all__ = ["render_report", "write_report"]
+__all__ = ["render_report", "render_table_report", "write_report", "write_table_report"]
 
 _STYLE = """
 body { font-family: system-ui, sans-serif; margin: 2em auto; max-width: 60em; color: #222; }
@@ -164,4 +164,61 @@ def write_report(path: str | Path, traj: JointTrajectory, *, title: str,
     p = guard_path(path, overwrite)
     p.write_text(render_report(traj, title=title, figures=figures, summary=summary,
                                scenario=scenario, description=description), encoding="utf-8")
+    return p
+
+
+def render_table_report(*, title: str, columns: Sequence[str], rows: Sequence[Sequence[Any]],
+                        links: Mapping[int, str] | None = None) -> str:
+    """A one-table HTML page (a batch's summary: one row per run), self-contained.
+
+    Parameters
+    ----------
+    title : str
+    columns : sequence of str
+        Header cells.
+    rows : sequence of sequences
+        One row per line; cells formatted as in :func:`render_report`.
+    links : mapping of int to str, optional
+        Row index -> a URL (relative) that row's first cell links to (a run's report).
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> page = render_table_report(title="batch", columns=["name", "status"],
+    ...                            rows=[["a", "ok"], ["b", "failed"]], links={0: "a/report.html"})
+    >>> '<a href="a/report.html">a</a>' in page, page.count("<tr>")
+    (True, 3)
+    """
+    links = links or {}
+    head = "<tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in columns) + "</tr>"
+    body = []
+    for i, row in enumerate(rows):
+        cells = [html.escape(_fmt(v)) for v in row]
+        if i in links and cells:
+            cells[0] = f"<a href=\"{html.escape(links[i])}\">{cells[0]}</a>"
+        body.append("<tr>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
+    return "\n".join([
+        "<!DOCTYPE html>",
+        "<html lang=\"en\"><head><meta charset=\"utf-8\">",
+        f"<title>{html.escape(title)} · trajik</title><style>{_STYLE}</style></head><body>",
+        f"<h1>{html.escape(title)}</h1>",
+        f"<table>{head}", *body, "</table>",
+        "</body></html>"]) + "\n"
+
+
+def write_table_report(path: str | Path, *, title: str, columns: Sequence[str],
+                       rows: Sequence[Sequence[Any]], links: Mapping[int, str] | None = None,
+                       overwrite: bool = False) -> Path:
+    """Write :func:`render_table_report` to ``path`` (replacing a file only if ``overwrite``).
+
+    Returns
+    -------
+    Path
+    """
+    p = guard_path(path, overwrite)
+    p.write_text(render_table_report(title=title, columns=columns, rows=rows, links=links),
+                 encoding="utf-8")
     return p

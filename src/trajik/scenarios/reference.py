@@ -36,9 +36,11 @@ from trajik.references import (
 from trajik.references.profiles import PROFILES
 from trajik.scenarios._doc import Table, as_matrix, as_vector, library_errors, type_name
 
-__all__ = ["FK_Q0", "REFERENCE_KEYS", "REFERENCE_TYPES", "build_reference"]
+__all__ = ["FK_Q0", "PARQUET_SUFFIXES", "REFERENCE_KEYS", "REFERENCE_TYPES", "build_reference"]
 
 FK_Q0 = "fk(q0)"
+#: File suffixes a ``csv`` reference reads as Parquet.
+PARQUET_SUFFIXES = (".parquet", ".pq")
 _PATH_COMMON = ("type", "profile", "duration", "t_start", "hold_until", "degrees",
                 "orientation")
 REFERENCE_KEYS = {
@@ -258,7 +260,10 @@ def _csv(ref: Table, base_dir: Path) -> SampledReference:
         kwargs["smoothing"] = ref.number("smoothing", nonnegative=True)
     if "degree" in ref:
         kwargs["degree"] = ref.integer("degree")
-    return SampledReference.from_csv(path, degrees=_degree_flags(ref), **kwargs)
+    # the same keys read a Parquet file (pyarrow, an optional extra) by its suffix
+    reader = (SampledReference.from_parquet if path.suffix.lower() in PARQUET_SUFFIXES
+              else SampledReference.from_csv)
+    return reader(path, degrees=_degree_flags(ref), **kwargs)
 
 
 def _rotation(table: Table, key: str, start: _Start, degrees: bool) -> NDArray[np.float64]:

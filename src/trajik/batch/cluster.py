@@ -1,0 +1,100 @@
+"""A Dask cluster as the executor of a batch (the ``dask`` extra, imported on first use).
+
+``"local"`` starts a :class:`distributed.LocalCluster` on this machine (one single-threaded
+worker process per job slot) and stops it afterwards; ``"tcp://HOST:PORT"`` connects to a running
+scheduler and leaves it running. Every worker is initialised once by
+:func:`trajik.batch.pool.init_worker` (a worker plugin, so that workers joining later are too):
+one thread per library and the kernels loaded from Numba's cache, which this process warms
+first. What limits a multi-node cluster: ``docs/batch.md``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from concurrent.futures import Executor
+from contextlib import contextmanager
+from typing import Any
+
+from trajik.batch.pool import init_worker, warm_kernels
+from trajik.exceptions import InvalidInput
+
+__all__ = ["DASK_SCHEMES", "dask_executor"]
+
+#: Scheduler addresses ``--dask`` accepts besides ``"local"``.
+DASK_SCHEMES = ("tcp://", "tls://", "inproc://", "ucx://", "ws://", "wss://")
+_EXPECTED = "'local' or a scheduler address such as tcp://HOST:8786"
+
+
+def _distributed() -> Any:
+    try:
+        import distributed
+    except ImportError:
+        raise InvalidInput("--dask", "needs dask.distributed, which is not installed",
+                           expected='pip install "trajik[dask]"') from None
+    return distributed
+
+
+def _plugin(distributed: Any) -> Any:
+    class WarmWorker(distributed.WorkerPlugin):
+        """Initialise each worker once, before its first task."""
+
+        name = "trajik-warm-worker"
+
+        def setup(self, worker: Any) -> None:
+            # dask's nanny owns the worker's signals; only threads and kernels are ours
+            init_worker(ignore_sigint=False)
+
+    return WarmWorker()
+
+
+@contextmanager
+def dask_executor(address: str, workers: int | None = None,
+                  timeout_s: float = 30.0) -> Iterator[Executor]:
+    """A :mod:`concurrent.futures` executor on a Dask cluster, closed on exit.
+
+    Parameters
+    ----------
+    address : str
+        ``"local"`` for a LocalCluster of ``workers`` processes, or a scheduler address.
+    workers : int, optional
+        Worker processes of a local cluster (default: the CPUs).
+    timeout_s : float
+        How long to wait for the scheduler and the first worker, s.
+
+    Yields
+    ------
+    concurrent.futures.Executor
+        ``client.get_executor()``.
+
+    Raises
+    ------
+    InvalidInput
+        Without dask installed, for an address that is neither ``local`` nor a scheduler URL,
+        or a scheduler that does not answer.
+    """
+    if address != "local" and not address.startswith(DASK_SCHEMES):
+        raise InvalidInput("--dask", "unknown cluster", got=address, expected=_EXPECTED)
+    distributed = _distributed()
+    warm_kernels()  # compile once here: the workers then load the kernels from the cache
+    cluster = None
+    try:
+        if address == "local":
+            cluster = distributed.LocalCluster(
+                n_workers=workers, threads_per_worker=1, processes=True,
+                dashboard_address=None, silence_logs=50)
+            client = distributed.Client(cluster, timeout=timeout_s)
+        else:
+            client = distributed.Client(address, timeout=timeout_s)
+    except (OSError, TimeoutError) as exc:
+        if cluster is not None:
+            cluster.close()
+        raise InvalidInput("--dask", f"cannot reach the scheduler ({exc})", got=address,
+                           expected=_EXPECTED) from None
+    try:
+        client.register_plugin(_plugin(distributed))
+        client.wait_for_workers(1, timeout=timeout_s)
+        yield client.get_executor()
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

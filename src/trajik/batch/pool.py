@@ -1,0 +1,201 @@
+"""Running jobs on an executor: worker start-up, submission, results in order, Ctrl-C.
+
+Any :class:`concurrent.futures.Executor` works (a process pool, a thread pool, a Dask
+``client.get_executor()``). A job never raises out of the worker: it returns
+``(ok, value or message, seconds)``, because trajik's errors carry keyword fields that do not
+survive pickling and one bad job must not break the pool.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import time
+from collections.abc import Callable, Iterator, Sequence
+from concurrent.futures import CancelledError, Executor, Future, ProcessPoolExecutor, as_completed
+from contextlib import contextmanager
+from dataclasses import dataclass
+from typing import Any, Generic, TypeVar
+
+from trajik.batch.progress import Progress
+from trajik.exceptions import TrajikError
+
+__all__ = ["Attempt", "Interrupted", "attempt", "gather", "init_worker", "local_pool",
+           "warm_kernels"]
+
+T = TypeVar("T")
+R = TypeVar("R")
+
+#: Environment that keeps numerical libraries to one thread: the batch is parallel over
+#: processes, and threads inside each would only contend for the same cores.
+SINGLE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+                     "MKL_NUM_THREADS": "1", "NUMBA_NUM_THREADS": "1"}
+
+
+@dataclass(frozen=True)
+class Attempt(Generic[R]):
+    """What a worker sends back: the value, or the one-line reason it failed."""
+
+    value: R | None
+    error: str
+    seconds: float
+
+    @property
+    def ok(self) -> bool:
+        """True when the job produced its value."""
+        return not self.error
+
+
+class Interrupted(Exception):
+    """Ctrl-C during :func:`gather`: the attempts finished so far (None where not run)."""
+
+    def __init__(self, attempts: list[Attempt[Any] | None]) -> None:
+        super().__init__("interrupted")
+        self.attempts = attempts
+
+
+def describe(exc: BaseException) -> str:
+    """One line for a failed job: trajik's own message, else the exception's type and text."""
+    if isinstance(exc, TrajikError):
+        return str(exc)
+    return f"{type(exc).__name__}: {exc}".rstrip(": ")
+
+
+def attempt(fn: Callable[[T], R], item: T) -> Attempt[R]:
+    """``fn(item)`` with any exception turned into its message (the worker side of a job)."""
+    tic = time.perf_counter()
+    try:
+        value = fn(item)
+    except Exception as exc:  # one bad job is reported, never fatal to the batch
+        return Attempt(None, describe(exc), time.perf_counter() - tic)
+    return Attempt(value, "", time.perf_counter() - tic)
+
+
+def warm_kernels() -> None:
+    """Compile (or load from Numba's cache) the kernels of the tracking loop: a 5-sample run.
+
+    Run once in the parent before workers start, so that the cache is written once, then in
+    each worker's initializer, so that no job pays the loading.
+    """
+    import numpy as np
+
+    from trajik import presets
+    from trajik.references import ConstantVector
+    from trajik.tracking import track
+
+    arm = presets.puma560_arm()
+    q0 = np.zeros(3)
+    for integrator in ("euler", "rk4"):
+        track(arm, ConstantVector(arm.fk(q0)[:3, 3], t_start=0.0, t_end=0.008), q0=q0,
+              dt=0.002, integrator=integrator)
+
+
+def init_worker(ignore_sigint: bool = True) -> None:
+    """Initialise a worker process once: one thread per library, kernels warm, SIGINT to parent.
+
+    Parameters
+    ----------
+    ignore_sigint : bool
+        Ignore Ctrl-C in the worker (a terminal sends it to the whole process group): the
+        parent decides what stops, and a job is never cut half-way by it.
+    """
+    os.environ.update(SINGLE_THREAD_ENV)
+    try:  # threadpoolctl reaches BLAS pools already started (a forked worker inherits them)
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        pass
+    else:
+        threadpool_limits(1)
+    if ignore_sigint:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    warm_kernels()
+
+
+def local_pool(workers: int | None = None) -> ProcessPoolExecutor:
+    """A process pool of ``workers`` (default: the CPUs), each initialised by :func:`init_worker`.
+
+    The kernels are warmed in this process first, so that a cold cache is compiled once and a
+    forked worker starts with them loaded.
+    """
+    n = workers if workers is not None else max(1, os.cpu_count() or 1)
+    if n < 1:
+        raise ValueError("workers must be at least 1")
+    warm_kernels()
+    return ProcessPoolExecutor(max_workers=n, initializer=init_worker)
+
+
+def _result(fut: Future[Any]) -> Attempt[Any]:
+    try:
+        res = fut.result()
+    except CancelledError:
+        return Attempt(None, "cancelled", math.nan)
+    except Exception as exc:  # the job could not reach a worker (pickling, a dead worker)
+        return Attempt(None, f"could not run in a worker: {describe(exc)}", math.nan)
+    return res if isinstance(res, Attempt) else Attempt(res, "", math.nan)
+
+
+def gather(executor: Executor | None, fn: Callable[[T], R], items: Sequence[T],
+           names: Sequence[str], progress: Progress,
+           status: Callable[[Attempt[R]], str] | None = None) -> list[Attempt[R]]:
+    """Run ``fn`` on every item; the attempts in the order of ``items``.
+
+    Parameters
+    ----------
+    executor : Executor or None
+        None runs in this process, one after the other.
+    fn : callable
+        A module-level function (it is pickled to the workers).
+    items : sequence
+        Its arguments, one per job.
+    names : sequence of str
+        For the progress lines.
+    progress : Progress
+    status : callable, optional
+        The progress word of a finished attempt (``"ok"`` / the error's first words).
+
+    Raises
+    ------
+    Interrupted
+        On Ctrl-C, after cancelling what had not started and waiting for what had (its results
+        are kept), with the attempts finished.
+    """
+    word = status or (lambda a: "ok" if a.ok else "failed")
+    out: list[Attempt[R] | None] = [None] * len(items)
+
+    def record(i: int, a: Attempt[R]) -> None:
+        out[i] = a
+        progress.step(names[i], word(a), failed=not a.ok)
+
+    if executor is None:
+        try:
+            for i, item in enumerate(items):
+                record(i, attempt(fn, item))
+        except KeyboardInterrupt:
+            raise Interrupted(list(out)) from None
+        return [a for a in out if a is not None]
+    futures = {executor.submit(attempt, fn, item): i for i, item in enumerate(items)}
+    try:
+        for fut in as_completed(futures):
+            record(futures[fut], _result(fut))
+    except KeyboardInterrupt:
+        for fut in futures:
+            fut.cancel()
+        running = [f for f in futures if not f.cancelled()]
+        progress.line(f"interrupted: {sum(f.cancelled() for f in futures)} jobs cancelled, "
+                      f"waiting for {sum(not f.done() for f in running)} running")
+        for fut in as_completed(running):
+            if out[futures[fut]] is None:
+                record(futures[fut], _result(fut))
+        raise Interrupted(list(out)) from None
+    return [a for a in out if a is not None]
+
+
+@contextmanager
+def owned(executor: Executor | None) -> Iterator[Executor | None]:
+    """Yield ``executor``, shutting it down afterwards (cancelling what never started)."""
+    try:
+        yield executor
+    finally:
+        if executor is not None:
+            executor.shutdown(wait=True, cancel_futures=True)
