@@ -254,10 +254,10 @@ def _executor(args: argparse.Namespace, n: int) -> Any:
     if args.dask is not None:
         from trajik.batch.cluster import dask_executor
 
-        return dask_executor(args.dask, workers)
+        return dask_executor(args.dask, workers, figures=True)
     if n <= 1 or workers == 1 or args.debug:
         return nullcontext(None)
-    return owned(local_pool(workers))
+    return owned(local_pool(workers, figures=True))
 
 
 def _cmd_run(args: argparse.Namespace) -> int:

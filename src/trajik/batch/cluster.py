@@ -34,7 +34,7 @@ def _distributed() -> Any:
     return distributed
 
 
-def _plugin(distributed: Any) -> Any:
+def _plugin(distributed: Any, figures: bool) -> Any:
     class WarmWorker(distributed.WorkerPlugin):
         """Initialise each worker once, before its first task."""
 
@@ -42,14 +42,14 @@ def _plugin(distributed: Any) -> Any:
 
         def setup(self, worker: Any) -> None:
             # dask's nanny owns the worker's signals; only threads and kernels are ours
-            init_worker(ignore_sigint=False)
+            init_worker(ignore_sigint=False, figures=figures)
 
     return WarmWorker()
 
 
 @contextmanager
-def dask_executor(address: str, workers: int | None = None,
-                  timeout_s: float = 30.0) -> Iterator[Executor]:
+def dask_executor(address: str, workers: int | None = None, timeout_s: float = 30.0,
+                  figures: bool = False) -> Iterator[Executor]:
     """A :mod:`concurrent.futures` executor on a Dask cluster, closed on exit.
 
     Parameters
@@ -59,7 +59,9 @@ def dask_executor(address: str, workers: int | None = None,
     workers : int, optional
         Worker processes of a local cluster (default: the CPUs).
     timeout_s : float
-        How long to wait for the scheduler and the first worker, s.
+        How long to wait for the scheduler and the workers, s.
+    figures : bool
+        Workers also import matplotlib once (for jobs that draw figures).
 
     Yields
     ------
@@ -91,8 +93,8 @@ def dask_executor(address: str, workers: int | None = None,
         raise InvalidInput("--dask", f"cannot reach the scheduler ({exc})", got=address,
                            expected=_EXPECTED) from None
     try:
-        client.register_plugin(_plugin(distributed))
-        client.wait_for_workers(1, timeout=timeout_s)
+        client.wait_for_workers((workers or 1) if cluster is not None else 1, timeout=timeout_s)
+        client.register_plugin(_plugin(distributed, figures))
         yield client.get_executor()
     finally:
         client.close()

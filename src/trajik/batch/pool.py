@@ -13,7 +13,15 @@ import os
 import signal
 import time
 from collections.abc import Callable, Iterator, Sequence
-from concurrent.futures import CancelledError, Executor, Future, ProcessPoolExecutor, as_completed
+from concurrent.futures import (
+    FIRST_COMPLETED,
+    CancelledError,
+    Executor,
+    Future,
+    ProcessPoolExecutor,
+    as_completed,
+    wait,
+)
 from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
@@ -21,8 +29,8 @@ from typing import Any, Generic, TypeVar
 from trajik.batch.progress import Progress
 from trajik.exceptions import TrajikError
 
-__all__ = ["Attempt", "Interrupted", "attempt", "gather", "init_worker", "local_pool",
-           "warm_kernels"]
+__all__ = ["Attempt", "Interrupted", "attempt", "gather", "init_worker", "local_pool", "owned",
+           "warm_figures", "warm_kernels"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -91,7 +99,14 @@ def warm_kernels() -> None:
               dt=0.002, integrator=integrator)
 
 
-def init_worker(ignore_sigint: bool = True) -> None:
+def warm_figures() -> None:
+    """Import matplotlib on its Agg backend (about a second) once, not in a worker's first job."""
+    from trajik.results.plots import pyplot
+
+    pyplot()
+
+
+def init_worker(ignore_sigint: bool = True, figures: bool = False) -> None:
     """Initialise a worker process once: one thread per library, kernels warm, SIGINT to parent.
 
     Parameters
@@ -99,6 +114,8 @@ def init_worker(ignore_sigint: bool = True) -> None:
     ignore_sigint : bool
         Ignore Ctrl-C in the worker (a terminal sends it to the whole process group): the
         parent decides what stops, and a job is never cut half-way by it.
+    figures : bool
+        Also import the plotting library (:func:`warm_figures`), for jobs that draw.
     """
     os.environ.update(SINGLE_THREAD_ENV)
     try:  # threadpoolctl reaches BLAS pools already started (a forked worker inherits them)
@@ -110,19 +127,24 @@ def init_worker(ignore_sigint: bool = True) -> None:
     if ignore_sigint:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     warm_kernels()
+    if figures:
+        warm_figures()
 
 
-def local_pool(workers: int | None = None) -> ProcessPoolExecutor:
+def local_pool(workers: int | None = None, figures: bool = False) -> ProcessPoolExecutor:
     """A process pool of ``workers`` (default: the CPUs), each initialised by :func:`init_worker`.
 
-    The kernels are warmed in this process first, so that a cold cache is compiled once and a
-    forked worker starts with them loaded.
+    The kernels (and with ``figures`` matplotlib) are warmed in this process first, so that a
+    cold cache is compiled once and a forked worker starts with them loaded.
     """
     n = workers if workers is not None else max(1, os.cpu_count() or 1)
     if n < 1:
         raise ValueError("workers must be at least 1")
     warm_kernels()
-    return ProcessPoolExecutor(max_workers=n, initializer=init_worker)
+    if figures:
+        warm_figures()
+    return ProcessPoolExecutor(max_workers=n, initializer=init_worker,
+                               initargs=(True, figures))
 
 
 def _result(fut: Future[Any]) -> Attempt[Any]:
@@ -137,7 +159,8 @@ def _result(fut: Future[Any]) -> Attempt[Any]:
 
 def gather(executor: Executor | None, fn: Callable[[T], R], items: Sequence[T],
            names: Sequence[str], progress: Progress,
-           status: Callable[[Attempt[R]], str] | None = None) -> list[Attempt[R]]:
+           status: Callable[[Attempt[R]], str] | None = None,
+           in_flight: int | None = None) -> list[Attempt[R]]:
     """Run ``fn`` on every item; the attempts in the order of ``items``.
 
     Parameters
@@ -152,7 +175,12 @@ def gather(executor: Executor | None, fn: Callable[[T], R], items: Sequence[T],
         For the progress lines.
     progress : Progress
     status : callable, optional
-        The progress word of a finished attempt (``"ok"`` / the error's first words).
+        The progress word of a finished attempt (default ``"ok"`` or ``"failed"``; a job whose
+        word is ``"failed"`` counts as a failure).
+    in_flight : int, optional
+        Most jobs submitted and not finished (default: the executor's ``_max_workers`` when it
+        has one, else all): a job is handed out when a worker frees up, so that Ctrl-C leaves
+        only the running ones to finish, not a queue.
 
     Raises
     ------
@@ -165,7 +193,8 @@ def gather(executor: Executor | None, fn: Callable[[T], R], items: Sequence[T],
 
     def record(i: int, a: Attempt[R]) -> None:
         out[i] = a
-        progress.step(names[i], word(a), failed=not a.ok)
+        text = word(a)
+        progress.step(names[i], text, failed=not a.ok or text == "failed")
 
     if executor is None:
         try:
@@ -174,19 +203,27 @@ def gather(executor: Executor | None, fn: Callable[[T], R], items: Sequence[T],
         except KeyboardInterrupt:
             raise Interrupted(list(out)) from None
         return [a for a in out if a is not None]
-    futures = {executor.submit(attempt, fn, item): i for i, item in enumerate(items)}
+    limit = in_flight or getattr(executor, "_max_workers", None) or len(items)
+    pending: dict[Future[Attempt[R]], int] = {}
+    queue = iter(range(len(items)))
     try:
-        for fut in as_completed(futures):
-            record(futures[fut], _result(fut))
+        for i in queue:
+            pending[executor.submit(attempt, fn, items[i])] = i
+            if len(pending) < limit:
+                continue
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
+                record(pending.pop(fut), _result(fut))
+        for fut in as_completed(list(pending)):
+            record(pending.pop(fut), _result(fut))
     except KeyboardInterrupt:
-        for fut in futures:
+        for fut in pending:
             fut.cancel()
-        running = [f for f in futures if not f.cancelled()]
-        progress.line(f"interrupted: {sum(f.cancelled() for f in futures)} jobs cancelled, "
-                      f"waiting for {sum(not f.done() for f in running)} running")
+        running = [f for f in pending if not f.cancelled()]
+        progress.line(f"interrupted: waiting for the {len(running)} running jobs to finish; "
+                      f"{len(items) - len(running) - sum(a is not None for a in out)} not run")
         for fut in as_completed(running):
-            if out[futures[fut]] is None:
-                record(futures[fut], _result(fut))
+            record(pending[fut], _result(fut))
         raise Interrupted(list(out)) from None
     return [a for a in out if a is not None]
 
