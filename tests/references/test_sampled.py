@@ -161,3 +161,65 @@ def test_csv_columns_in_degrees_are_read_in_radians(tmp_path):
                                atol=1e-12)
     with pytest.raises(InvalidReference, match="degrees: needs one flag per value column"):
         SampledReference.from_csv(tmp_path / "a.csv", degrees=[True])
+
+
+# -- Parquet (the `parquet` extra) ----------------------------------------------------------------
+def _parquet(path, columns):
+    pa = pytest.importorskip("pyarrow", reason='needs pyarrow: pip install "trajik[parquet]"')
+    import pyarrow.parquet as pq
+
+    pq.write_table(pa.table(columns), path)
+    return path
+
+
+@pytest.mark.parquet
+def test_parquet_gives_the_same_spline_as_the_csv_of_the_same_samples(tmp_path):
+    rng = np.random.default_rng(7)
+    t = np.cumsum(rng.uniform(0.05, 0.1, 25))
+    x = rng.normal(size=(25, 2))
+    deg = rng.uniform(-90, 90, 25)
+    table = np.column_stack([t, x, deg])
+    rows = "\n".join(",".join(f"{v:.17g}" for v in row) for row in table)
+    (tmp_path / "s.csv").write_text("time,a,b,yaw\n" + rows + "\n")
+    pq_file = _parquet(tmp_path / "s.parquet", {"time": t, "a": x[:, 0], "b": x[:, 1], "yaw": deg})
+    kwargs = dict(time_column="time", columns=["b", "yaw"], degrees=[False, True])
+    from_csv = SampledReference.from_csv(tmp_path / "s.csv", **kwargs)
+    from_pq = SampledReference.from_parquet(pq_file, **kwargs)
+    probe = np.linspace(t[0], t[-1], 97)
+    for got, want in zip(from_pq.sample(probe)[1:], from_csv.sample(probe)[1:], strict=True):
+        np.testing.assert_array_equal(got, want)
+    np.testing.assert_allclose(from_pq.x[:, 1], np.deg2rad(deg), rtol=1e-15)
+    assert from_pq.names == ("b", "yaw")
+
+
+@pytest.mark.parquet
+@pytest.mark.parametrize("columns, expected", [
+    ({"t": [0.0, 0.1, 0.1, 0.3, 0.4, 0.5, 0.6], "x": [0.0] * 7},
+     "s.parquet: row 3, column 't': duplicate time (got 0.1; expected > 0.1 (row 2))"),
+    ({"t": [0.0, 0.1, 0.2, 0.3, 0.4, 0.5], "x": [0.0, 1.0, float("nan"), 0.0, 0.0, 0.0]},
+     "s.parquet: row 3, column 'x': must be finite (got nan)"),
+    ({"t": [0.0, 0.1, 0.2, 0.3, 0.4, 0.5], "x": ["a", "b", "c", "d", "e", "f"]},
+     "s.parquet: column 'x': not numeric (got 'string')"),
+    ({"time": [0.0, 0.1, 0.2, 0.3, 0.4, 0.5], "x": [0.0] * 6},
+     "s.parquet: time_column: not in the header (got 't'; expected one of ['time', 'x'])"),
+])
+def test_bad_parquet_names_the_row_and_column(tmp_path, columns, expected):
+    path = _parquet(tmp_path / "s.parquet", columns)
+    with pytest.raises(InvalidReference) as info:
+        SampledReference.from_parquet(path)
+    assert str(info.value) == expected
+
+
+def test_parquet_without_pyarrow_says_which_extra(tmp_path, monkeypatch):
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_pyarrow(name, *args, **kwargs):
+        if name.startswith("pyarrow"):
+            raise ImportError(name)
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_pyarrow)
+    with pytest.raises(InvalidReference, match=r'needs pyarrow .*pip install "trajik\[parquet\]"'):
+        SampledReference.from_parquet(tmp_path / "s.parquet")

@@ -251,7 +251,8 @@ class SampledReference(VectorReference):
                 raise InvalidReference(f"{file.name}: column {header[col]!r}", "not numeric",
                                        got=str(table.schema.field(col).type)) from None
         where = [f"row {r + 1}" for r in range(table.num_rows)]
-        _check_table(file, data, [header[i] for i in index], where, lambda r, j: data[r, j])
+        _check_table(file, data, [header[i] for i in index], where,
+                     lambda r, j: float(data[r, j]))
         values = data[:, 1:] * np.where(in_degrees, np.pi / 180.0, 1.0)
         return cls(data[:, 0], values, smoothing=smoothing, degree=degree, names=wanted)
 
