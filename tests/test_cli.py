@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from trajik import __version__, demos
@@ -332,3 +333,126 @@ def test_plot_needs_a_run_directory(tmp_path, capsys):
     capsys.readouterr()
     assert main(["plot", str(tmp_path / "runs" / "s"), "--figures", "errors,postcards"]) == 2
     assert "--figures: unknown figure (got 'postcards'" in one_error_line(capsys.readouterr().err)
+
+
+# -- batches (issue 15) ---------------------------------------------------------------------------
+CSV_SCENARIO = """
+[robot]
+preset = "puma560_arm"
+[reference]
+type = "csv"
+path = "not-used.csv"
+[run]
+dt = 0.005
+q0 = "ik"
+[output]
+figures = ["errors"]
+"""
+
+
+def recorded_move(path, dy, n=21):
+    """The PUMA arm's wrist centre moved by dy along y, rest to rest (quintic timing)."""
+    p0 = np.array([0.4521, -0.15005, 0.4318])
+    t = np.linspace(0.0, 0.2, n)
+    s = (t / 0.2) ** 3 * (10 - 15 * t / 0.2 + 6 * (t / 0.2) ** 2)
+    rows = [",".join(f"{v:.17g}" for v in (ti, *(p0 + si * np.array([0.0, dy, 0.0]))))
+            for ti, si in zip(t, s, strict=True)]
+    path.write_text("t,x,y,z\n" + "\n".join(rows) + "\n")
+
+
+def test_inputs_solve_each_recording_with_one_summary(tmp_path, capsys):
+    demos = tmp_path / "demos"
+    demos.mkdir()
+    for k in range(3):
+        recorded_move(demos / f"demo{k}.csv", 0.03 * (k + 1))
+    (demos / "broken.csv").write_text("t,x,y,z\n0,1,2,3\n0.1,1,2\n")
+    s = write(tmp_path, "sc.toml", CSV_SCENARIO)
+    out = tmp_path / "runs"
+    code = main(["run", str(s), "--inputs", str(demos / "*.csv"), "--out", str(out),
+                 "--jobs", "2", "--figures", "none"])
+    captured = capsys.readouterr()
+    assert code == 2, captured.err
+    assert "broken.csv" in captured.err and "line 3: wrong number of cells" in captured.err
+    assert sorted(p.name for p in out.iterdir()) == ["batch.csv", "batch.html", "demo0", "demo1",
+                                                     "demo2"]
+    assert not (out / "demo0" / "errors.png").exists()  # --figures none
+    rows = [line.split(",") for line in (out / "batch.csv").read_text().splitlines()[1:]]
+    assert [r[:2] for r in rows] == [["broken", "failed"], ["demo0", "ok"], ["demo1", "ok"],
+                                     ["demo2", "ok"]]
+    errors = [float(r[3]) for r in rows[1:]]
+    assert errors == sorted(errors)  # a longer move at the same speed profile: larger errors
+    for r in rows[1:]:
+        summary = json.loads((out / r[0] / "summary.json").read_text())
+        assert float(r[3]) == pytest.approx(summary["max_task_error"], rel=1e-5)
+    html = (out / "batch.html").read_text()
+    assert '<a href="demo1/report.html">demo1</a>' in html
+
+
+def test_inputs_need_one_csv_scenario(tmp_path, capsys):
+    recorded_move(tmp_path / "a.csv", 0.03)
+    assert main(["run", str(PUMA_LINE), "--inputs", str(tmp_path)]) == 2
+    assert "--inputs: replaces the path of a csv reference (got 'line'" in \
+        one_error_line(capsys.readouterr().err)
+    s = write(tmp_path, "sc.toml", CSV_SCENARIO)
+    assert main(["run", str(s), str(s), "--inputs", str(tmp_path)]) == 2
+    assert "--inputs: needs exactly one scenario" in one_error_line(capsys.readouterr().err)
+
+
+def test_resume_skips_finished_runs_only(tmp_path, capsys):
+    a = write(tmp_path, "a.toml", SMALL)
+    b = write(tmp_path, "b.toml", SMALL.replace("length = 0.2", "length = 0.1"))
+    out = tmp_path / "runs"
+    assert main(["run", str(a), "--out", str(out)]) == 0
+    before = (out / "a" / "trajectory.csv").stat().st_mtime_ns
+    capsys.readouterr()
+    assert main(["run", str(a), str(b), "--out", str(out)]) == 2  # a exists: refused, b runs
+    captured = capsys.readouterr()
+    assert "--out: exists and is not empty" in captured.err and "b: ok" in captured.out
+    (out / "b").rename(tmp_path / "b-first")
+    assert main(["run", str(a), str(b), "--out", str(out), "--resume"]) == 0
+    captured = capsys.readouterr()
+    assert "a: skipped (finished earlier (ok))" in captured.out and "b: ok" in captured.out
+    assert (out / "a" / "trajectory.csv").stat().st_mtime_ns == before
+    assert (out / "b" / "trajectory.csv").read_bytes() == \
+        (tmp_path / "b-first" / "trajectory.csv").read_bytes()
+    rows = (out / "batch.csv").read_text().splitlines()
+    assert [r.split(",")[1] for r in rows[1:]] == ["skipped", "ok"]
+
+
+def test_unknown_figure_is_named(tmp_path, capsys):
+    s = write(tmp_path, "s.toml", SMALL)
+    assert main(["run", str(s), "--figures", "errors,joint"]) == 2
+    assert "--figures: unknown figure (got 'joint'" in one_error_line(capsys.readouterr().err)
+
+
+def test_ctrl_c_stops_cleanly_and_keeps_the_finished_runs(tmp_path):
+    import signal
+    import time
+
+    paths = [write(tmp_path, f"s{k}.toml", SMALL.replace("length = 0.2", f"length = 0.{k + 1}"))
+             for k in range(8)]
+    out = tmp_path / "runs"
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    proc = subprocess.Popen([sys.executable, "-m", "trajik.cli", "run", *map(str, paths),
+                             "--out", str(out), "--jobs", "2"], env=env, text=True,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    deadline = time.monotonic() + 240
+    while not any((out / f"s{k}").exists() for k in range(8)):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=240)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and "interrupted:" in stderr
+    rows = [line.split(",") for line in (out / "batch.csv").read_text().splitlines()[1:]]
+    status = {r[0]: r[1] for r in rows}
+    assert "cancelled" in status.values()
+    kept = sorted(p.name for p in out.iterdir() if p.is_dir())
+    assert kept == sorted(n for n, st in status.items() if st != "cancelled")
+    for name in kept:  # every directory there is complete
+        assert {"trajectory.csv", "trajectory.npz", "summary.json", "errors.png",
+                "report.html"} <= {p.name for p in (out / name).iterdir()}, name
+    assert not [p for p in out.iterdir() if p.name.endswith(".partial")]
+    # and a resumed run finishes the rest
+    assert main(["run", *map(str, paths), "--out", str(out), "--resume", "--jobs", "1"]) in (0, 1)
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == [f"s{k}" for k in range(8)]
