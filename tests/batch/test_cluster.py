@@ -76,7 +76,7 @@ def test_track_many_on_a_dask_executor_equals_in_process():
 
     arm = trajik.presets.puma560_arm()
     p0 = arm.fk(np.zeros(3))[:3, 3]
-    jobs = [(arm, PathReference(Line(p0, p0 + [0.0, d, -d]), Sinusoidal(), 0.2), None,
+    jobs = [(arm, PathReference(Line(p0, p0 + np.array([0.0, d, -d])), Sinusoidal(), 0.2), None,
              {"q0": np.zeros(3), "dt": dt}) for d, dt in ((0.05, 0.005), (0.1, 0.003))]
     with dask_executor("local", 1) as executor:
         remote = trajik.track_many(jobs, executor=executor, progress=False)
