@@ -83,7 +83,7 @@ def test_track_many_on_a_dask_executor_equals_in_process():
     here = trajik.track_many(jobs, executor=None, progress=False)
     assert [r.ok for r in remote] == [True, False]
     np.testing.assert_array_equal(remote[0].trajectory.q, here[0].trajectory.q)
-    assert remote[1].error == here[1].error and "run.dt" in remote[1].error
+    assert remote[1].error == here[1].error and remote[1].error.startswith("dt: ")
 
 
 def test_bad_cluster_addresses_are_named():

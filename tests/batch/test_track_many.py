@@ -59,7 +59,7 @@ def test_results_in_order_equal_to_track_one_by_one(make, truth):
     assert [r.index for r in results] == [0, 1, 2, 3]
     assert [r.ok for r in results] == [True, False, True, True]
     assert isinstance(truth[1], str) and results[1].error == truth[1]
-    assert results[1].error.startswith("run.dt: does not divide the horizon")
+    assert results[1].error.startswith("dt: does not divide the horizon")
     assert results[1].trajectory is None and results[1].status == "failed"
     for r, want in zip(results, truth, strict=True):
         if r.ok:

@@ -22,7 +22,7 @@ Examples
 >>> [r.ok for r in results]
 [True, True, False]
 >>> results[2].error
-'run.dt: does not divide the horizon 0.2 s (got 0.003; expected a step such as 0.00298507 s)'
+'dt: does not divide the horizon 0.2 s (got 0.003; expected a step such as 0.00298507 s)'
 """
 
 from __future__ import annotations
