@@ -17,9 +17,9 @@ from typing import Any
 import numpy as np
 
 from trajik import __version__, presets
+from trajik.batch.runs import EXIT_BAD_INPUT, EXIT_EVENTS, EXIT_OK
 from trajik.exceptions import InvalidInput, TrajikError
 
-EXIT_OK, EXIT_EVENTS, EXIT_BAD_INPUT = 0, 1, 2
 DEFAULT_RUNS_DIR = "trajik-runs"
 _IRB6_METHODS = ("normal-form", "generic", "dls", "resolved-rate")
 
@@ -27,10 +27,6 @@ _IRB6_METHODS = ("normal-form", "generic", "dls", "resolved-rate")
 # -- helpers --------------------------------------------------------------------------------------
 def _error(message: str) -> None:
     print(f"trajik: {message}", file=sys.stderr)
-
-
-def _status_code(status: str) -> int:
-    return EXIT_OK if status == "ok" else EXIT_EVENTS
 
 
 def _fresh_dir(base: Path) -> Path:

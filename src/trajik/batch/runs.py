@@ -30,6 +30,7 @@ __all__ = ["BATCH_FILES", "RECORDING_SUFFIXES", "RunJob", "RunRecord", "execute"
 BATCH_FILES = ("batch.csv", "batch.html")
 #: What ``--inputs DIR`` takes from a directory: CSV, and Parquet (with pyarrow).
 RECORDING_SUFFIXES = (".csv", ".parquet", ".pq")
+#: Exit codes of ``trajik run``: solved cleanly, solved with events, bad input.
 EXIT_OK, EXIT_EVENTS, EXIT_BAD_INPUT = 0, 1, 2
 _PARTIAL = ".partial"
 _LIMIT_KINDS = ("limit", "velocity-limit")
