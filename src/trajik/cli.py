@@ -257,14 +257,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     records: list[Any] = _triage(args, plan)
     todo = [i for i, job in enumerate(records) if isinstance(job, RunJob)]
     single = None
+    if args.debug:
+        return _run_debug(records, todo)
     if len(todo) == 1 and args.dask is None:
         # one run: load it here first, so that bad input is one line before any progress
         job = records[todo[0]]
         try:
             single = (todo[0], job, load(job))
         except TrajikError as exc:
-            if args.debug:
-                raise
             records[todo[0]] = failed(job, exc)
         todo = []
     jobs = [records[i] for i in todo]
@@ -277,8 +277,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
         if single is not None:
             i, job, scenario = single
             records[i] = rec = execute(job, scenario)
-            if args.debug and rec.status == "failed":
-                raise TrajikError(rec.error)
             progress.step(rec.name, rec.status, failed=rec.status == "failed")
         elif todo:
             with _executor(args, len(todo)) as pool:
@@ -309,6 +307,17 @@ def _cmd_run(args: argparse.Namespace) -> int:
         cancelled = sum(r.status == "cancelled" for r in records)
         _error(f"interrupted: {kept} runs finished and kept, {cancelled} cancelled")
         return EXIT_INTERRUPTED
+    return max((int(r.code) for r in records), default=EXIT_OK)
+
+
+def _run_debug(records: list[Any], todo: list[int]) -> int:
+    """``--debug``: the runs one after the other in this process, the first error raised."""
+    from trajik.batch.runs import execute, load
+
+    for i in todo:
+        records[i] = execute(records[i], load(records[i]), reraise=True)
+    for rec in records:
+        _print_record(rec)
     return max((int(r.code) for r in records), default=EXIT_OK)
 
 

@@ -156,8 +156,11 @@ def failed(job: RunJob, exc: BaseException | str, seconds: float = math.nan) -> 
                      seconds=seconds)
 
 
-def execute(job: RunJob, scenario: Any) -> RunRecord:
-    """Solve a loaded run and publish its directory; errors become a failed record."""
+def execute(job: RunJob, scenario: Any, reraise: bool = False) -> RunRecord:
+    """Solve a loaded run and publish its directory; errors become a failed record.
+
+    ``reraise``: let them propagate instead (``--debug``, for the traceback).
+    """
     import time
 
     from trajik.scenarios import run_scenario
@@ -177,8 +180,12 @@ def execute(job: RunJob, scenario: Any) -> RunRecord:
             shutil.rmtree(staging, ignore_errors=True)
             raise
     except TrajikError as exc:
+        if reraise:
+            raise
         return failed(job, exc, time.perf_counter() - tic)
     except OSError as exc:  # a full disk, a read-only directory: this run fails, not the batch
+        if reraise:
+            raise
         return failed(job, f"cannot write {job.out} ({exc})", time.perf_counter() - tic)
     traj = outcome.trajectory
     return RunRecord(
