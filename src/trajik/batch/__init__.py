@@ -81,7 +81,7 @@ class JobResult:
 
 def _solve(job: Any) -> JointTrajectory:
     """Worker side: one job of :func:`track_many`."""
-    from trajik.scenarios import Scenario, load_scenario, solve
+    from trajik.scenarios.core import Scenario, load_scenario, solve
     from trajik.tracking import track
 
     if isinstance(job, (str, Path)):
@@ -93,7 +93,7 @@ def _solve(job: Any) -> JointTrajectory:
 
 
 def _name(i: int, job: Any) -> str:
-    from trajik.scenarios import Scenario
+    from trajik.scenarios.core import Scenario
 
     if isinstance(job, Scenario):
         return job.name
@@ -103,7 +103,7 @@ def _name(i: int, job: Any) -> str:
 
 
 def _check(i: int, job: Any) -> None:
-    from trajik.scenarios import Scenario
+    from trajik.scenarios.core import Scenario
 
     if isinstance(job, (str, Path, Scenario)):
         return
