@@ -127,21 +127,40 @@ def test_plot_of_a_damaged_run_directory_is_one_line(tmp_path, capsys, damage):
     assert line.startswith("trajik: DIR") or _files.MANIFEST in line
 
 
-def test_an_interrupted_run_exits_130_and_says_what_it_kept(tmp_path, capsys, monkeypatch):
+def test_an_interrupted_run_exits_130_and_keeps_the_earlier_run(tmp_path, capsys, monkeypatch):
+    s = _scenario(tmp_path)
+    runs = tmp_path / "runs"
+    assert main(["run", str(s), "--out", str(runs)]) == 0
+    run = runs / "s"
+    before = {p.name: p.read_bytes() for p in run.iterdir()}
+
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt  # as Ctrl-C (or SIGTERM, which the CLI turns into it) would
 
     monkeypatch.setattr("trajik.scenarios.outputs.write_report", interrupted)
+    capsys.readouterr()
+    assert main(["run", str(s), "--out", str(runs), "--force"]) == EXIT_INTERRUPTED
+    err = capsys.readouterr().err
+    assert "interrupted" in err and "Traceback" not in err
+    # nothing of the cut run is left, not even its staging directory; the earlier run is whole
+    assert sorted(p.name for p in runs.iterdir()) == ["s"]
+    assert {p.name: p.read_bytes() for p in run.iterdir()} == before
+    assert _files.verify(run, "trajectory.npz")
+
+
+def test_an_interrupted_write_outside_a_run_exits_130(tmp_path, capsys, monkeypatch):
     s = _scenario(tmp_path)
     runs = tmp_path / "runs"
-    assert main(["run", str(s), "--out", str(runs)]) == EXIT_INTERRUPTED
-    err = capsys.readouterr().err
-    assert "interrupted" in err and "incomplete" in err and "Traceback" not in err
-    run = runs / "s"
-    assert not (run / _files.MANIFEST).exists()  # so the directory is not taken as complete
-    assert not list(run.glob(".*.part"))
-    data = np.loadtxt(run / "trajectory.csv", delimiter=",", skiprows=1)
-    assert data.shape == (41, 10)  # written whole: every sample, no row cut
+    assert main(["run", str(s), "--out", str(runs)]) == 0
+    figs = tmp_path / "figs"
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("trajik.scenarios.outputs.write_report", interrupted)
     capsys.readouterr()
-    assert main(["plot", str(run)]) == 2  # an incomplete run is not drawn
-    assert "incomplete" in _error_line(capsys.readouterr().err)
+    assert main(["plot", str(runs / "s"), "--out", str(figs), "--report"]) == EXIT_INTERRUPTED
+    assert "interrupted" in _error_line(capsys.readouterr().err)
+    assert not list(figs.glob(".*.part"))  # the figures drawn are whole, no temporary left
+    data = np.frombuffer((figs / "errors.png").read_bytes()[:4], dtype=np.uint8)
+    assert data.tobytes() == b"\x89PNG"

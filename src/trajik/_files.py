@@ -331,7 +331,7 @@ def claim_directory(directory: str | Path, names: Iterable[str], *, overwrite: b
         owned = read_manifest(d) or {}
     except InvalidInput as exc:
         raise error(field, f"{exc.field}: {exc.problem}", got=str(d)) from None
-    foreign = sorted(n for n in names if n in present and n not in owned)
+    foreign = sorted(n for n in names if n in present and n not in owned and n != MANIFEST)
     if foreign:
         raise error(field, f"holds {', '.join(foreign)}, which trajik did not write (not in "
                     f"its {MANIFEST}); nothing was overwritten", got=str(d),

@@ -261,6 +261,7 @@ def redraw(run_dir: str | Path, names: tuple[str, ...] = DEFAULT_FIGURES,
     # the run's own figures are trajik's; another directory is claimed like a run's
     _files.claim_directory(target, written, overwrite=overwrite or own_run, field="--out",
                            clear=False)
+    target.mkdir(parents=True, exist_ok=True)
     title = str(summary.get("scenario_name", run.name))
     figures = draw_figures(traj, target, names, overwrite=True, title=title, chain=chain)
     files = list(figures.values())
