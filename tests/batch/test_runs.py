@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from trajik import presets
+from trajik._files import MANIFEST
 from trajik.batch.runs import (
     RunJob,
     RunRecord,
@@ -95,7 +96,7 @@ def test_a_recording_run_equals_the_scenario_written_for_it(tmp_path):
     got = np.loadtxt(out / "trajectory.csv", delimiter=",", skiprows=1)
     np.testing.assert_allclose(got[:, 1:4], want.q, rtol=0, atol=1e-12)
     assert result.max_error == pytest.approx(float(want.error_norm.max()), rel=1e-12)
-    assert sorted(p.name for p in out.iterdir()) == sorted(result.files)
+    assert sorted(p.name for p in out.iterdir()) == sorted([*result.files, MANIFEST])
     assert json.loads((out / "summary.json").read_text())["scenario_name"] == "demo"
 
 
@@ -120,7 +121,7 @@ def test_bad_input_and_write_errors_are_failed_records_with_no_directory(tmp_pat
     rec = recording(tmp_path / "demo.csv", 0.05)
     (tmp_path / "out").write_text("a file where the directory should be")
     result = run_job(job(tmp_path, rec))
-    assert result.status == "failed" and "cannot write" in result.error
+    assert result.status == "failed" and "a file, not a directory" in result.error
 
 
 def test_an_existing_run_is_refused_without_overwrite(tmp_path):
