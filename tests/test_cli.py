@@ -262,7 +262,7 @@ def test_bad_scenarios_are_each_reported_and_the_others_run(tmp_path, capsys):
     captured = capsys.readouterr()
     errors = [line for line in captured.err.splitlines() if line.startswith("trajik: /")]
     assert errors == [f"trajik: {bad1}: scheme.Kp: gains must be positive (got 0; expected a "
-                      "number > 0 or a list of 3 (a diagonal gain))",
+                      "number > 0 or 3 values)",
                       f"trajik: {bad2}: run.dt: must be positive (got -1; expected a number > 0)",
                       f"trajik: {missing}: scenario: file not found (got '{missing}'; expected a "
                       "path to a .toml scenario)"]
