@@ -17,6 +17,7 @@ __all__ = [
     "InvalidReference",
     "InvalidScheme",
     "InvalidTask",
+    "OutsideLimits",
     "ScenarioError",
     "SingularityError",
     "StartMismatch",
@@ -101,3 +102,24 @@ class SingularityError(TrajikError):
 
 class InadmissibleCrossing(SingularityError):
     """A reference crosses the singular set where no bounded joint solution exists."""
+
+
+class OutsideLimits(InvalidInput):
+    """A configuration violates joint limits; ``violations`` lists each, with the amount.
+
+    Parameters
+    ----------
+    field : str
+        The configuration's name, e.g. ``"q0"``.
+    violations : list of LimitViolation
+        Name, value, bounds and amount (SI units) of every violated limit.
+    got : object
+        The configuration.
+    """
+
+    def __init__(self, field: str, violations: list[Any], got: Any) -> None:
+        self.violations = list(violations)
+        listing = "; ".join(str(v) for v in self.violations)
+        super().__init__(field, f"outside the joint limits: {listing}", got=got,
+                         expected="a configuration inside the limits: trajik.solve_ik finds "
+                         "one from a guess")

@@ -1,30 +1,38 @@
-"""Built-in robots: the PUMA 560 (whole and arm), the ASEA IRb-6 on a track, a planar 2R.
+"""Built-in robots: the papers' PUMA 560 and IRb-6, a planar 2R, and arms people own.
 
-Parameters follow ``SPEC.md``; every preset is a plain :class:`~trajik.models.Chain`.
+The PUMA 560 and the IRb-6 follow the papers' tables; every preset is a plain
+:class:`~trajik.models.Chain`. The Franka Emika Panda, the Universal Robots UR5e and the KUKA LBR
+iiwa 14 R820 are read from the URDF files shipped in ``trajik/data/robots/`` (each with its source
+and licence in a NOTICE and LICENSE beside it), with the limits those files publish and, where the
+manufacturer publishes them, acceleration limits.
 
 Examples
 --------
 >>> from trajik import presets
 >>> sorted(presets.names())
-['irb6', 'planar2r', 'puma560', 'puma560_arm']
+['iiwa14', 'irb6', 'panda', 'planar2r', 'puma560', 'puma560_arm', 'ur5e']
 >>> presets.get("irb6").dof
 6
+>>> presets.panda().limits.acceleration.tolist()
+[15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0]
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
+from importlib import resources
 from typing import NamedTuple
 
 import numpy as np
 
 from trajik.exceptions import UnknownPreset
 from trajik.kinematics.tasks import Task
-from trajik.models import Chain, JointLimits, LinearLimit, dh_chain
+from trajik.models import Chain, JointLimits, LinearLimit, chain_from_urdf, dh_chain
 from trajik.models.transforms import trans
 
-__all__ = ["describe", "get", "irb6_chart", "irb6_on_track", "names", "planar2r", "puma560",
-           "puma560_arm"]
+__all__ = ["describe", "get", "iiwa14", "irb6_chart", "irb6_on_track", "names", "panda",
+           "planar2r", "puma560", "puma560_arm", "ur5e"]
 
 _PUMA_A = (0.0, 0.4318, 0.0203, 0.0, 0.0, 0.0)
 _PUMA_D = (0.0, 0.0, 0.15005, 0.4318, 0.0, 0.0)
@@ -103,6 +111,52 @@ def planar2r(l1: float = 1.0, l2: float = 0.7) -> Chain:
                     name="planar2r")
 
 
+# Franka's "Robot and interface specifications" (joint space limits), ddq_max in rad/s^2; the
+# position and speed limits of the same table are those of panda.urdf (q_min, q_max, dq_max).
+PANDA_ACCELERATION = (15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0)
+
+
+def _shipped(robot: str, base_link: str, tip_link: str, name: str) -> Chain:
+    # the XML text rather than a path: the package data may live inside a zip file
+    text = resources.files("trajik").joinpath("data", "robots", robot, f"{robot}.urdf")
+    chain = chain_from_urdf(text.read_text(encoding="utf-8"), base_link=base_link,
+                            tip_link=tip_link)
+    return dataclasses.replace(chain, name=name)
+
+
+def panda() -> Chain:
+    """Franka Emika Panda, 7R, from ``panda_link0`` to the hand's TCP frame ``panda_hand_tcp``.
+
+    The tool frame is the flange (``panda_link8``, 0.107 m beyond joint 7), the hand turned by
+    −45° about z, and the TCP 0.1034 m further along z, as in Franka's description. Limits:
+    position and speed from the URDF, acceleration from Franka's specification
+    (:data:`PANDA_ACCELERATION`).
+    """
+    chain = _shipped("panda", "panda_link0", "panda_hand_tcp", "panda")
+    assert chain.limits is not None
+    limits = dataclasses.replace(chain.limits, acceleration=np.array(PANDA_ACCELERATION))
+    return dataclasses.replace(chain, limits=limits)
+
+
+def ur5e() -> Chain:
+    """Universal Robots UR5e, 6R, from ``base_link`` to the flange frame ``tool0``.
+
+    Limits from UR's ROS description (UR5e user manual): ±2π rad (the elbow ±π) and π rad/s on
+    every joint; UR publishes no acceleration limits.
+    """
+    return _shipped("ur5e", "base_link", "tool0", "ur5e")
+
+
+def iiwa14() -> Chain:
+    """KUKA LBR iiwa 14 R820, 7R, from ``base_link`` to the flange frame ``tool0``.
+
+    Limits from KUKA's data sheet as the ROS-Industrial description has them: ±170°, ±120°,
+    ±170°, ±120°, ±170°, ±120°, ±175° and 85, 85, 100, 75, 130, 135, 135 °/s; KUKA publishes no
+    acceleration limits.
+    """
+    return _shipped("iiwa14", "base_link", "tool0", "iiwa14")
+
+
 class _Entry(NamedTuple):
     factory: Callable[[], Chain]
     description: str
@@ -113,6 +167,9 @@ _REGISTRY: dict[str, _Entry] = {
     "puma560_arm": _Entry(puma560_arm, "PUMA 560 first three joints, tool point = wrist centre"),
     "irb6": _Entry(irb6_on_track, "ASEA IRb-6 on a track, 1P+5R with parallelogram coupling"),
     "planar2r": _Entry(planar2r, "planar 2R arm, links 1.0 m and 0.7 m"),
+    "panda": _Entry(panda, "Franka Emika Panda, 7R, panda_link0 to panda_hand_tcp (URDF)"),
+    "ur5e": _Entry(ur5e, "Universal Robots UR5e, 6R, base_link to tool0 (URDF)"),
+    "iiwa14": _Entry(iiwa14, "KUKA LBR iiwa 14 R820, 7R, base_link to tool0 (URDF)"),
 }
 
 

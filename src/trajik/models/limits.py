@@ -1,7 +1,8 @@
 """Joint limits: per-coordinate bounds and named linear inequalities, checked and measured.
 
 A limit is satisfied when ``lower <= value <= upper``; its *slack* is the distance to the nearer
-bound (negative when violated), in the coordinate's own unit (m or rad).
+bound (negative when violated), in the coordinate's own unit (m or rad). Speed and acceleration
+limits bound ``|qd|`` and ``|qdd|`` per coordinate.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from trajik.exceptions import InvalidModel
+from trajik.exceptions import InvalidModel, OutsideLimits
 from trajik.models._validate import as_array
 
 __all__ = ["JointLimits", "LimitViolation", "LinearLimit"]
@@ -73,9 +74,29 @@ def _check_bounds(field_name: str, lower: float, upper: float) -> None:
         )
 
 
+def _rate_limit(value: ArrayLike, label: str, unit: str,
+                names: tuple[str, ...]) -> NDArray[np.float64]:
+    # a private read-only copy of positive bounds, one per coordinate (inf: none)
+    n = len(names)
+    try:
+        v = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidModel(f"limits.{label}", "must be numbers", got=value,
+                           expected=f"{n} values > 0 ({unit}; inf: none)") from None
+    if v.shape != (n,):
+        raise InvalidModel(f"limits.{label}", "needs one value per coordinate", got=v.shape,
+                           expected=f"({n},) values > 0 ({unit}; inf: none)")
+    for i in range(n):
+        if np.isnan(v[i]) or v[i] <= 0:
+            raise InvalidModel(f"limits.{label}[{names[i]}]", "must be positive",
+                               got=float(v[i]), expected=f"a bound > 0 ({unit}; inf: none)")
+    v.setflags(write=False)
+    return v
+
+
 @dataclass(frozen=True)
 class JointLimits:
-    """Position (and optionally velocity) limits of a chain's actuated coordinates.
+    """Position, speed and acceleration limits of a chain's actuated coordinates.
 
     Parameters
     ----------
@@ -87,6 +108,19 @@ class JointLimits:
         Coupled limits.
     velocity : array_like, shape (dof,), optional
         Maximum ``|qd|`` per coordinate (m/s or rad/s); ``inf`` for unlimited.
+    acceleration : array_like, shape (dof,), optional
+        Maximum ``|qdd|`` per coordinate (m/s² or rad/s²); ``inf`` for unlimited.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> lim = JointLimits([-1.0, -2.0], [1.0, 0.5], ("a", "b"), acceleration=[10.0, np.inf])
+    >>> lim.rate_bounds()[1].tolist()
+    [10.0, inf]
+    >>> lim.check_inside([0.0, 0.7])
+    Traceback (most recent call last):
+    ...
+    trajik.exceptions.OutsideLimits: q0: outside the joint limits: b = 0.7 outside [-2, 0.5] by 0.2 (got [0.0, 0.7]; expected a configuration inside the limits: trajik.solve_ik finds one from a guess)
     """
 
     lower: NDArray[np.float64]
@@ -94,6 +128,7 @@ class JointLimits:
     names: tuple[str, ...]
     linear: tuple[LinearLimit, ...] = ()
     velocity: NDArray[np.float64] | None = field(default=None)
+    acceleration: NDArray[np.float64] | None = field(default=None)
 
     def __post_init__(self) -> None:
         n = len(self.names)
@@ -117,13 +152,10 @@ class JointLimits:
                 raise InvalidModel(f"limits.linear[{lim.name}].coefficients",
                                    "has the wrong length", got=lim.coefficients.shape,
                                    expected=f"({n},)")
-        if self.velocity is not None:
-            v = np.array(self.velocity, dtype=float)
-            if v.shape != (n,) or np.any(np.isnan(v)) or np.any(v <= 0):
-                raise InvalidModel("limits.velocity", "must be positive, one per coordinate",
-                                   got=self.velocity, expected=f"({n},) values > 0")
-            v.setflags(write=False)
-            object.__setattr__(self, "velocity", v)
+        for label, unit in (("velocity", "rad/s or m/s"), ("acceleration", "rad/s² or m/s²")):
+            value = getattr(self, label)
+            if value is not None:
+                object.__setattr__(self, label, _rate_limit(value, label, unit, self.names))
 
     @classmethod
     def unlimited(cls, names: tuple[str, ...]) -> JointLimits:
@@ -140,6 +172,37 @@ class JointLimits:
     def limit_names(self) -> tuple[str, ...]:
         """Names of every limit, bounds first, in the column order of :meth:`slack`."""
         return self.names + tuple(lim.name for lim in self.linear)
+
+    def rate_bounds(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(vmax, amax)``, each shape (dof,): the speed and acceleration limits for the loop.
+
+        ``inf`` where a coordinate (or the whole chain) has none; fresh arrays the loop may keep.
+        """
+        n = self.dof
+        vmax = np.full(n, np.inf) if self.velocity is None else np.array(self.velocity)
+        amax = np.full(n, np.inf) if self.acceleration is None else np.array(self.acceleration)
+        return vmax, amax
+
+    def check_inside(self, q: ArrayLike, name: str = "q0") -> None:
+        """Raise unless configuration ``q`` (dof,) satisfies every position limit.
+
+        Parameters
+        ----------
+        q : array_like, shape (dof,)
+            Coordinates (rad, m).
+        name : str
+            The field the error names (``"q0"``, ``"run.q0"``).
+
+        Raises
+        ------
+        OutsideLimits
+            Listing every violated limit, its value, its interval and by how much (SI units),
+            and pointing to :func:`trajik.solve_ik`; ``violations`` holds them.
+        """
+        Q = as_array(q, name, (self.dof,))
+        bad = self.check(Q)
+        if bad:
+            raise OutsideLimits(name, bad, Q.tolist())
 
     @cached_property
     def packed(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:

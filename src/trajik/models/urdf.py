@@ -14,6 +14,8 @@ URDF conventions used here:
 * ``<mimic joint="m" multiplier="k" offset="c"/>`` makes the joint variable ``k · q_m + c``: the
   mimic joint becomes a row of the coupling ``C`` in ``theta = C q + theta0``, not a coordinate. Its
   position limits, when it has any, become a :class:`~trajik.models.LinearLimit` on ``q_m``.
+* ``<limit velocity>`` becomes the coordinate's speed limit (rad/s, m/s; none when absent);
+  ``effort`` is checked (a number >= 0) and otherwise unused.
 * ``continuous`` joints are revolute joints without position limits. Revolute and prismatic
   joints without a ``<limit>`` element are left unbounded; a ``<limit>`` without ``lower`` or
   ``upper`` uses URDF's default of 0 for the missing bound.
@@ -241,6 +243,11 @@ def _read_joint(el: ET.Element, k: int, links: list[str]) -> _UrdfJoint:
         if velocity <= 0:
             raise InvalidModel(f"{where}.velocity", "must be positive", got=velocity,
                                expected="a maximum speed > 0 (rad/s or m/s)")
+        # a force or torque bound has no kinematic use here, but a malformed one is still named
+        if _attr_float(limit_el, "effort", where, 0.0) < 0:
+            raise InvalidModel(f"{where}.effort", "must not be negative",
+                               got=limit_el.get("effort"),
+                               expected="a maximum effort >= 0 (N m or N)")
 
     mimic = None
     mimic_el = el.find("mimic")
