@@ -17,6 +17,7 @@ __all__ = [
     "InvalidReference",
     "InvalidScheme",
     "InvalidTask",
+    "NoSolution",
     "OutsideLimits",
     "ScenarioError",
     "SingularityError",
@@ -123,3 +124,7 @@ class OutsideLimits(InvalidInput):
         super().__init__(field, f"outside the joint limits: {listing}", got=got,
                          expected="a configuration inside the limits: trajik.solve_ik finds "
                          "one from a guess")
+
+
+class NoSolution(InvalidInput):
+    """No configuration satisfies a request (an IK target inside the joint limits)."""

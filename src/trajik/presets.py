@@ -118,7 +118,7 @@ PANDA_ACCELERATION = (15.0, 7.5, 10.0, 12.5, 15.0, 20.0, 20.0)
 
 def _shipped(robot: str, base_link: str, tip_link: str, name: str) -> Chain:
     # the XML text rather than a path: the package data may live inside a zip file
-    text = resources.files("trajik").joinpath("data", "robots", robot, f"{robot}.urdf")
+    text = resources.files("trajik") / "data" / "robots" / robot / f"{robot}.urdf"
     chain = chain_from_urdf(text.read_text(encoding="utf-8"), base_link=base_link,
                             tip_link=tip_link)
     return dataclasses.replace(chain, name=name)

@@ -302,3 +302,14 @@ def test_chained_mimics_compose():
     assert chain.coordinates == ("j1",)
     np.testing.assert_allclose(chain.coupling, [[1.0], [-0.5], [-1.0]])
     np.testing.assert_allclose(chain.offset, [0.0, 0.3, 0.5])
+
+
+def test_a_negative_effort_is_named_and_velocity_becomes_the_speed_limit():
+    from trajik.exceptions import InvalidModel
+
+    xml = '''<robot name="r"><link name="a"/><link name="b"/>
+      <joint name="j" type="revolute"><parent link="a"/><child link="b"/>
+        <limit lower="-1" upper="1" effort="{effort}" velocity="1.5"/></joint></robot>'''
+    assert chain_from_urdf(xml.format(effort=3)).limits.velocity.tolist() == [1.5]
+    with pytest.raises(InvalidModel, match=r"urdf\.joint\[j\]\.limit\.effort: must not be neg"):
+        chain_from_urdf(xml.format(effort=-3))

@@ -117,10 +117,10 @@ class JointLimits:
     >>> lim = JointLimits([-1.0, -2.0], [1.0, 0.5], ("a", "b"), acceleration=[10.0, np.inf])
     >>> lim.rate_bounds()[1].tolist()
     [10.0, inf]
-    >>> lim.check_inside([0.0, 0.7])
+    >>> lim.check_inside([0.0, 0.7])  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    trajik.exceptions.OutsideLimits: q0: outside the joint limits: b = 0.7 outside [-2, 0.5] by 0.2 (got [0.0, 0.7]; expected a configuration inside the limits: trajik.solve_ik finds one from a guess)
+    trajik.exceptions.OutsideLimits: q0: outside the joint limits: b = 0.7 outside [-2, 0.5] ...
     """
 
     lower: NDArray[np.float64]

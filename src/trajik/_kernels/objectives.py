@@ -1,0 +1,211 @@
+"""Null-space objectives: the Jacobian's derivatives and the gradients the loop projects.
+
+A redundant chain's null-space motion is ``qd_0 = sum_k gain_k grad H_k(q)`` (gradient ascent of
+each objective ``H_k``; the loop projects it with ``I - J^# J``). The objectives are packed as
+
+* ``kinds`` (K,) int64: one code per objective, :data:`POSTURE`, :data:`JOINT_LIMITS`,
+  :data:`MANIPULABILITY` or :data:`CUSTOM`;
+* ``params`` (P,) float64: each objective's parameters in turn, ``gain`` first, then
+  ``q_rest`` (dof,) for a posture, ``lower, upper`` (dof,) each for joint-limit avoidance,
+  nothing more for manipulability and custom gradients (a custom gradient is Python: the kernel
+  cannot call it and skips it; its caller adds it).
+
+The task Jacobian of the manipulability ``w = sqrt(det(J_task J_task^T))`` is
+``J_task = [J[rows]; A]``: rows of the geometric Jacobian (:mod:`trajik._kernels.chain`, linear
+rows 0-2, angular 3-5) over constant rows ``A`` (r, dof) of task coordinates affine in the joints.
+
+Its derivatives follow from the joint axes ``z_i`` and origins ``o_i`` (world frame) that
+:func:`trajik._kernels.chain.frames_into` computes. Turning revolute joint ``i`` rotates every
+distal axis, origin and the tool point about ``z_i``; so column ``j >= i`` of ``J_theta`` turns
+with them, ``dJ_j/dtheta_i = z_i x J_j`` (both halves), while a proximal revolute column
+``j < i`` only sees the tool point move, ``d(z_j x (p - o_j)) = z_j x (z_i x (p - o_i))``.
+Moving prismatic joint ``i`` translates the distal part: only proximal revolute columns change,
+``dJ_j/dtheta_i = (z_j x z_i; 0)``. With the coupling ``theta = C q + theta0``,
+``dJ/dq_k = sum_i C[i, k] (dJ_theta/dtheta_i) C``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from trajik._kernels import chain as _kc
+from trajik._kernels import linalg as _la
+
+POSTURE = 0
+JOINT_LIMITS = 1
+MANIPULABILITY = 2
+CUSTOM = 3
+
+
+@njit(cache=True, fastmath={"contract"})
+def _cross_into(a0, a1, a2, b0, b1, b2, out, r0, c):
+    # out[r0:r0 + 3, c] = a x b
+    out[r0, c] = a1 * b2 - a2 * b1
+    out[r0 + 1, c] = a2 * b0 - a0 * b2
+    out[r0 + 2, c] = a0 * b1 - a1 * b0
+
+
+@njit(cache=True, fastmath={"contract"})
+def jacobian_theta_derivatives_into(kind, z, o, p, Jt, dJt):
+    """``dJt[i] = dJ_theta / dtheta_i`` (6, nj) for every joint ``i``.
+
+    Parameters
+    ----------
+    kind : (nj,) joint kinds; z, o : (nj, 3) world joint axes and origins; p : (3,) tool point.
+    Jt : (6, nj) the geometric Jacobian w.r.t. the joint variables at ``p``.
+    dJt : (nj, 6, nj) output.
+    """
+    nj = kind.shape[0]
+    for i in range(nj):
+        zi0, zi1, zi2 = z[i, 0], z[i, 1], z[i, 2]
+        revolute = kind[i] != _kc.PRISMATIC
+        # the tool point's velocity per unit rate of joint i: z_i x (p - o_i), or z_i
+        if revolute:
+            v0 = zi1 * (p[2] - o[i, 2]) - zi2 * (p[1] - o[i, 1])
+            v1 = zi2 * (p[0] - o[i, 0]) - zi0 * (p[2] - o[i, 2])
+            v2 = zi0 * (p[1] - o[i, 1]) - zi1 * (p[0] - o[i, 0])
+        else:
+            v0, v1, v2 = zi0, zi1, zi2
+        for j in range(nj):
+            if j < i:
+                for r in range(6):
+                    dJt[i, r, j] = 0.0
+                if kind[j] != _kc.PRISMATIC:
+                    _cross_into(z[j, 0], z[j, 1], z[j, 2], v0, v1, v2, dJt[i], 0, j)
+            elif revolute:
+                _cross_into(zi0, zi1, zi2, Jt[0, j], Jt[1, j], Jt[2, j], dJt[i], 0, j)
+                _cross_into(zi0, zi1, zi2, Jt[3, j], Jt[4, j], Jt[5, j], dJt[i], 3, j)
+            else:
+                for r in range(6):
+                    dJt[i, r, j] = 0.0
+
+
+@njit(cache=True, fastmath={"contract"})
+def task_jacobian_derivatives(fixed, axis, kind, coupling, offset, q, rows, A):
+    """The task Jacobian ``J_task = [J[rows]; A]`` (m, dof) and ``dJ[k] = dJ_task/dq_k``.
+
+    Returns
+    -------
+    J : (m, dof), dJ : (dof, m, dof) with ``m = len(rows) + A.shape[0]``.
+    """
+    nj, dof = coupling.shape
+    nr = rows.shape[0]
+    m = nr + A.shape[0]
+    theta = np.empty(nj)
+    z = np.empty((nj, 3))
+    o = np.empty((nj, 3))
+    R = np.empty((3, 3))
+    p = np.empty(3)
+    Jt = np.empty((6, nj))
+    dJt = np.empty((nj, 6, nj))
+    _kc.joint_values(coupling, offset, q, theta)
+    _kc.frames_into(fixed, axis, kind, theta, z, o, R, p)
+    _kc.jacobian_theta_into(kind, z, o, p, Jt)
+    jacobian_theta_derivatives_into(kind, z, o, p, Jt, dJt)
+    J = np.zeros((m, dof))
+    dJ = np.zeros((dof, m, dof))
+    for a in range(nr):
+        r = rows[a]
+        for c in range(dof):
+            s = 0.0
+            for i in range(nj):
+                s += Jt[r, i] * coupling[i, c]
+            J[a, c] = s
+        # dJ[k][a, c] = sum_i sum_l C[i, k] dJt[i, r, l] C[l, c]
+        for i in range(nj):
+            for c in range(dof):
+                s = 0.0
+                for ll in range(nj):
+                    s += dJt[i, r, ll] * coupling[ll, c]
+                if s != 0.0:
+                    for k in range(dof):
+                        dJ[k, a, c] += coupling[i, k] * s
+    for a in range(A.shape[0]):
+        for c in range(dof):
+            J[nr + a, c] = A[a, c]
+    return J, dJ
+
+
+@njit(cache=True, fastmath={"contract"})
+def manipulability_gradient_into(fixed, axis, kind, coupling, offset, q, rows, A, out):
+    """``out = grad w(q)`` (dof,) of ``w = sqrt(det(J_task J_task^T))``; return ``w``.
+
+    ``dw/dq_k = w tr(M^-1 J_task dJ_k^T)`` with ``M = J_task J_task^T`` (Jacobi's formula).
+    Where ``M`` is singular (``w = 0``, or more task rows than joints) ``w`` is not
+    differentiable: ``out`` is set to zero and ``0.0`` returned.
+    """
+    J, dJ = task_jacobian_derivatives(fixed, axis, kind, coupling, offset, q, rows, A)
+    m, dof = J.shape
+    for k in range(dof):
+        out[k] = 0.0
+    if m > dof:
+        return 0.0
+    M = np.empty((m, m))
+    _la.gram_into(J, m, dof, M)
+    piv = np.empty(m, dtype=np.int64)
+    det = _la.lu_factor(M, m, piv)
+    if det <= 0.0:
+        return 0.0
+    w = np.sqrt(det)
+    # P = M^-1 J, column by column
+    P = np.empty((m, dof))
+    b = np.empty(m)
+    for c in range(dof):
+        for r in range(m):
+            b[r] = J[r, c]
+        _la.lu_solve(M, m, piv, b)
+        for r in range(m):
+            P[r, c] = b[r]
+    for k in range(dof):
+        s = 0.0
+        for r in range(m):
+            for c in range(dof):
+                s += P[r, c] * dJ[k, r, c]
+        out[k] = w * s
+    return w
+
+
+@njit(cache=True, fastmath={"contract"})
+def objective_gradient_into(fixed, axis, kind, coupling, offset, q, rows, A, kinds, params,
+                            out):
+    """``out = sum_k gain_k grad H_k(q)`` (dof,) over the packed objectives but custom ones.
+
+    Posture ``H = -|q - q_rest|^2 / 2``; joint-limit avoidance
+    ``H = -(1/2n) sum_i ((q_i - mid_i)/(upper_i - lower_i))^2`` over the ``n`` coordinates with
+    finite bounds; manipulability ``w`` (:func:`manipulability_gradient_into`). Returns False when
+    a manipulability gradient was asked for at a singular task Jacobian (its term is then zero).
+    """
+    dof = q.shape[0]
+    for c in range(dof):
+        out[c] = 0.0
+    g = np.empty(dof)
+    ok = True
+    at = 0
+    for k in range(kinds.shape[0]):
+        gain = params[at]
+        at += 1
+        code = kinds[k]
+        if code == POSTURE:
+            for c in range(dof):
+                out[c] += gain * (params[at + c] - q[c])
+            at += dof
+        elif code == JOINT_LIMITS:
+            n = 0
+            for c in range(dof):
+                if np.isfinite(params[at + c]) and np.isfinite(params[at + dof + c]):
+                    n += 1
+            for c in range(dof):
+                lo = params[at + c]
+                hi = params[at + dof + c]
+                if n > 0 and np.isfinite(lo) and np.isfinite(hi) and hi > lo:
+                    span = hi - lo
+                    out[c] -= gain * (q[c] - 0.5 * (lo + hi)) / (n * span * span)
+            at += 2 * dof
+        elif code == MANIPULABILITY:
+            w = manipulability_gradient_into(fixed, axis, kind, coupling, offset, q, rows, A, g)
+            if w <= 0.0:
+                ok = False
+            for c in range(dof):
+                out[c] += gain * g[c]
+    return ok

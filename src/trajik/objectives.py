@@ -1,0 +1,313 @@
+r"""Null-space objectives of a redundant chain: what the spare joints should do meanwhile.
+
+A redundant task (fewer task coordinates than joints) leaves joint motions that do not move the
+task; the CLIK loop spends them on gradient ascent of objectives ``H_k(q)``, with
+
+.. math:: \dot q_0 = \sum_k g_k \nabla H_k(q)
+
+projected onto the null space of the task Jacobian, ``(I - J^\# J) \dot q_0`` (Liégeois'
+gradient projection). Each objective is a small frozen dataclass, validated at construction:
+
+* :class:`Posture` — ``H = -|q - q_rest|^2 / 2``: towards a rest posture (``g`` in 1/s);
+* :class:`JointLimitAvoidance` — ``H = -(1/2n) sum_i ((q_i - mid_i) / (upper_i - lower_i))^2``
+  over the ``n`` coordinates with finite bounds (Liégeois 1977): towards the middle of each
+  range, pulling harder on the narrow ones (``g`` in rad²/s);
+* :class:`Manipulability` — ``H = w = sqrt(det(J_task J_task^T))`` (Yoshikawa): away from
+  singular configurations; its exact gradient comes from the Jacobian's derivatives
+  (:mod:`trajik._kernels.objectives`);
+* :class:`CustomGradient` — a user's own ``grad H(q)``.
+
+:func:`pack_objectives` checks a list of them against a chain and a task (a task with no null
+space is refused) and packs them into the flat arrays the compiled loop takes.
+
+Examples
+--------
+>>> import numpy as np
+>>> from trajik import presets
+>>> from trajik.kinematics import Task
+>>> arm = presets.panda()
+>>> q = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])
+>>> Posture(np.zeros(7), gain=2.0).gradient(arm, q).round(3).tolist()
+[0.0, 0.3, 0.0, 2.2, 0.0, -2.0, -0.785]
+>>> packed = pack_objectives([JointLimitAvoidance(0.5), Manipulability(0.1)], arm,
+...                          Task())
+>>> packed.kinds.tolist(), packed.params.shape
+([1, 2], (16,))
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any, ClassVar, NamedTuple, Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from trajik import _checks
+from trajik._kernels import objectives as _ko
+from trajik.exceptions import InvalidScheme
+from trajik.kinematics.tasks import Task
+from trajik.models import Chain
+
+__all__ = ["CustomGradient", "JointLimitAvoidance", "Manipulability", "Objective",
+           "PackedObjectives", "Posture", "pack_objectives"]
+
+
+
+class Objective(Protocol):
+    """What an objective offers: a gain, its kind code, its gradient and its parameters."""
+
+    kind: ClassVar[int]
+
+    @property
+    def gain(self) -> float:
+        """``g >= 0``, the objective's weight in ``qd_0``."""
+        ...
+
+    def gradient(self, chain: Chain, q: ArrayLike, task: Task | None = None
+                 ) -> NDArray[np.float64]:
+        """``grad H(q)``, shape (dof,), without the gain."""
+        ...
+
+    def parameters(self, chain: Chain) -> NDArray[np.float64]:
+        """The parameters after the gain in the packed layout."""
+        ...
+
+
+class PackedObjectives(NamedTuple):
+    """Objectives as the compiled loop takes them (see :mod:`trajik._kernels.objectives`).
+
+    ``kinds`` (K,), ``params`` (P,) (each objective's gain, then its parameters), the task's
+    geometric Jacobian ``rows`` and constant rows ``A`` (r, dof) for the manipulability, and
+    the Python gradients the kernel cannot evaluate (``custom``: (gain, function) pairs).
+    """
+
+    kinds: NDArray[np.int64]
+    params: NDArray[np.float64]
+    rows: NDArray[np.int64]
+    A: NDArray[np.float64]
+    custom: tuple[tuple[float, Callable[[NDArray[np.float64]], Any]], ...]
+
+
+def _gain(value: Any, owner: str) -> float:
+    field = f"objectives.{owner}.gain"
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise InvalidScheme(field, "must be a number", got=value, expected="a finite gain >= 0")
+    g = float(value)
+    if not np.isfinite(g) or g < 0:
+        raise InvalidScheme(field, "must be finite and >= 0 (a negative gain would descend the "
+                            "objective instead of ascending it)", got=value,
+                            expected="a finite gain >= 0; 0 switches the objective off")
+    return g
+
+
+def _q(chain: Chain, q: ArrayLike) -> NDArray[np.float64]:
+    return chain._q(q)[0][0]
+
+
+def _task_rows(task: Task | None, dof: int) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    # the geometric Jacobian rows of a task's tool coordinates, and its constant joint rows;
+    # an Euler task's rows are the angular velocity's (its analytical Jacobian maps them by an
+    # invertible T away from gimbal lock)
+    if task is None:
+        return np.arange(6, dtype=np.int64), np.zeros((0, dof))
+    rows = ["xyz".index(c) for c in task.position]
+    if task.orientation != "none":
+        rows += [3, 4, 5]
+    A = (np.zeros((0, dof)) if task.joint_rows is None
+         else np.ascontiguousarray(task.joint_rows, dtype=float))
+    return np.array(rows, dtype=np.int64), A
+
+
+@dataclass(frozen=True)
+class Posture:
+    """Towards a rest posture: ``H = -|q - q_rest|^2 / 2``, ``grad H = q_rest - q``.
+
+    Parameters
+    ----------
+    q_rest : array_like, shape (dof,)
+        Rest configuration (rad, m).
+    gain : float
+        ``g >= 0`` (1/s): the null-space velocity is ``g (q_rest - q)`` before projection.
+    """
+
+    q_rest: Any
+    gain: float = 1.0
+    kind: ClassVar[int] = _ko.POSTURE
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "gain", _gain(self.gain, "Posture"))
+        object.__setattr__(self, "q_rest", _checks.as_array(
+            self.q_rest, "objectives.Posture.q_rest", (None,), InvalidScheme, readonly=True))
+
+    def parameters(self, chain: Chain) -> NDArray[np.float64]:
+        """``q_rest`` (dof,), checked against the chain."""
+        if self.q_rest.shape != (chain.dof,):
+            raise InvalidScheme("objectives.Posture.q_rest", "needs one value per coordinate",
+                                got=self.q_rest.shape, expected=f"({chain.dof},)")
+        return np.asarray(self.q_rest, dtype=float)
+
+    def gradient(self, chain: Chain, q: ArrayLike, task: Task | None = None
+                 ) -> NDArray[np.float64]:
+        """``q_rest - q``, shape (dof,) (rad, m); ``task`` is not used."""
+        return self.parameters(chain) - _q(chain, q)
+
+
+@dataclass(frozen=True)
+class JointLimitAvoidance:
+    r"""Towards the middle of the joint ranges (Liégeois' criterion).
+
+    .. math:: H(q) = -\frac{1}{2n} \sum_i \left(\frac{q_i - \bar q_i}{q_{i,max} - q_{i,min}}
+              \right)^2, \qquad
+              \frac{\partial H}{\partial q_i} = -\frac{q_i - \bar q_i}
+              {n (q_{i,max} - q_{i,min})^2}
+
+    over the ``n`` coordinates with finite bounds (the others contribute nothing); ``H`` is
+    dimensionless, its gradient in 1/rad (1/m).
+
+    Parameters
+    ----------
+    gain : float
+        ``g >= 0`` (rad²/s): the null-space velocity is ``g grad H`` before projection.
+    """
+
+    gain: float = 1.0
+    kind: ClassVar[int] = _ko.JOINT_LIMITS
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "gain", _gain(self.gain, "JointLimitAvoidance"))
+
+    def parameters(self, chain: Chain) -> NDArray[np.float64]:
+        """``lower, upper`` (2 dof,) of the chain's position limits."""
+        lim = chain.limits
+        assert lim is not None
+        if not np.any(np.isfinite(lim.lower) & np.isfinite(lim.upper)):
+            raise InvalidScheme("objectives.JointLimitAvoidance", f"chain {chain.name!r} has "
+                                "no coordinate with finite position limits: nothing to avoid",
+                                expected="a chain with limits, or drop this objective")
+        return np.concatenate([lim.lower, lim.upper])
+
+    def gradient(self, chain: Chain, q: ArrayLike, task: Task | None = None
+                 ) -> NDArray[np.float64]:
+        """``grad H`` (dof,) at ``q``; ``task`` is not used."""
+        return _kernel_gradient(self, chain, _q(chain, q), task)
+
+
+@dataclass(frozen=True)
+class Manipulability:
+    """Away from singularities: ascend ``w(q) = sqrt(det(J_task J_task^T))`` (Yoshikawa).
+
+    The gradient is exact, ``dw/dq_k = w tr((J J^T)^-1 J dJ_k^T)`` with ``dJ_k = dJ_task/dq_k``
+    from the joint axes (compiled); at a singular configuration ``w`` is not differentiable and
+    the gradient is zero.
+
+    Parameters
+    ----------
+    gain : float
+        ``g >= 0`` (rad²/s per unit of ``w``): the null-space velocity is ``g grad w``.
+    """
+
+    gain: float = 1.0
+    kind: ClassVar[int] = _ko.MANIPULABILITY
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "gain", _gain(self.gain, "Manipulability"))
+
+    def parameters(self, chain: Chain) -> NDArray[np.float64]:
+        """None beyond the gain."""
+        return np.zeros(0)
+
+    def gradient(self, chain: Chain, q: ArrayLike, task: Task | None = None
+                 ) -> NDArray[np.float64]:
+        """``grad w`` (dof,) for the rows of ``task`` (all six geometric rows when None)."""
+        return _kernel_gradient(self, chain, _q(chain, q), task)
+
+    def value(self, chain: Chain, q: ArrayLike, task: Task | None = None) -> float:
+        """``w(q)`` for the rows of ``task`` (0 where more rows than joints)."""
+        P = chain.packed
+        rows, A = _task_rows(task, chain.dof)
+        g = np.empty(chain.dof)
+        return float(_ko.manipulability_gradient_into(P.fixed, P.axis, P.kind, P.coupling,
+                                                      P.offset, _q(chain, q), rows, A, g))
+
+
+@dataclass(frozen=True)
+class CustomGradient:
+    """A user's own objective gradient ``fn(q) -> grad H`` (dof,).
+
+    Evaluated in Python, so not inside the compiled loop: its caller adds it.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(q)`` with ``q`` (dof,) returning the ascent direction, shape (dof,).
+    gain : float
+        ``g >= 0``: the null-space velocity is ``g fn(q)``.
+    """
+
+    fn: Callable[[NDArray[np.float64]], Any]
+    gain: float = 1.0
+    kind: ClassVar[int] = _ko.CUSTOM
+
+    def __post_init__(self) -> None:
+        if not callable(self.fn):
+            raise InvalidScheme("objectives.CustomGradient.fn", "must be callable", got=self.fn,
+                                expected="a function q -> gradient (dof,)")
+        object.__setattr__(self, "gain", _gain(self.gain, "CustomGradient"))
+
+    def parameters(self, chain: Chain) -> NDArray[np.float64]:
+        """None beyond the gain (the function is kept aside)."""
+        return np.zeros(0)
+
+    def gradient(self, chain: Chain, q: ArrayLike, task: Task | None = None
+                 ) -> NDArray[np.float64]:
+        """``fn(q)``, checked: shape (dof,), finite."""
+        qq = _q(chain, q)
+        return _checks.as_array(self.fn(qq.copy()), "objectives.CustomGradient.fn(q)",
+                                (chain.dof,), InvalidScheme)
+
+
+def _kernel_gradient(obj: Objective, chain: Chain, q: NDArray[np.float64], task: Task | None
+                     ) -> NDArray[np.float64]:
+    # one objective through the loop's own kernel, gain 1
+    P = chain.packed
+    rows, A = _task_rows(task, chain.dof)
+    params = np.concatenate([[1.0], obj.parameters(chain)])
+    out = np.empty(chain.dof)
+    _ko.objective_gradient_into(P.fixed, P.axis, P.kind, P.coupling, P.offset, q, rows, A,
+                                np.array([obj.kind], dtype=np.int64), params, out)
+    return out
+
+
+def pack_objectives(objectives: Sequence[Objective], chain: Chain, task: Task
+                    ) -> PackedObjectives:
+    """Check ``objectives`` against ``chain`` and ``task`` and pack them for the loop.
+
+    Raises
+    ------
+    InvalidScheme
+        When an entry is not an objective, a parameter does not fit the chain, or the task
+        leaves no null space (``task.m >= chain.dof``): there is then no joint motion to spend
+        on objectives.
+    """
+    items = list(objectives)
+    for k, obj in enumerate(items):
+        if not isinstance(obj, (Posture, JointLimitAvoidance, Manipulability, CustomGradient)):
+            raise InvalidScheme(f"objectives[{k}]", "is not an objective", got=obj,
+                                expected="Posture, JointLimitAvoidance, Manipulability or "
+                                "CustomGradient from trajik.objectives")
+    if items and task.m >= chain.dof:
+        raise InvalidScheme("objectives", f"the task has {task.m} coordinates for "
+                            f"{chain.dof} joints: no null space to pursue objectives in",
+                            got=[type(o).__name__ for o in items],
+                            expected="a redundant task (fewer task coordinates than joints), "
+                            "or no objectives")
+    kinds = np.array([obj.kind for obj in items], dtype=np.int64)
+    parts = [np.concatenate([[obj.gain], obj.parameters(chain)]) for obj in items]
+    params = np.concatenate(parts) if parts else np.zeros(0)
+    rows, A = _task_rows(task, chain.dof)
+    custom = tuple((obj.gain, obj.fn) for obj in items if isinstance(obj, CustomGradient))
+    return PackedObjectives(kinds, params, rows, A, custom)
+
+
