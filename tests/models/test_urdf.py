@@ -305,8 +305,6 @@ def test_chained_mimics_compose():
 
 
 def test_a_negative_effort_is_named_and_velocity_becomes_the_speed_limit():
-    from trajik.exceptions import InvalidModel
-
     xml = '''<robot name="r"><link name="a"/><link name="b"/>
       <joint name="j" type="revolute"><parent link="a"/><child link="b"/>
         <limit lower="-1" upper="1" effort="{effort}" velocity="1.5"/></joint></robot>'''

@@ -1,0 +1,161 @@
+"""Null-space objectives: gradients against central finite differences, packing, bad input."""
+
+import numpy as np
+import pytest
+
+from tests.conftest import random_q
+from trajik import presets
+from trajik._kernels import objectives as ko
+from trajik.exceptions import InvalidScheme
+from trajik.kinematics import Task
+from trajik.models import JointLimits, dh_chain
+from trajik.objectives import (
+    CustomGradient,
+    JointLimitAvoidance,
+    Manipulability,
+    Posture,
+    pack_objectives,
+)
+
+H = 1e-6
+TASKS = {"position": Task(), "pose": Task.pose(), "xy": Task(position="xy")}
+
+
+def _central(f, q):
+    return np.array([(f(q + H * e) - f(q - H * e)) / (2 * H) for e in np.eye(q.size)])
+
+
+def _w(chain, task, q):
+    # Yoshikawa's measure from trajik's Jacobian rows, independently of the gradient kernel
+    rows = ["xyz".index(c) for c in task.position] + ([3, 4, 5] if task.orientation != "none"
+                                                      else [])
+    J = chain.jacobian(q)[rows]
+    return np.sqrt(np.linalg.det(J @ J.T))
+
+
+@pytest.mark.parametrize("robot", ["puma560", "panda", "iiwa14", "ur5e", "irb6"])
+@pytest.mark.parametrize("task", ["position", "pose", "xy"])
+def test_manipulability_gradient_is_the_derivative_of_w(robot, task, rng):
+    chain = presets.get(robot)
+    t = TASKS[task]
+    m = Manipulability(1.0)
+    for q in random_q(chain, rng, 4):
+        w = _w(chain, t, q)
+        assert m.value(chain, q, t) == pytest.approx(w, rel=1e-12)
+        fd = _central(lambda qq: _w(chain, t, qq), q)
+        np.testing.assert_allclose(m.gradient(chain, q, t), fd, atol=1e-8 * max(1.0, w))
+
+
+def test_manipulability_of_a_planar_arm_follows_its_closed_form(rng):
+    # planar 2R: w = |det J| = l1 l2 |sin q2|, so dw/dq = (0, l1 l2 cos q2 sign(sin q2))
+    chain = presets.planar2r(1.0, 0.7)
+    for q in rng.uniform(0.2, 2.9, size=(5, 2)):
+        g = Manipulability().gradient(chain, q, Task(position="xy"))
+        np.testing.assert_allclose(g, [0.0, 0.7 * np.cos(q[1])], atol=1e-12)
+
+
+def test_manipulability_gradient_is_zero_where_w_is_not_differentiable():
+    chain = presets.planar2r()
+    assert Manipulability().value(chain, [0.3, 0.0], Task(position="xy")) == 0.0
+    np.testing.assert_array_equal(Manipulability().gradient(chain, [0.3, 0.0],
+                                                            Task(position="xy")), [0.0, 0.0])
+
+
+def test_manipulability_includes_constant_chart_rows(rng):
+    # the IRb-6 chart adds rows affine in q: they enter J_task but not its derivative
+    chain = presets.irb6_on_track()
+    rows = np.zeros((2, 6))
+    rows[0, 0] = rows[1, 5] = 1.0
+    task = Task.chart("xz", rows)
+    for q in random_q(chain, rng, 3):
+        def w(qq):
+            J = task.jacobian(chain, qq)
+            return np.sqrt(np.linalg.det(J @ J.T))
+        np.testing.assert_allclose(Manipulability().gradient(chain, q, task), _central(w, q),
+                                   atol=1e-8)
+
+
+@pytest.mark.parametrize("robot", ["panda", "iiwa14", "puma560"])
+def test_joint_limit_avoidance_is_the_gradient_of_liegeois_criterion(robot, rng):
+    chain = presets.get(robot)
+    lo, hi = chain.limits.lower, chain.limits.upper
+    mid, span = (lo + hi) / 2, hi - lo
+
+    def criterion(q):
+        return -np.sum(((q - mid) / span) ** 2) / (2 * chain.dof)
+
+    for q in random_q(chain, rng, 4):
+        np.testing.assert_allclose(JointLimitAvoidance(3.0).gradient(chain, q),
+                                   _central(criterion, q), atol=1e-9)
+
+
+def test_joint_limit_avoidance_ignores_unbounded_coordinates():
+    limited = JointLimits([-1.0, -np.inf, 0.0], [1.0, np.inf, 4.0], ("a", "b", "c"))
+    chain = dh_chain(a=(1.0, 1.0, 1.0), d=(0, 0, 0), alpha=(0, 0, 0), names=("a", "b", "c"),
+                     limits=limited)
+    g = JointLimitAvoidance().gradient(chain, [0.5, 7.0, 3.0])
+    # n = 2 bounded coordinates: -(q - mid) / (n span^2)
+    np.testing.assert_allclose(g, [-0.5 / (2 * 4.0), 0.0, -1.0 / (2 * 16.0)])
+
+
+def test_posture_and_custom_gradients():
+    chain = presets.panda()
+    q = np.linspace(-0.5, 0.5, 7)
+    np.testing.assert_allclose(Posture(np.ones(7), 2.0).gradient(chain, q), 1.0 - q)
+    np.testing.assert_allclose(CustomGradient(lambda x: -2 * x).gradient(chain, q), -2 * q)
+
+
+def test_packed_objectives_reproduce_the_weighted_sum_through_the_kernel(rng):
+    chain, task = presets.panda(), Task()
+    objs = [Posture(np.zeros(7), 0.5), JointLimitAvoidance(2.0), Manipulability(0.3)]
+    P = pack_objectives(objs, chain, task)
+    C = chain.packed
+    for q in random_q(chain, rng, 3):
+        out = np.empty(7)
+        assert ko.objective_gradient_into(C.fixed, C.axis, C.kind, C.coupling, C.offset, q,
+                                          P.rows, P.A, P.kinds, P.params, out)
+        want = sum(o.gain * o.gradient(chain, q, task) for o in objs)
+        np.testing.assert_allclose(out, want, atol=1e-14)
+
+
+def test_custom_gradients_are_kept_aside_for_the_caller():
+    fn = np.negative
+    P = pack_objectives([CustomGradient(fn, 0.5)], presets.panda(), Task())
+    assert P.kinds.tolist() == [3] and P.custom == ((0.5, fn),)
+
+
+# -- bad input ---------------------------------------------------------------------------------
+@pytest.mark.parametrize("gain", [-1.0, np.nan, np.inf, "fast", True])
+@pytest.mark.parametrize("make", [lambda g: Manipulability(g), lambda g: JointLimitAvoidance(g),
+                                  lambda g: Posture(np.zeros(7), g),
+                                  lambda g: CustomGradient(np.negative, g)])
+def test_bad_gains_are_named(make, gain):
+    with pytest.raises(InvalidScheme, match=r"objectives\.\w+\.gain"):
+        make(gain)
+
+
+def test_objectives_on_a_task_with_no_null_space_are_refused():
+    with pytest.raises(InvalidScheme, match="6 coordinates for 6 joints: no null space"):
+        pack_objectives([Manipulability()], presets.puma560(), Task.pose())
+    assert pack_objectives([], presets.puma560(), Task.pose()).kinds.size == 0
+
+
+def test_a_rest_posture_of_the_wrong_length_is_named():
+    with pytest.raises(InvalidScheme, match=r"objectives\.Posture\.q_rest: needs one value"):
+        pack_objectives([Posture(np.zeros(6))], presets.panda(), Task())
+    with pytest.raises(InvalidScheme, match=r"objectives\.Posture\.q_rest"):
+        Posture([0.0, np.nan])
+
+
+def test_a_custom_gradient_must_be_callable_and_return_dof_numbers():
+    with pytest.raises(InvalidScheme, match=r"CustomGradient\.fn: must be callable"):
+        CustomGradient("grad")
+    with pytest.raises(InvalidScheme, match=r"CustomGradient\.fn\(q\)"):
+        CustomGradient(lambda q: q[:3]).gradient(presets.panda(), np.zeros(7))
+
+
+def test_joint_limit_avoidance_needs_limits_and_entries_must_be_objectives():
+    with pytest.raises(InvalidScheme, match="no coordinate with finite position limits"):
+        pack_objectives([JointLimitAvoidance()], presets.planar2r(), Task(position="x"))
+    with pytest.raises(InvalidScheme, match=r"objectives\[0\]: is not an objective"):
+        pack_objectives(["posture"], presets.panda(), Task())
