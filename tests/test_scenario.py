@@ -128,6 +128,23 @@ def test_pose_example_follows_line_and_slerp_to_the_stated_end():
     np.testing.assert_allclose(s.chain.fk(traj.q[0]), s.chain.fk(s.q0), atol=1e-15)
 
 
+def test_panda_example_builds_the_preset_with_franka_acceleration_limits():
+    s = load_scenario(EXAMPLES / "panda_line.toml")
+    assert s.chain.name == "panda" and s.chain.dof == 7 and s.task.m == 3
+    np.testing.assert_array_equal(s.chain.limits.acceleration, presets.PANDA_ACCELERATION)
+    s.chain.limits.check_inside(s.q0)
+    np.testing.assert_allclose(s.reference.sample(np.array([2.0])).x[0],
+                               s.chain.fk(s.q0)[:3, 3] - [0.576, 0, 0], atol=1e-12)
+
+
+def test_acceleration_limits_in_degrees_and_bad_ones_named():
+    d = doc(robot={"degrees": True, "limits": {"acceleration": [90, 180, float("inf")]}})
+    s = parse_scenario(d)
+    np.testing.assert_allclose(s.chain.limits.acceleration, [90 * DEG, 180 * DEG, np.inf])
+    with pytest.raises(ScenarioError, match=r"^robot\.limits\.acceleration: acceleration lim"):
+        parse_scenario(doc(robot={"limits": {"acceleration": [1, -1, 1]}}))
+
+
 def test_pick_and_place_example_visits_its_waypoints():
     s = load_scenario(EXAMPLES / "pick_and_place.toml")
     traj = solve(s)

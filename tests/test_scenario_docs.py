@@ -23,7 +23,7 @@ ALL_KEYS = sorted(
     {k for keys in (*ROBOT_KEYS.values(), *TASK_KEYS.values(), *REFERENCE_KEYS.values())
      for k in keys}
     | set(_DH_KEYS) | set(_ORIENTATION_KEYS) | set(SCHEME_KEYS) | set(RUN_KEYS)
-    | set(OUTPUT_KEYS) | {"linear", "velocity", "xyz", "rpy", "coefficients", "lower", "upper"})
+    | set(OUTPUT_KEYS) | {"linear", "velocity", "acceleration", "xyz", "rpy", "coefficients", "lower", "upper"})
 
 
 @pytest.mark.parametrize("key", ALL_KEYS)
@@ -35,9 +35,12 @@ PUMA_LINE = parse_toml((ROOT / "examples" / "scenarios" / "puma_line.toml").read
 PUMA_POSE = parse_toml((ROOT / "examples" / "scenarios" / "puma_pose.toml").read_text())
 IRB6 = parse_toml((ROOT / "examples" / "scenarios" / "irb6_ellipse.toml").read_text())
 IRB6["run"]["method"] = "clik"
+PANDA = parse_toml((ROOT / "examples" / "scenarios" / "panda_line.toml").read_text())
 
 
 def _base(block):
+    if "panda" in block:
+        return PANDA
     if "irb6" in block or "-165" in block or "165, 77" in block or "PRRRRR" in block:
         return IRB6
     if "puma560.urdf" in block or "slerp" in block:

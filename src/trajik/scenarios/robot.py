@@ -137,7 +137,7 @@ def _transform(robot: Table, key: str, degrees: bool) -> NDArray[np.float64]:
 def _limits(table: Table, chain: Chain, degrees: bool) -> JointLimits:
     assert chain.limits is not None
     coords = tuple(chain.coordinates or ())
-    table.allow((*coords, "linear", "velocity"), f"the limits of {chain.name}")
+    table.allow((*coords, "linear", "velocity", "acceleration"), f"the limits of {chain.name}")
     prismatic = chain.is_prismatic
     lower, upper = chain.limits.lower.copy(), chain.limits.upper.copy()
     for i, c in enumerate(coords):
@@ -153,15 +153,18 @@ def _limits(table: Table, chain: Chain, degrees: bool) -> JointLimits:
     linear = chain.limits.linear
     if "linear" in table:
         linear = _linear_limits(table, chain, degrees)
-    velocity = chain.limits.velocity
-    if "velocity" in table:
-        v = table.vector("velocity", len(coords), allow_inf=True)
-        if np.any(v <= 0):
-            raise ScenarioError(table.key("velocity"), "velocity limits must be positive",
-                                got=v.tolist(), expected=f"{len(coords)} numbers > 0 (inf: none)")
-        velocity = np.where(prismatic, v, v * _DEG) if degrees else v
+    rates = {}
+    for key in ("velocity", "acceleration"):
+        rates[key] = getattr(chain.limits, key)
+        if key in table:
+            v = table.vector(key, len(coords), allow_inf=True)
+            if np.any(v <= 0):
+                raise ScenarioError(table.key(key), f"{key} limits must be positive",
+                                    got=v.tolist(),
+                                    expected=f"{len(coords)} numbers > 0 (inf: none)")
+            rates[key] = np.where(prismatic, v, v * _DEG) if degrees else v
     with library_errors("robot"):
-        return JointLimits(lower, upper, coords, linear, velocity)
+        return JointLimits(lower, upper, coords, linear, rates["velocity"], rates["acceleration"])
 
 
 def _linear_limits(table: Table, chain: Chain, degrees: bool) -> tuple[LinearLimit, ...]:
