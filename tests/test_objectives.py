@@ -112,8 +112,9 @@ def test_packed_objectives_reproduce_the_weighted_sum_through_the_kernel(rng):
     C = chain.packed
     for q in random_q(chain, rng, 3):
         out = np.empty(7)
-        assert ko.objective_gradient_into(C.fixed, C.axis, C.kind, C.coupling, C.offset, q,
-                                          P.rows, P.A, P.kinds, P.params, out)
+        ok, w = ko.objective_gradient(C.fixed, C.axis, C.kind, C.coupling, C.offset, q,
+                                      P.rows, P.A, P.kinds, P.params, out)
+        assert ok and w == pytest.approx(_w(chain, task, q), rel=1e-12)
         want = sum(o.gain * o.gradient(chain, q, task) for o in objs)
         np.testing.assert_allclose(out, want, atol=1e-14)
 
@@ -159,3 +160,27 @@ def test_joint_limit_avoidance_needs_limits_and_entries_must_be_objectives():
         pack_objectives([JointLimitAvoidance()], presets.planar2r(), Task(position="x"))
     with pytest.raises(InvalidScheme, match=r"objectives\[0\]: is not an objective"):
         pack_objectives(["posture"], presets.panda(), Task())
+
+
+@pytest.mark.parametrize("robot", ["panda", "irb6", "ur5e"])
+def test_jacobian_derivatives_match_finite_differences_of_the_jacobian(robot, rng):
+    # the loop-facing kernel, from the frames the loop computes (coupled, prismatic irb6 too)
+    from trajik._kernels import chain as kc
+
+    chain = presets.get(robot)
+    C = chain.packed
+    nj, dof = C.coupling.shape
+    rows = np.arange(6, dtype=np.int64)
+    A = np.zeros((0, dof))
+    work = ko.workspace(nj, dof, 6)
+    dJt, J, dJ = work[0], work[1], work[2]
+    for q in random_q(chain, rng, 3):
+        theta, z, o = np.empty(nj), np.empty((nj, 3)), np.empty((nj, 3))
+        R, p, Jt = np.empty((3, 3)), np.empty(3), np.empty((6, nj))
+        kc.joint_values(C.coupling, C.offset, q, theta)
+        kc.frames_into(C.fixed, C.axis, C.kind, theta, z, o, R, p)
+        kc.jacobian_theta_into(C.kind, z, o, p, Jt)
+        ko.task_jacobian_derivatives_into(C.kind, z, o, p, Jt, C.coupling, rows, A, dJt, J, dJ)
+        np.testing.assert_allclose(J, chain.jacobian(q), atol=1e-14)
+        fd = _central(chain.jacobian, q)
+        np.testing.assert_allclose(dJ, fd, atol=1e-8)

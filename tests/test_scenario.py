@@ -134,7 +134,20 @@ def test_panda_example_builds_the_preset_with_franka_acceleration_limits():
     np.testing.assert_array_equal(s.chain.limits.acceleration, presets.PANDA_ACCELERATION)
     s.chain.limits.check_inside(s.q0)
     np.testing.assert_allclose(s.reference.sample(np.array([2.0])).x[0],
-                               s.chain.fk(s.q0)[:3, 3] - [0.576, 0, 0], atol=1e-12)
+                               s.chain.fk(s.q0)[:3, 3] + 0.576 * np.array([-0.96, 0, -0.28]),
+                               atol=1e-12)
+
+
+def test_panda_example_tracks_but_reports_its_elbow_past_the_limit():
+    # the baseline the null-space objectives are for: pinv alone folds joint 4 too far
+    s = load_scenario(EXAMPLES / "panda_line.toml")
+    traj = solve(s)
+    assert traj.error_norm.max() < 2e-5
+    past = s.chain.limits.lower[3] - traj.q[:, 3].min()
+    assert 0.1 < past < 0.3
+    assert any(e.kind == "limit" and e.message.startswith("panda_joint4 outside")
+               for e in traj.events)
+    assert traj.status != "ok"
 
 
 def test_acceleration_limits_in_degrees_and_bad_ones_named():

@@ -23,7 +23,8 @@ ALL_KEYS = sorted(
     {k for keys in (*ROBOT_KEYS.values(), *TASK_KEYS.values(), *REFERENCE_KEYS.values())
      for k in keys}
     | set(_DH_KEYS) | set(_ORIENTATION_KEYS) | set(SCHEME_KEYS) | set(RUN_KEYS)
-    | set(OUTPUT_KEYS) | {"linear", "velocity", "acceleration", "xyz", "rpy", "coefficients", "lower", "upper"})
+    | set(OUTPUT_KEYS)
+    | {"linear", "velocity", "acceleration", "xyz", "rpy", "coefficients", "lower", "upper"})
 
 
 @pytest.mark.parametrize("key", ALL_KEYS)

@@ -225,11 +225,7 @@ class Manipulability:
 
     def value(self, chain: Chain, q: ArrayLike, task: Task | None = None) -> float:
         """``w(q)`` for the rows of ``task`` (0 where more rows than joints)."""
-        P = chain.packed
-        rows, A = _task_rows(task, chain.dof)
-        g = np.empty(chain.dof)
-        return float(_ko.manipulability_gradient_into(P.fixed, P.axis, P.kind, P.coupling,
-                                                      P.offset, _q(chain, q), rows, A, g))
+        return _run_kernel(self, chain, _q(chain, q), task)[1]
 
 
 @dataclass(frozen=True)
@@ -268,16 +264,21 @@ class CustomGradient:
                                 (chain.dof,), InvalidScheme)
 
 
-def _kernel_gradient(obj: Objective, chain: Chain, q: NDArray[np.float64], task: Task | None
-                     ) -> NDArray[np.float64]:
-    # one objective through the loop's own kernel, gain 1
+def _run_kernel(obj: Objective, chain: Chain, q: NDArray[np.float64], task: Task | None
+                ) -> tuple[NDArray[np.float64], float]:
+    # one objective through the loop's own kernel, gain 1: its gradient and the task's w
     P = chain.packed
     rows, A = _task_rows(task, chain.dof)
     params = np.concatenate([[1.0], obj.parameters(chain)])
     out = np.empty(chain.dof)
-    _ko.objective_gradient_into(P.fixed, P.axis, P.kind, P.coupling, P.offset, q, rows, A,
-                                np.array([obj.kind], dtype=np.int64), params, out)
-    return out
+    _, w = _ko.objective_gradient(P.fixed, P.axis, P.kind, P.coupling, P.offset, q, rows, A,
+                                  np.array([obj.kind], dtype=np.int64), params, out)
+    return out, float(w)
+
+
+def _kernel_gradient(obj: Objective, chain: Chain, q: NDArray[np.float64], task: Task | None
+                     ) -> NDArray[np.float64]:
+    return _run_kernel(obj, chain, q, task)[0]
 
 
 def pack_objectives(objectives: Sequence[Objective], chain: Chain, task: Task

@@ -82,29 +82,31 @@ def jacobian_theta_derivatives_into(kind, z, o, p, Jt, dJt):
 
 
 @njit(cache=True, fastmath={"contract"})
-def task_jacobian_derivatives(fixed, axis, kind, coupling, offset, q, rows, A):
+def workspace(nj, dof, m):
+    """Scratch for :func:`objective_gradient_into`: ``(dJt, J, dJ, M, P, b, g, piv)``.
+
+    Allocated once, before the loop, for ``nj`` joints, ``dof`` coordinates and ``m`` task rows.
+    """
+    return (np.empty((nj, 6, nj)), np.empty((m, dof)), np.empty((dof, m, dof)),
+            np.empty((m, m)), np.empty((m, dof)), np.empty(m), np.empty(dof),
+            np.empty(m, dtype=np.int64))
+
+
+@njit(cache=True, fastmath={"contract"})
+def task_jacobian_derivatives_into(kind, z, o, p, Jt, coupling, rows, A, dJt, J, dJ):
     """The task Jacobian ``J_task = [J[rows]; A]`` (m, dof) and ``dJ[k] = dJ_task/dq_k``.
 
-    Returns
-    -------
-    J : (m, dof), dJ : (dof, m, dof) with ``m = len(rows) + A.shape[0]``.
+    From the frames the loop has already computed (``z, o`` (nj, 3), ``p`` (3,), ``Jt`` (6, nj):
+    :func:`trajik._kernels.chain.jacobian_into` leaves them); ``dJt`` (nj, 6, nj) is scratch,
+    ``J`` (m, dof) and ``dJ`` (dof, m, dof) the outputs, ``m = len(rows) + A.shape[0]``.
     """
     nj, dof = coupling.shape
     nr = rows.shape[0]
-    m = nr + A.shape[0]
-    theta = np.empty(nj)
-    z = np.empty((nj, 3))
-    o = np.empty((nj, 3))
-    R = np.empty((3, 3))
-    p = np.empty(3)
-    Jt = np.empty((6, nj))
-    dJt = np.empty((nj, 6, nj))
-    _kc.joint_values(coupling, offset, q, theta)
-    _kc.frames_into(fixed, axis, kind, theta, z, o, R, p)
-    _kc.jacobian_theta_into(kind, z, o, p, Jt)
     jacobian_theta_derivatives_into(kind, z, o, p, Jt, dJt)
-    J = np.zeros((m, dof))
-    dJ = np.zeros((dof, m, dof))
+    for k in range(dof):
+        for a in range(J.shape[0]):
+            for c in range(dof):
+                dJ[k, a, c] = 0.0
     for a in range(nr):
         r = rows[a]
         for c in range(dof):
@@ -124,33 +126,29 @@ def task_jacobian_derivatives(fixed, axis, kind, coupling, offset, q, rows, A):
     for a in range(A.shape[0]):
         for c in range(dof):
             J[nr + a, c] = A[a, c]
-    return J, dJ
 
 
 @njit(cache=True, fastmath={"contract"})
-def manipulability_gradient_into(fixed, axis, kind, coupling, offset, q, rows, A, out):
+def manipulability_gradient_into(kind, z, o, p, Jt, coupling, rows, A, out, work):
     """``out = grad w(q)`` (dof,) of ``w = sqrt(det(J_task J_task^T))``; return ``w``.
 
     ``dw/dq_k = w tr(M^-1 J_task dJ_k^T)`` with ``M = J_task J_task^T`` (Jacobi's formula).
     Where ``M`` is singular (``w = 0``, or more task rows than joints) ``w`` is not
-    differentiable: ``out`` is set to zero and ``0.0`` returned.
+    differentiable: ``out`` is set to zero and ``0.0`` returned. ``work`` from :func:`workspace`.
     """
-    J, dJ = task_jacobian_derivatives(fixed, axis, kind, coupling, offset, q, rows, A)
+    dJt, J, dJ, M, P, b, _, piv = work
+    task_jacobian_derivatives_into(kind, z, o, p, Jt, coupling, rows, A, dJt, J, dJ)
     m, dof = J.shape
     for k in range(dof):
         out[k] = 0.0
     if m > dof:
         return 0.0
-    M = np.empty((m, m))
     _la.gram_into(J, m, dof, M)
-    piv = np.empty(m, dtype=np.int64)
     det = _la.lu_factor(M, m, piv)
     if det <= 0.0:
         return 0.0
     w = np.sqrt(det)
     # P = M^-1 J, column by column
-    P = np.empty((m, dof))
-    b = np.empty(m)
     for c in range(dof):
         for r in range(m):
             b[r] = J[r, c]
@@ -167,19 +165,20 @@ def manipulability_gradient_into(fixed, axis, kind, coupling, offset, q, rows, A
 
 
 @njit(cache=True, fastmath={"contract"})
-def objective_gradient_into(fixed, axis, kind, coupling, offset, q, rows, A, kinds, params,
-                            out):
+def objective_gradient_into(kind, z, o, p, Jt, coupling, q, rows, A, kinds, params, out, work):
     """``out = sum_k gain_k grad H_k(q)`` (dof,) over the packed objectives but custom ones.
 
     Posture ``H = -|q - q_rest|^2 / 2``; joint-limit avoidance
     ``H = -(1/2n) sum_i ((q_i - mid_i)/(upper_i - lower_i))^2`` over the ``n`` coordinates with
-    finite bounds; manipulability ``w`` (:func:`manipulability_gradient_into`). Returns False when
-    a manipulability gradient was asked for at a singular task Jacobian (its term is then zero).
+    finite bounds; manipulability ``w`` (:func:`manipulability_gradient_into`). The frames
+    ``z, o, p, Jt`` are those at ``q`` (the loop's, from ``jacobian_into``); ``work`` from
+    :func:`workspace`; allocates nothing. Returns False when a manipulability gradient was asked
+    for at a singular task Jacobian (its term is then zero).
     """
     dof = q.shape[0]
     for c in range(dof):
         out[c] = 0.0
-    g = np.empty(dof)
+    g = work[6]
     ok = True
     at = 0
     for k in range(kinds.shape[0]):
@@ -203,9 +202,33 @@ def objective_gradient_into(fixed, axis, kind, coupling, offset, q, rows, A, kin
                     out[c] -= gain * (q[c] - 0.5 * (lo + hi)) / (n * span * span)
             at += 2 * dof
         elif code == MANIPULABILITY:
-            w = manipulability_gradient_into(fixed, axis, kind, coupling, offset, q, rows, A, g)
+            w = manipulability_gradient_into(kind, z, o, p, Jt, coupling, rows, A, g, work)
             if w <= 0.0:
                 ok = False
             for c in range(dof):
                 out[c] += gain * g[c]
     return ok
+
+
+@njit(cache=True, fastmath={"contract"})
+def objective_gradient(fixed, axis, kind, coupling, offset, q, rows, A, kinds, params, out):
+    """:func:`objective_gradient_into` from the packed chain at ``q``, allocating its scratch.
+
+    The entry point from Python (one sample); returns ``(ok, w)`` with ``w`` the task's
+    manipulability at ``q``.
+    """
+    nj, dof = coupling.shape
+    work = workspace(nj, dof, rows.shape[0] + A.shape[0])
+    theta = np.empty(nj)
+    z = np.empty((nj, 3))
+    o = np.empty((nj, 3))
+    R = np.empty((3, 3))
+    p = np.empty(3)
+    Jt = np.empty((6, nj))
+    _kc.joint_values(coupling, offset, q, theta)
+    _kc.frames_into(fixed, axis, kind, theta, z, o, R, p)
+    _kc.jacobian_theta_into(kind, z, o, p, Jt)
+    ok = objective_gradient_into(kind, z, o, p, Jt, coupling, q, rows, A, kinds, params, out,
+                                 work)
+    w = manipulability_gradient_into(kind, z, o, p, Jt, coupling, rows, A, work[6], work)
+    return ok, w
