@@ -103,7 +103,7 @@ def _gain(value: Any, owner: str) -> float:
 
 
 def _q(chain: Chain, q: ArrayLike) -> NDArray[np.float64]:
-    return chain._q(q)[0][0]
+    return chain.check_q(q)
 
 
 def _task_rows(task: Task | None, dof: int) -> tuple[NDArray[np.int64], NDArray[np.float64]]:

@@ -1,10 +1,10 @@
 """Built-in robots: the papers' PUMA 560 and IRb-6, a planar 2R, and arms people own.
 
-The PUMA 560 and the IRb-6 follow the papers' tables; every preset is a plain
-:class:`~trajik.models.Chain`. The Franka Emika Panda, the Universal Robots UR5e and the KUKA LBR
-iiwa 14 R820 are read from the URDF files shipped in ``trajik/data/robots/`` (each with its source
-and licence in a NOTICE and LICENSE beside it), with the limits those files publish and, where the
-manufacturer publishes them, acceleration limits.
+The PUMA 560 and the IRb-6 follow the papers' tables (``docs/theory.md``); every preset is a
+plain :class:`~trajik.models.Chain`. The Franka Emika Panda, the Universal Robots UR5e and the
+KUKA LBR iiwa 14 R820 are read from the URDF files shipped in ``trajik/data/robots/`` (each with
+its source and licence in a NOTICE and LICENSE beside it), with the limits those files publish
+and, where the manufacturer publishes them, acceleration limits.
 
 Examples
 --------
@@ -40,7 +40,7 @@ _PUMA_ALPHA_DEG = (90.0, 0.0, -90.0, 90.0, -90.0, 0.0)
 # The widely used PUMA 560 joint ranges (degrees).
 _PUMA_LIMITS_DEG = ((-160, 160), (-225, 45), (-45, 225), (-110, 170), (-100, 100), (-266, 266))
 
-# IRb-6 geometry (m), SPEC section 3.
+# IRb-6 geometry (m), docs/theory.md §3.
 IRB6_D1, IRB6_A2, IRB6_A3, IRB6_D6 = 0.7, 0.45, 0.67, 0.095
 
 

@@ -139,7 +139,7 @@ def solve_ik(chain: Chain, task: Task, x_target: ArrayLike, q_guess: ArrayLike, 
     if target.shape != (task.nx,) or not np.all(np.isfinite(target)):
         raise InvalidInput("x_target", "must be a finite task value", got=target.shape,
                            expected=f"({task.nx},)")
-    guess = chain._q(q_guess, "q_guess")[0][0].copy()
+    guess = chain.check_q(q_guess, "q_guess")
     if not within_limits:
         return _descend(chain, task, target, guess, tol, max_iterations, damping, None)
     lim = chain.limits
