@@ -83,9 +83,11 @@ def test_usage_error_is_exit_2(capsys):
 def test_robots_lists_every_preset(capsys):
     assert main(["robots"]) == 0
     out = capsys.readouterr().out
-    for name in ("puma560", "puma560_arm", "irb6", "planar2r"):
+    for name in ("puma560", "puma560_arm", "irb6", "planar2r", "panda", "ur5e", "iiwa14"):
         assert f"{name}:" in out
     assert "q3-q4" in out
+    # Franka's joint 1: 2.175 rad/s and 15 rad/s^2, shown in degrees
+    assert "panda_joint1 revolute  [-166.003, 166.003] deg, 124.6 deg/s, 859.4 deg/s^2" in out
 
 
 # -- demo -----------------------------------------------------------------------------------------

@@ -96,12 +96,16 @@ def _cmd_robots(args: argparse.Namespace) -> int:
         assert chain.limits is not None
         print(f"{name}: {text}")
         print(f"  dof {chain.dof}")
+        vmax, amax = chain.limits.rate_bounds()
         for i, coord in enumerate(chain.coordinates or ()):
             lo, hi = chain.limits.lower[i], chain.limits.upper[i]
-            if chain.is_prismatic[i]:
-                rng = f"[{lo:g}, {hi:g}] m"
-            else:
-                rng = f"[{np.rad2deg(lo):g}, {np.rad2deg(hi):g}] deg"
+            unit, scale = ("m", 1.0) if chain.is_prismatic[i] else ("deg", 180.0 / np.pi)
+            rng = f"[{lo * scale:g}, {hi * scale:g}] {unit}"
+            # speed and acceleration only where the model has them
+            if np.isfinite(vmax[i]):
+                rng += f", {vmax[i] * scale:.4g} {unit}/s"
+            if np.isfinite(amax[i]):
+                rng += f", {amax[i] * scale:.4g} {unit}/s^2"
             kind = "prismatic" if chain.is_prismatic[i] else "revolute"
             print(f"  {coord:<6} {kind:<9} {rng}")
         for lim in chain.limits.linear:
