@@ -84,7 +84,8 @@ def check_scenario(scenario: Scenario) -> list[Finding]:
         found.append(Finding("warning", "start", "the start is off the reference; the loop "
                              "will close the gap (allow_start_error = true)"))
     for v in chain.limits.check(s.q0):
-        found.append(Finding("warning", "limits", f"at the start: {v}"))
+        found.append(Finding("warning", "limits", f"at the start: {v} (trajik.solve_ik(..., "
+                             "within_limits=True) finds a start inside the limits)"))
     reach = _reachability(s)
     singular = _singular(s)
     if any(f.topic == "singular" and "crossing at" in f.message for f in singular):
