@@ -328,8 +328,7 @@ def gain(value: Any, n: int | None, name: str, *, allow_zero: bool = False,
     trajik.exceptions.InvalidInput: K[1]: gains must be positive (got -2.0; ...)
     """
     expected = (f"a number {'>=' if allow_zero else '>'} 0"
-                + (f" or a list of {n} (a diagonal gain)" if n is not None
-                   else " or a vector of them"))
+                + (f" or {n} values" if n is not None else " or a vector of them"))
     if isinstance(value, (list, tuple, np.ndarray)) and np.ndim(np.asarray(value, object)) != 0:
         arr = array(value, name, finite=False, error=error)
         if n is not None and arr.ndim == 1 and arr.size != n:
