@@ -169,6 +169,10 @@ def main() -> None:
     parser.add_argument("--variants", type=int, default=24)
     parser.add_argument("--markdown", type=Path)
     parser.add_argument("--no-dask", action="store_true")
+    parser.add_argument("--batches", default="scenarios,recordings",
+                        help="comma-separated: scenarios, recordings")
+    parser.add_argument("--figure-modes", default="3 + report,none",
+                        help="comma-separated: '3 + report' (as the scenarios ask), 'none'")
     args = parser.parse_args()
 
     work = Path(tempfile.mkdtemp(prefix="trajik-batch-"))
@@ -183,8 +187,13 @@ def main() -> None:
     # warm Numba's cache for this checkout, so that no configuration pays the compile
     us_step = loop_us_per_step()
     results: list[Measured] = []
+    modes = {"3 + report": [], "none": ["--figures", "none"]}
     for batch, command in batches.items():
-        for figures, extra in (("3 + report", []), ("none", ["--figures", "none"])):
+        if batch not in args.batches.split(","):
+            continue
+        for figures, extra in modes.items():
+            if figures not in args.figure_modes.split(","):
+                continue
             for name, flags in executors.items():
                 out = work / "out"
                 shutil.rmtree(out, ignore_errors=True)

@@ -229,21 +229,25 @@ def _print_record(rec: Any) -> None:
         print(f"  event: {ev}")
 
 
-def _executor(args: argparse.Namespace, n: int) -> Any:
-    """The executor of ``n`` runs: in this process, a local pool, or a Dask cluster."""
+def _executor(args: argparse.Namespace, jobs: list[Any]) -> Any:
+    """The executor of the runs: in this process, a local pool, or a Dask cluster."""
     from contextlib import nullcontext
+    from functools import partial
 
     from trajik.batch import local_pool
     from trajik.batch.pool import owned
+    from trajik.batch.runs import prime
 
-    workers = min(args.jobs, n)
+    workers = min(args.jobs, len(jobs))
+    # workers load what the first run needs before any run starts, and matplotlib if they draw
+    figures, first = _figures(args.figures) != (), partial(prime, jobs[0])
     if args.dask is not None:
         from trajik.batch.cluster import dask_executor
 
-        return dask_executor(args.dask, workers, figures=True)
-    if n <= 1 or workers == 1 or args.debug:
+        return dask_executor(args.dask, workers, figures=figures, prime=first)
+    if len(jobs) <= 1 or workers == 1:
         return nullcontext(None)
-    return owned(local_pool(workers, figures=True))
+    return owned(local_pool(workers, figures=figures, prime=first))
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -279,7 +283,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
             records[i] = rec = execute(job, scenario)
             progress.step(rec.name, rec.status, failed=rec.status == "failed")
         elif todo:
-            with _executor(args, len(todo)) as pool:
+            with _executor(args, jobs) as pool:
                 attempts = gather(pool, run_job, jobs, [j.name for j in jobs], progress,
                                   status=_word)
             for i, job, got in zip(todo, jobs, attempts, strict=True):

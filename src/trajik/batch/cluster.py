@@ -10,12 +10,12 @@ first. What limits a multi-node cluster: ``docs/batch.md``.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from concurrent.futures import Executor
 from contextlib import contextmanager
 from typing import Any
 
-from trajik.batch.pool import init_worker, warm_kernels
+from trajik.batch.pool import init_worker, warm
 from trajik.exceptions import InvalidInput
 
 __all__ = ["DASK_SCHEMES", "dask_executor"]
@@ -34,7 +34,7 @@ def _distributed() -> Any:
     return distributed
 
 
-def _plugin(distributed: Any, figures: bool) -> Any:
+def _plugin(distributed: Any, figures: bool, prime: Callable[[], object] | None) -> Any:
     class WarmWorker(distributed.WorkerPlugin):
         """Initialise each worker once, before its first task."""
 
@@ -42,14 +42,15 @@ def _plugin(distributed: Any, figures: bool) -> Any:
 
         def setup(self, worker: Any) -> None:
             # dask's nanny owns the worker's signals; only threads and kernels are ours
-            init_worker(ignore_sigint=False, figures=figures)
+            init_worker(ignore_sigint=False, figures=figures, prime=prime)
 
     return WarmWorker()
 
 
 @contextmanager
 def dask_executor(address: str, workers: int | None = None, timeout_s: float = 30.0,
-                  figures: bool = False) -> Iterator[Executor]:
+                  figures: bool = False,
+                  prime: Callable[[], object] | None = None) -> Iterator[Executor]:
     """A :mod:`concurrent.futures` executor on a Dask cluster, closed on exit.
 
     Parameters
@@ -62,6 +63,9 @@ def dask_executor(address: str, workers: int | None = None, timeout_s: float = 3
         How long to wait for the scheduler and the workers, s.
     figures : bool
         Workers also import matplotlib once (for jobs that draw figures).
+    prime : callable, optional
+        Run once in this process and in each worker (picklable): a representative job that
+        loads the kernels the batch uses (see :func:`~trajik.batch.pool.init_worker`).
 
     Yields
     ------
@@ -77,7 +81,8 @@ def dask_executor(address: str, workers: int | None = None, timeout_s: float = 3
     if address != "local" and not address.startswith(DASK_SCHEMES):
         raise InvalidInput("--dask", "unknown cluster", got=address, expected=_EXPECTED)
     distributed = _distributed()
-    warm_kernels()  # compile once here: the workers then load the kernels from the cache
+    # compile once here: the workers then load the kernels from the cache
+    warm(prime=prime)
     cluster = None
     try:
         if address == "local":
@@ -94,7 +99,7 @@ def dask_executor(address: str, workers: int | None = None, timeout_s: float = 3
                            expected=_EXPECTED) from None
     try:
         client.wait_for_workers((workers or 1) if cluster is not None else 1, timeout=timeout_s)
-        client.register_plugin(_plugin(distributed, figures))
+        client.register_plugin(_plugin(distributed, figures, prime))
         yield client.get_executor()
     finally:
         client.close()

@@ -30,7 +30,7 @@ from trajik.batch.progress import Progress
 from trajik.exceptions import TrajikError
 
 __all__ = ["Attempt", "Interrupted", "attempt", "gather", "init_worker", "local_pool", "owned",
-           "warm_figures", "warm_kernels"]
+           "warm", "warm_figures", "warm_kernels"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -106,7 +106,8 @@ def warm_figures() -> None:
     pyplot()
 
 
-def init_worker(ignore_sigint: bool = True, figures: bool = False) -> None:
+def init_worker(ignore_sigint: bool = True, figures: bool = False,
+                prime: Callable[[], object] | None = None) -> None:
     """Initialise a worker process once: one thread per library, kernels warm, SIGINT to parent.
 
     Parameters
@@ -116,6 +117,9 @@ def init_worker(ignore_sigint: bool = True, figures: bool = False) -> None:
         parent decides what stops, and a job is never cut half-way by it.
     figures : bool
         Also import the plotting library (:func:`warm_figures`), for jobs that draw.
+    prime : callable, optional
+        Run once more (a representative job, solved without writing): it loads the kernels the
+        batch's jobs use beyond the tracking loop (its reference, its task, IK).
     """
     os.environ.update(SINGLE_THREAD_ENV)
     try:  # threadpoolctl reaches BLAS pools already started (a forked worker inherits them)
@@ -126,25 +130,32 @@ def init_worker(ignore_sigint: bool = True, figures: bool = False) -> None:
         threadpool_limits(1)
     if ignore_sigint:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+    warm(figures, prime)
+
+
+def warm(figures: bool = False, prime: Callable[[], object] | None = None) -> None:
+    """Load the kernels (:func:`warm_kernels`), matplotlib if ``figures``, then run ``prime``."""
     warm_kernels()
     if figures:
         warm_figures()
+    if prime is not None:
+        prime()
 
 
-def local_pool(workers: int | None = None, figures: bool = False) -> ProcessPoolExecutor:
+def local_pool(workers: int | None = None, figures: bool = False,
+               prime: Callable[[], object] | None = None) -> ProcessPoolExecutor:
     """A process pool of ``workers`` (default: the CPUs), each initialised by :func:`init_worker`.
 
-    The kernels (and with ``figures`` matplotlib) are warmed in this process first, so that a
-    cold cache is compiled once and a forked worker starts with them loaded.
+    The kernels (with ``figures`` matplotlib, with ``prime`` whatever it loads) are warmed in
+    this process first, so that a cold cache is compiled once and a forked worker starts with
+    them loaded.
     """
     n = workers if workers is not None else max(1, os.cpu_count() or 1)
     if n < 1:
         raise ValueError("workers must be at least 1")
-    warm_kernels()
-    if figures:
-        warm_figures()
+    warm(figures, prime)
     return ProcessPoolExecutor(max_workers=n, initializer=init_worker,
-                               initargs=(True, figures))
+                               initargs=(True, figures, prime))
 
 
 def _result(fut: Future[Any]) -> Attempt[Any]:

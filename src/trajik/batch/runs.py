@@ -23,7 +23,7 @@ from typing import Any
 from trajik.exceptions import InvalidInput, TrajikError
 
 __all__ = ["BATCH_FILES", "RECORDING_SUFFIXES", "RunJob", "RunRecord", "execute", "failed",
-           "finished", "load", "recordings", "run_job", "skipped", "with_recording",
+           "finished", "load", "prime", "recordings", "run_job", "skipped", "with_recording",
            "write_batch_summary"]
 
 #: Files of the batch itself, beside the run directories.
@@ -148,6 +148,19 @@ def run_job(job: RunJob) -> RunRecord:
     except TrajikError as exc:
         return failed(job, exc)
     return execute(job, scenario)
+
+
+def prime(job: RunJob) -> None:
+    """Solve ``job`` without writing anything: a worker's warm-up for a batch of its kind.
+
+    Bad input is ignored here (the job reports it when it runs).
+    """
+    from trajik.scenarios.core import solve
+
+    try:
+        solve(load(job))
+    except TrajikError:
+        pass
 
 
 def failed(job: RunJob, exc: BaseException | str, seconds: float = math.nan) -> RunRecord:
