@@ -88,7 +88,7 @@ def dask_executor(address: str, workers: int | None = None, timeout_s: float = 3
         if address == "local":
             cluster = distributed.LocalCluster(
                 n_workers=workers, threads_per_worker=1, processes=True,
-                dashboard_address=None, silence_logs=50)
+                dashboard_address=":0", silence_logs=50)  # any free port: never a clash
             client = distributed.Client(cluster, timeout=timeout_s)
         else:
             client = distributed.Client(address, timeout=timeout_s)
