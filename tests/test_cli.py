@@ -84,9 +84,11 @@ def test_usage_error_is_exit_2(capsys):
 def test_robots_lists_every_preset(capsys):
     assert main(["robots"]) == 0
     out = capsys.readouterr().out
-    for name in ("puma560", "puma560_arm", "irb6", "planar2r"):
+    for name in ("puma560", "puma560_arm", "irb6", "planar2r", "panda", "ur5e", "iiwa14"):
         assert f"{name}:" in out
     assert "q3-q4" in out
+    # Franka's joint 1: 2.175 rad/s and 15 rad/s^2, shown in degrees
+    assert "panda_joint1 revolute  [-166.003, 166.003] deg, 124.6 deg/s, 859.4 deg/s^2" in out
 
 
 # -- demo -----------------------------------------------------------------------------------------
@@ -128,6 +130,24 @@ def test_run_puma_line_reproduces_demo_puma(tmp_path, capsys):
     assert summary["trajik_version"] == __version__
     assert {"solve_s", "loop_s"} <= set(summary["timings"])
     assert "puma_line: ok" in capsys.readouterr().out
+
+
+def test_run_format_ros2_writes_the_yaml_beside_the_csv(tmp_path, capsys):
+    yaml = pytest.importorskip("yaml")
+    a = write(tmp_path, "a.toml", SMALL)
+    b = write(tmp_path, "b.toml", SMALL.replace("length = 0.2", "length = 0.1"))
+    assert main(["run", str(a), str(b), "--out", str(tmp_path / "runs"), "--jobs", "2",
+                 "--format", "ros2"]) == 0
+    for name in ("a", "b"):
+        run_dir = tmp_path / "runs" / name
+        rows = (run_dir / "trajectory.csv").read_text().splitlines()
+        doc = yaml.safe_load((run_dir / "trajectory.ros2.yaml").read_text())
+        assert len(doc["points"]) == len(rows) - 1
+        assert doc["points"][-1]["positions"] == [float(v) for v in rows[-1].split(",")[1:4]]
+        goal = yaml.safe_load((run_dir / "goal.ros2.yaml").read_text())
+        assert len(goal["trajectory"]["points"]) == len(rows) - 2  # without t = 0
+    assert main(["run", str(a), "--out", str(tmp_path / "x"), "--format", "bag"]) == 2
+    assert "invalid choice" in capsys.readouterr().err
 
 
 def test_run_several_in_parallel_with_progress(tmp_path, capsys):
@@ -244,7 +264,7 @@ def test_bad_scenarios_are_each_reported_and_the_others_run(tmp_path, capsys):
     captured = capsys.readouterr()
     errors = [line for line in captured.err.splitlines() if line.startswith("trajik: /")]
     assert errors == [f"trajik: {bad1}: scheme.Kp: gains must be positive (got 0; expected a "
-                      "number > 0 or a list of 3 (a diagonal gain))",
+                      "number > 0 or 3 values)",
                       f"trajik: {bad2}: run.dt: must be positive (got -1; expected a number > 0)",
                       f"trajik: {missing}: scenario: file not found (got '{missing}'; expected a "
                       "path to a .toml scenario)"]

@@ -128,6 +128,36 @@ def test_pose_example_follows_line_and_slerp_to_the_stated_end():
     np.testing.assert_allclose(s.chain.fk(traj.q[0]), s.chain.fk(s.q0), atol=1e-15)
 
 
+def test_panda_example_builds_the_preset_with_franka_acceleration_limits():
+    s = load_scenario(EXAMPLES / "panda_line.toml")
+    assert s.chain.name == "panda" and s.chain.dof == 7 and s.task.m == 3
+    np.testing.assert_array_equal(s.chain.limits.acceleration, presets.PANDA_ACCELERATION)
+    s.chain.limits.check_inside(s.q0)
+    np.testing.assert_allclose(s.reference.sample(np.array([2.0])).x[0],
+                               s.chain.fk(s.q0)[:3, 3] + 0.576 * np.array([-0.96, 0, -0.28]),
+                               atol=1e-12)
+
+
+def test_panda_example_tracks_but_reports_its_elbow_past_the_limit():
+    # the baseline the null-space objectives are for: pinv alone folds joint 4 too far
+    s = load_scenario(EXAMPLES / "panda_line.toml")
+    traj = solve(s)
+    assert traj.error_norm.max() < 2e-5
+    past = s.chain.limits.lower[3] - traj.q[:, 3].min()
+    assert 0.1 < past < 0.3
+    assert any(e.kind == "limit" and e.message.startswith("panda_joint4 outside")
+               for e in traj.events)
+    assert traj.status != "ok"
+
+
+def test_acceleration_limits_in_degrees_and_bad_ones_named():
+    d = doc(robot={"degrees": True, "limits": {"acceleration": [90, 180, float("inf")]}})
+    s = parse_scenario(d)
+    np.testing.assert_allclose(s.chain.limits.acceleration, [90 * DEG, 180 * DEG, np.inf])
+    with pytest.raises(ScenarioError, match=r"^robot\.limits\.acceleration: acceleration lim"):
+        parse_scenario(doc(robot={"limits": {"acceleration": [1, -1, 1]}}))
+
+
 def test_pick_and_place_example_visits_its_waypoints():
     s = load_scenario(EXAMPLES / "pick_and_place.toml")
     traj = solve(s)
@@ -545,3 +575,47 @@ def test_check_reports_the_crossing_of_the_irb6_ellipse_and_its_admissibility():
     bad = check_scenario(parse_scenario(shifted, base_dir=EXAMPLES))
     errors = [f for f in bad if f.level == "error"]
     assert len(errors) == 1 and "INADMISSIBLE" in errors[0].message
+
+
+# -- [retime] and the ros2 format ------------------------------------------------------------
+def _retime_document(**retime):
+    from trajik.scenarios import parse_toml
+
+    doc = parse_toml((Path(__file__).resolve().parents[1] / "examples" / "scenarios"
+                      / "puma_line.toml").read_text())
+    doc["retime"] = retime
+    doc["output"] = {"formats": ["csv", "ros2"], "figures": [], "report": False}
+    return doc
+
+
+@pytest.mark.parametrize(("retime", "field"), [
+    ({"velocity": 0, "acceleration": 5.0}, "retime.velocity"),
+    ({"velocity": [1.0, -1.0, 1.0], "acceleration": 5.0}, "retime.velocity[1]"),
+    ({"velocity": [1.0, 1.0], "acceleration": 5.0}, "retime.velocity"),
+    ({"velocity": 1.0, "acceleration": "robot"}, "retime.acceleration"),  # the PUMA has none
+    ({"velocity": 1.0, "acceleration": "fast"}, "retime.acceleration"),
+    ({"velocity": 1.0, "acceleration": 5.0, "speed": 1}, "retime.speed"),
+])
+def test_bad_retime_tables_name_the_key(retime, field):
+    from trajik.scenarios import parse_scenario
+
+    with pytest.raises(ScenarioError, match=f"^{re.escape(field)}:"):
+        parse_scenario(_retime_document(**retime))
+
+
+@pytest.mark.timing
+def test_a_retimed_run_writes_ros2_within_the_limits(tmp_path):
+    pytest.importorskip("toppra")
+    yaml = pytest.importorskip("yaml")
+    from trajik.scenarios import parse_scenario, run_scenario
+
+    scenario = parse_scenario(_retime_document(velocity=[1.0, 1.0, 1.0], acceleration=5.0))
+    out = run_scenario(scenario, tmp_path / "run")
+    traj = out.trajectory
+    assert np.abs(traj.qd).max() <= 1.0 and np.abs(traj.qdd).max() <= 5.0
+    assert traj.t[-1] > 1.0 and traj.events_of("retimed")
+    names = sorted(p.name for p in out.files)
+    assert names == ["goal.ros2.yaml", "trajectory.csv", "trajectory.ros2.yaml"]
+    doc = yaml.safe_load((tmp_path / "run" / "trajectory.ros2.yaml").read_text())
+    assert len(doc["points"]) == len(traj.t)
+    assert doc["points"][-1]["positions"] == traj.q[-1].tolist()

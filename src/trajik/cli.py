@@ -19,6 +19,7 @@ import numpy as np
 from trajik import __version__, presets
 from trajik.batch.runs import EXIT_BAD_INPUT, EXIT_EVENTS, EXIT_OK
 from trajik.exceptions import InvalidInput, TrajikError
+from trajik.scenarios.settings import FORMATS
 
 DEFAULT_RUNS_DIR = "trajik-runs"
 _IRB6_METHODS = ("normal-form", "generic", "dls", "resolved-rate")
@@ -53,12 +54,16 @@ def _cmd_robots(args: argparse.Namespace) -> int:
         assert chain.limits is not None
         print(f"{name}: {text}")
         print(f"  dof {chain.dof}")
+        vmax, amax = chain.limits.rate_bounds()
         for i, coord in enumerate(chain.coordinates or ()):
             lo, hi = chain.limits.lower[i], chain.limits.upper[i]
-            if chain.is_prismatic[i]:
-                rng = f"[{lo:g}, {hi:g}] m"
-            else:
-                rng = f"[{np.rad2deg(lo):g}, {np.rad2deg(hi):g}] deg"
+            unit, scale = ("m", 1.0) if chain.is_prismatic[i] else ("deg", 180.0 / np.pi)
+            rng = f"[{lo * scale:g}, {hi * scale:g}] {unit}"
+            # speed and acceleration only where the model has them
+            if np.isfinite(vmax[i]):
+                rng += f", {vmax[i] * scale:.4g} {unit}/s"
+            if np.isfinite(amax[i]):
+                rng += f", {amax[i] * scale:.4g} {unit}/s^2"
             kind = "prismatic" if chain.is_prismatic[i] else "revolute"
             print(f"  {coord:<6} {kind:<9} {rng}")
         for lim in chain.limits.linear:
@@ -142,6 +147,7 @@ def _plan(args: argparse.Namespace) -> tuple[list[Any], Path | None]:
     from trajik.batch.runs import RunJob, failed, recordings, with_recording
 
     figures = _figures(args.figures)
+    formats = tuple(args.format or ())
     if args.inputs is not None:
         if len(args.scenarios) != 1:
             raise InvalidInput("--inputs", "needs exactly one scenario", got=len(args.scenarios),
@@ -152,8 +158,8 @@ def _plan(args: argparse.Namespace) -> tuple[list[Any], Path | None]:
         with_recording(document, str(files[0]))  # a scenario whose reference is not csv: stop
         default = _output_directory(document) or str(Path(DEFAULT_RUNS_DIR) / Path(path).stem)
         parent = Path(args.out) if args.out is not None else Path(default)
-        return [RunJob(f.stem, path, text, str(parent / f.stem), args.force, str(f), figures)
-                for f in files], parent
+        return [RunJob(f.stem, path, text, str(parent / f.stem), args.force, str(f), figures,
+                       formats) for f in files], parent
     plan: list[Any] = []
     for path in args.scenarios:
         stem = Path(path).stem
@@ -167,7 +173,7 @@ def _plan(args: argparse.Namespace) -> tuple[list[Any], Path | None]:
         directory = _output_directory(document)
         out = (Path(args.out) / stem if args.out is not None else
                Path(directory) if directory else Path(DEFAULT_RUNS_DIR) / stem)
-        plan.append(RunJob(stem, path, text, str(out), args.force, None, figures))
+        plan.append(RunJob(stem, path, text, str(out), args.force, None, figures, formats))
     return plan, Path(args.out) if args.out is not None else None
 
 
@@ -420,6 +426,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace files of an earlier run")
     p.add_argument("--jobs", type=int, default=max(1, os.cpu_count() or 1),
                    help="parallel worker processes (default: the number of CPUs)")
+    p.add_argument("--format", action="append", choices=FORMATS, metavar="FORMAT",
+                   help="also write this format (repeatable): " + ", ".join(FORMATS) + "; "
+                   "ros2 writes trajectory.ros2.yaml (trajectory_msgs/JointTrajectory) and "
+                   "goal.ros2.yaml (a FollowJointTrajectory goal) beside the CSV")
     p.add_argument("--inputs", metavar="DIR|GLOB",
                    help="recorded trajectories (a directory of .csv/.parquet files, or a quoted "
                    "glob): each replaces the csv reference of the one SCENARIO, into "

@@ -56,6 +56,8 @@ class RunJob:
         A CSV or Parquet file replacing the scenario's ``reference.path`` (``--inputs``).
     figures : tuple of str or None
         Replaces ``output.figures`` (``--figures``; empty: no figures).
+    formats : tuple of str
+        Written besides ``output.formats`` (``--format``, e.g. ``ros2``).
     """
 
     name: str
@@ -65,6 +67,7 @@ class RunJob:
     overwrite: bool = False
     recording: str | None = None
     figures: tuple[str, ...] | None = None
+    formats: tuple[str, ...] = ()
 
     @property
     def where(self) -> str:
@@ -118,6 +121,10 @@ def load(job: RunJob) -> Any:
                                   source=Path(job.source), name=job.name)
     if job.figures is not None:
         scenario = replace(scenario, output=replace(scenario.output, figures=job.figures))
+    extra = tuple(f for f in job.formats if f not in scenario.output.formats)
+    if extra:
+        scenario = replace(scenario, output=replace(scenario.output,
+                                                    formats=scenario.output.formats + extra))
     return scenario
 
 
