@@ -86,7 +86,7 @@ def test_slower_and_the_hold_keeps_its_duration(fast, slow):
     assert 0 < slow.t[-1] - slow.t[-2] <= 0.002 * (1 + 1e-9)
 
     def at_rest_from(traj):
-        moving = np.flatnonzero(np.abs(traj.qd).max(axis=1) > 1e-6)
+        moving = np.flatnonzero(np.abs(traj.qd).max(axis=1) > 1e-4)
         return traj.t[-1] - traj.t[moving[-1]]
 
     assert at_rest_from(slow) == pytest.approx(at_rest_from(fast), abs=0.003)

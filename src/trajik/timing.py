@@ -3,9 +3,12 @@ r"""Re-timing a joint trajectory under joint velocity and acceleration limits.
 :func:`retime` keeps the geometric joint path of a trajectory and finds the fastest timing
 along it within the limits: time-optimal path parameterisation by reachability analysis
 (TOPP-RA, Pham & Pham 2018, the ``toppra`` package of the ``timing`` extra). The path is the
-quintic Hermite interpolant of the samples (:func:`trajik.results.resample.hermite5`) with the
-original time ``s`` as path parameter, so ``dq/ds = qd`` and ``d²q/ds² = qdd`` are the
-trajectory's own. The new timing ``s(t)`` gives
+quintic interpolating spline through every joint sample (C4; the trajectory's own speed and
+acceleration at both ends) with the original time ``s`` as path parameter, so that
+``dq/ds ≈ qd`` and ``d²q/ds² ≈ qdd``: a spline through the positions alone, because the
+velocities and accelerations of an Euler run are not exactly the derivatives of its positions
+(and a curve made to match all three wiggles between the samples). The new timing ``s(t)``
+gives
 
 .. math::
 
@@ -26,13 +29,14 @@ from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.interpolate import BSpline, make_interp_spline
 
 from trajik.exceptions import InvalidInput
 from trajik.kinematics.measures import manipulability, smallest_singular_value
 from trajik.kinematics.tasks import Task
 from trajik.models import Chain
 from trajik.results.events import Event, limit_events, runs, status_of
-from trajik.results.resample import coarse_times, hermite5
+from trajik.results.resample import coarse_times
 from trajik.results.trajectory import JointTrajectory
 
 __all__ = ["retime"]
@@ -50,26 +54,29 @@ _GEOMETRIC_EVENTS = ("singular", "near-singular", "gimbal-lock", "singular-cross
 class _Path:
     """The joint path ``q(s)`` on ``[s0, s1]`` as toppra's ``AbstractGeometricPath`` wants it."""
 
-    def __init__(self, traj: JointTrajectory, a: int, b: int) -> None:
-        self._t, self._q = traj.t[a:b + 1], traj.q[a:b + 1]
-        self._qd, self._qdd = traj.qd[a:b + 1], traj.qdd[a:b + 1]
+    def __init__(self, spline: BSpline, s0: float, s1: float) -> None:
+        self._spline, self._interval = spline, np.array([s0, s1])
 
     def __call__(self, s: ArrayLike, order: int = 0) -> NDArray[np.float64]:
-        scalar = np.ndim(s) == 0
-        out = hermite5(self._t, self._q, self._qd, self._qdd, np.atleast_1d(s))[order]
-        return out[0] if scalar else out
+        return np.asarray(self._spline(s, order))
 
     @property
     def dof(self) -> int:
-        return int(self._q.shape[1])
+        return int(self._spline.c.shape[1])
 
     @property
     def path_interval(self) -> NDArray[np.float64]:
-        return np.array([self._t[0], self._t[-1]])
+        return self._interval
 
     @property
     def waypoints(self) -> None:
         return None
+
+
+def _joint_spline(traj: JointTrajectory) -> BSpline:
+    """The quintic spline through every joint sample over the original time, end rates kept."""
+    return make_interp_spline(traj.t, traj.q, k=5, bc_type=(
+        [(1, traj.qd[0]), (2, traj.qdd[0])], [(1, traj.qd[-1]), (2, traj.qdd[-1])]))
 
 
 class _Warp(NamedTuple):
@@ -276,6 +283,7 @@ def _warp(traj: JointTrajectory, moving: Sequence[tuple[int, int]], vmax: NDArra
     from toppra import constraint
 
     t = traj.t
+    spline = _joint_spline(traj)
     s0: list[NDArray[np.float64]] = []
     sd0: list[NDArray[np.float64]] = []
     sdd: list[NDArray[np.float64]] = []
@@ -296,7 +304,7 @@ def _warp(traj: JointTrajectory, moving: Sequence[tuple[int, int]], vmax: NDArra
         grid = np.empty(2 * knots.size - 1)
         grid[0::2] = knots
         grid[1::2] = 0.5 * (knots[:-1] + knots[1:])
-        algo = toppra.algorithm.TOPPRA([vel, acc], _Path(traj, a, b), gridpoints=grid,
+        algo = toppra.algorithm.TOPPRA([vel, acc], _Path(spline, t[a], t[b]), gridpoints=grid,
                                        solver_wrapper="seidel")
         _, sd, _ = algo.compute_parameterization(0.0, 0.0)
         if sd is None or not np.all(np.isfinite(sd)):
@@ -336,7 +344,8 @@ def _sampled(warp: _Warp, dt: float, t_start: float
 def _compose(traj: JointTrajectory, s: NDArray[np.float64], sd: NDArray[np.float64],
              sdd: NDArray[np.float64]) -> tuple[NDArray[np.float64], ...]:
     s = np.clip(s, traj.t[0], traj.t[-1])
-    p, dp, ddp = hermite5(traj.t, traj.q, traj.qd, traj.qdd, s)
+    spline = _joint_spline(traj)
+    p, dp, ddp = spline(s), spline(s, 1), spline(s, 2)
     return p, dp * sd[:, None], ddp * (sd * sd)[:, None] + dp * sdd[:, None]
 
 
