@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -19,10 +19,8 @@ from numpy.typing import ArrayLike, NDArray
 from trajik.exceptions import InvalidInput
 from trajik.results.resample import coarse_times, hermite5
 
-if TYPE_CHECKING:
-    from trajik.results.trajectory import JointTrajectory
-
-__all__ = ["ControllerPoints", "controller_points", "goal_yaml", "trajectory_yaml", "write_bag"]
+__all__ = ["ControllerPoints", "controller_points", "goal_yaml", "joint_names",
+           "trajectory_yaml", "write_bag"]
 
 #: Where a one-message bag publishes by default: the topic of ros2_controllers'
 #: ``joint_trajectory_controller``.
@@ -41,14 +39,20 @@ class ControllerPoints(NamedTuple):
     accelerations: NDArray[np.float64]
 
 
-def controller_points(traj: JointTrajectory, *, dt: float | None = None,
-                      drop_start: bool = False,
-                      names: Sequence[str] | None = None) -> ControllerPoints:
-    """The trajectory's points for a controller, optionally resampled to a coarser rate.
+def controller_points(t: NDArray[np.float64], q: NDArray[np.float64],
+                      qd: NDArray[np.float64], qdd: NDArray[np.float64],
+                      names: Sequence[str], *, dt: float | None = None,
+                      drop_start: bool = False) -> ControllerPoints:
+    """A trajectory's points for a controller, optionally resampled to a coarser rate.
 
     Parameters
     ----------
-    traj : JointTrajectory
+    t : ndarray, shape (N,)
+        Sample times (s).
+    q, qd, qdd : ndarray, shape (N, dof)
+        Joint positions (rad, m), velocities and accelerations.
+    names : sequence of str
+        The controller's joint names, one per coordinate.
     dt : float, optional
         Resample every ``dt`` seconds from the first sample (the last sample is always kept):
         the quintic Hermite interpolant of ``q, qd, qdd`` (:func:`~trajik.results.resample.
@@ -56,8 +60,6 @@ def controller_points(traj: JointTrajectory, *, dt: float | None = None,
     drop_start : bool
         Leave out the point at ``time_from_start = 0`` (the robot's current state): some
         controllers reject or skip it.
-    names : sequence of str, optional
-        Joint names; the trajectory's coordinates by default, ``joint1..n`` when it has none.
 
     Raises
     ------
@@ -65,14 +67,12 @@ def controller_points(traj: JointTrajectory, *, dt: float | None = None,
         Names of the wrong number or repeated, a non-positive ``dt``, samples that are not
         finite or times that collapse to the same nanosecond.
     """
-    dof = traj.dof
-    chosen = tuple(names) if names is not None else (
-        traj.coordinates or tuple(f"joint{i + 1}" for i in range(dof)))
+    dof = q.shape[1]
+    chosen = tuple(names)
     if len(chosen) != dof or len(set(chosen)) != dof or not all(
             isinstance(n, str) and n for n in chosen):
         raise InvalidInput("names", f"must be {dof} distinct non-empty joint names",
                            got=list(chosen), expected="the controller's joint names")
-    t, q, qd, qdd = traj.t, traj.q, traj.qd, traj.qdd
     if dt is not None:
         t_new = coarse_times(t, dt)
         q, qd, qdd = hermite5(t, q, qd, qdd, t_new)
@@ -91,6 +91,14 @@ def controller_points(traj: JointTrajectory, *, dt: float | None = None,
         raise InvalidInput("drop_start", "would leave no point", got=True)
     return ControllerPoints(chosen, rel[keep], ns[keep] // 1_000_000_000,
                             ns[keep] % 1_000_000_000, q[keep], qd[keep], qdd[keep])
+
+
+def joint_names(coordinates: Sequence[str], dof: int,
+                names: Sequence[str] | None = None) -> tuple[str, ...]:
+    """``names`` if given, else the chain's coordinate names, else ``joint1..n``."""
+    if names is not None:
+        return tuple(names)
+    return tuple(coordinates) or tuple(f"joint{i + 1}" for i in range(dof))
 
 
 def _float(v: float) -> str:

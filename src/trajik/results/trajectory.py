@@ -196,7 +196,7 @@ class JointTrajectory:
         from trajik.results import ros2
 
         p = guard_path(path, overwrite)
-        points = ros2.controller_points(self, dt=dt, drop_start=drop_start, names=names)
+        points = self._controller_points(dt, drop_start, names)
         text = (ros2.goal_yaml(points, path_tolerance=path_tolerance,
                                goal_tolerance=goal_tolerance,
                                goal_time_tolerance=goal_time_tolerance)
@@ -215,8 +215,16 @@ class JointTrajectory:
         """
         from trajik.results import ros2
 
-        points = ros2.controller_points(self, dt=dt, drop_start=drop_start, names=names)
+        points = self._controller_points(dt, drop_start, names)
         return ros2.write_bag(points, Path(path), topic or ros2.DEFAULT_TOPIC)
+
+    def _controller_points(self, dt: float | None, drop_start: bool,
+                           names: Sequence[str] | None) -> Any:
+        from trajik.results import ros2
+
+        return ros2.controller_points(self.t, self.q, self.qd, self.qdd,
+                                      ros2.joint_names(self.coordinates, self.dof, names),
+                                      dt=dt, drop_start=drop_start)
 
     def summary(self) -> dict[str, Any]:
         """Headline figures: errors, speeds, limit slack, status and events (SI units)."""
