@@ -32,7 +32,7 @@ import numpy as np
 import trajik
 from trajik import presets
 from trajik._kernels import chain as _k
-from trajik.models._validate import as_array
+from trajik.validation import array
 
 try:
     import pinocchio as pin
@@ -209,7 +209,7 @@ def add_wrapper(timer: Timer) -> None:
         "np.ndim(q)": lambda: np.ndim(q),
         "np.asarray(q, float64)": lambda: np.asarray(q, dtype=np.float64),
         "np.all(np.isfinite(q))": lambda: np.all(np.isfinite(arr)),
-        "as_array(q, 'q', (6,))": lambda: as_array(q, "q", (6,)),
+        "validation.array(q, 'q', shape=(6,))": lambda: array(q, "q", shape=(6,)),
         "np.ascontiguousarray(q)[None, :]": lambda: np.ascontiguousarray(arr)[None, :],
         "Chain._q(q)": lambda: chain._q(q),
         "chain.packed (cached)": lambda: chain.packed,
