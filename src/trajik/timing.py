@@ -17,7 +17,9 @@ gives
 TOPP-RA enforces the limits at its grid points only: the result is resampled at the run's
 ``dt``, checked at every sample, and solved again with the limits tightened by the excess
 until every sample is within them. Stretches where the joints are at rest (dwells, holds) keep
-their durations; each moving stretch is re-timed from rest to rest.
+their durations; each moving stretch is re-timed from rest to rest (a hold in which the loop
+still settles onto the reference, as after forward Euler, moves: it is re-timed too, and
+shortened).
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ from trajik.results.trajectory import JointTrajectory
 __all__ = ["retime"]
 
 #: A sample is at rest when every joint's speed and acceleration are below this fraction of
-#: their limits (a CLIK hold still creeps by far less).
+#: their limits: a hold in which the loop still settles onto the reference is motion.
 REST_FRACTION = 1e-6
 #: Kinds of the original events that stay true of the re-timed path (moved to the new times);
 #: the speed and limit events are found again on the new samples.
