@@ -150,6 +150,33 @@ def test_panda_example_tracks_but_reports_its_elbow_past_the_limit():
     assert traj.status != "ok"
 
 
+def test_panda_limits_example_keeps_every_joint_inside_and_says_what_it_scaled():
+    s = load_scenario(EXAMPLES / "panda_limits.toml")
+    assert s.scheme.enforce_limits and type(s.scheme.objectives[0]).__name__ == \
+        "JointLimitAvoidance"
+    traj = solve(s)
+    assert traj.limit_slack.min() >= 0.0
+    assert not traj.events_of("limit")
+    assert traj.task_scale is not None
+    for ev in traj.events_of("task-scaled"):
+        assert ev.value == pytest.approx(traj.task_scale[ev.index_start:ev.index_end + 1].min())
+
+
+def test_objectives_tables_and_bad_ones_named():
+    s = parse_scenario(doc(scheme={"law": "inverse", "inverse": "pinv", "objectives": [
+        {"type": "posture", "gain": 2.0, "q_rest": [0, 10, 20], "degrees": True},
+        {"type": "manipulability", "gain": 0.5}], "null_damping": 3.0, "weights": [1, 2, 3]}))
+    posture, manip = s.scheme.objectives
+    np.testing.assert_allclose(posture.q_rest, np.deg2rad([0, 10, 20]))
+    assert posture.gain == 2.0 and manip.gain == 0.5 and s.scheme.null_damping == 3.0
+    with pytest.raises(ScenarioError, match=r"^scheme\.objectives\[0\]\.type"):
+        parse_scenario(doc(scheme={"objectives": [{"type": "elbow-up"}]}))
+    with pytest.raises(ScenarioError, match=r"^scheme\.objectives\[0\]\.gain"):
+        parse_scenario(doc(scheme={"objectives": [{"type": "manipulability", "gain": -1}]}))
+    with pytest.raises(ScenarioError, match=r"^scheme\.objectives: must be an array"):
+        parse_scenario(doc(scheme={"objectives": {"type": "manipulability"}}))
+
+
 def test_acceleration_limits_in_degrees_and_bad_ones_named():
     d = doc(robot={"degrees": True, "limits": {"acceleration": [90, 180, float("inf")]}})
     s = parse_scenario(d)

@@ -20,15 +20,22 @@ from trajik._kernels import flags as _flags
 from trajik._kernels import loop as _loop
 from trajik._kernels.packing import BandArrays, LimitArrays, Outputs
 from trajik._version import __version__
-from trajik.exceptions import InvalidReference, InvalidScheme, SingularityError, StartMismatch
+from trajik.exceptions import (
+    InvalidInput,
+    InvalidReference,
+    InvalidScheme,
+    SingularityError,
+    StartMismatch,
+)
 from trajik.kinematics.tasks import Task, TaskReference
 from trajik.models import Chain
 from trajik.results.events import EVENT_GAP, Event, limit_events, runs, status_of
 from trajik.results.trajectory import JointTrajectory
 from trajik.schemes.scheme import Scheme
 
-__all__ = ["INTEGRATORS", "Band", "Sampled", "Tolerances", "check_start", "default_task",
-           "integrate", "sample_reference", "solve_grid", "time_grid"]
+__all__ = ["INTEGRATORS", "Band", "Sampled", "Tolerances", "check_limited_start", "check_start",
+           "default_task", "integrate", "sample_reference", "saturation_events", "solve_grid",
+           "time_grid"]
 
 # Whether the compiled loop has run in this process (its first call compiles it or loads it from
 # Numba's cache, which the timings should say).
@@ -297,14 +304,19 @@ def integrate(chain: Chain, scheme: Scheme, sampled: Sampled, q_start: NDArray[n
     task, t, ref = sampled.task, sampled.t, sampled.ref
     dof = chain.dof
     assert chain.limits is not None
-    S = scheme.packed(task.m, dof, chain.limits.velocity)
+    red = scheme.redundancy(chain, task)
+    if red.enforce:
+        check_limited_start(chain, sampled, q_start, qd_start, scheme.is_second_order)
+    S = scheme.packed(task.m, dof, chain.limits.velocity, red)
     N = len(t)
+    n_sns = N if red.enforce else 0  # the hard limits' outputs: only with them on
     n_band = N if band is not None else 0  # the passage's own outputs: only with it on
     lim_lo, lim_hi, lim_C = chain.limits.packed
     e = np.empty
     out = Outputs(Q=e((N, dof)), QD=e((N, dof)), QDD=e((N, dof)), X=e((N, task.nx)),
                   E=e((N, task.m)), ED=e((N, task.m)), SIG=e(N), MAN=e(N), SIGNED=e(n_band),
-                  ALPHA=e((n_band, 2)), SLACK=e((N, lim_lo.size)), STOP=np.zeros(1))
+                  ALPHA=e((n_band, 2)), SLACK=e((N, lim_lo.size)), STOP=np.zeros(1),
+                  SCALE=e(n_sns), SATURATED=np.zeros(n_sns, dtype=np.int64))
     FLAGS = np.zeros(N, dtype=np.int64)
     packed_band = (BandArrays(0.0, np.zeros(task.m), _NO_CROSSINGS) if band is None else
                    BandArrays(float(band.steps), np.asarray(band.gain, dtype=np.float64),
@@ -328,7 +340,7 @@ def integrate(chain: Chain, scheme: Scheme, sampled: Sampled, q_start: NDArray[n
         events.append(_divergence(t, n, FLAGS, out))
         t, FLAGS = t[:n], FLAGS[:n]
         out = Outputs(*(a[:n] if a is not out.STOP else a for a in out))
-    Q, QD, QDD, X, E, ED, SIG, MAN, SIGNED, ALPHA, SLACK, _ = out
+    Q, QD, QDD, X, E, ED, SIG, MAN, SIGNED, ALPHA, SLACK, _, SCALE, SAT = out
     bits = int(np.bitwise_or.reduce(FLAGS)) if len(FLAGS) else 0  # what to look for
     # A second-order law's qdd is its output, finite at every sample the loop kept (it stops
     # at one that is not); first-order laws and the passage band may leave it undefined.
@@ -344,6 +356,8 @@ def integrate(chain: Chain, scheme: Scheme, sampled: Sampled, q_start: NDArray[n
         events += _error_events(t, E, FLAGS, task_error)
     if band is not None:
         events += _crossing_events(t, FLAGS, SIGNED, ALPHA)
+    if bits & (_flags.FLAG_SATURATED | _flags.FLAG_TASK_SCALED):
+        events += saturation_events(t, FLAGS, SCALE, SAT, tuple(chain.limits.names))
     if bits & (_flags.FLAG_LIMIT | _flags.FLAG_OVERSPEED):
         events += limit_events(t, SLACK, chain.limits.limit_names, QD, chain.limits.velocity,
                                 chain.coordinates or ())
@@ -361,7 +375,79 @@ def integrate(chain: Chain, scheme: Scheme, sampled: Sampled, q_start: NDArray[n
         prismatic=tuple(bool(b) for b in chain.is_prismatic),
         task_coordinates=task.coordinate_names, limit_names=chain.limits.limit_names,
         status=status_of(events, diverged=diverged), events=tuple(events), info=info,
+        task_scale=SCALE if red.enforce else None,
     )
+
+
+def check_limited_start(chain: Chain, sampled: Sampled, q_start: NDArray[np.float64],
+                        qd_start: NDArray[np.float64], second_order: bool) -> None:
+    """Check that a run with hard limits can start: inside them, and able to brake in time.
+
+    Raises
+    ------
+    InvalidScheme
+        Naming ``integrator`` when it is not forward Euler (the limits hold sample by sample).
+    OutsideLimits
+        Naming ``q0``, each joint outside and by how much, and pointing to ``trajik.solve_ik``.
+    InvalidInput
+        Naming ``qd0`` when a joint starts faster than its velocity limit, or so fast towards a
+        bound that its acceleration limit cannot stop it in time (the first step is
+        infeasible).
+    """
+    if sampled.integrator != "euler":
+        raise InvalidScheme("integrator", "enforce_limits holds the limits sample by sample: "
+                            "it needs forward Euler", got=sampled.integrator,
+                            expected="'euler' (with a smaller dt for accuracy)")
+    lim = chain.limits
+    assert lim is not None
+    lim.check_inside(q_start, "q0")
+    vmax, amax = lim.rate_bounds()
+    h = sampled.dt
+    for j, name in enumerate(lim.names):
+        v = float(qd_start[j])
+        if abs(v) > vmax[j]:
+            raise InvalidInput("qd0", f"{name} starts at {v:.6g}, beyond its velocity limit "
+                               f"{vmax[j]:g}", got=qd_start.tolist(),
+                               expected="a start velocity within the limits")
+        if not np.isfinite(amax[j]) or v == 0.0:
+            continue
+        # the distance to the bound ahead after the first step, and the braking it needs
+        q1 = q_start[j] + (h * v if second_order else 0.0)
+        room = (lim.upper[j] - q1) if v > 0 else (q1 - lim.lower[j])
+        speed = abs(v) - (0.0 if second_order else amax[j] * h)
+        if speed > 0 and (speed + 0.5 * amax[j] * h) ** 2 > 2.0 * amax[j] * max(room, 0.0):
+            raise InvalidInput("qd0", f"{name} cannot stop before its limit: {abs(v):.6g} at "
+                               f"{max(room, 0.0):.6g} from the bound needs more than its "
+                               f"acceleration limit {amax[j]:g}", got=qd_start.tolist(),
+                               expected="a slower start velocity, or a start farther from the "
+                               "bound")
+
+
+def saturation_events(t: NDArray[np.float64], flags: NDArray[np.int64],
+                      scale: NDArray[np.float64], saturated: NDArray[np.int64],
+                      names: tuple[str, ...]) -> list[Event]:
+    """``task-scaled`` (warning) and ``saturated`` (info) events of a run with hard limits.
+
+    Each names the joints held at their bounds over its span; a ``task-scaled`` event also the
+    smallest scale (its ``value``), where the task could not be followed inside the limits.
+    """
+    def joints(a: int, b: int) -> str:
+        bits = int(np.bitwise_or.reduce(saturated[a:b + 1])) if b >= a else 0
+        held = [n for j, n in enumerate(names) if bits >> j & 1]
+        return ", ".join(held) or "none"
+
+    out: list[Event] = []
+    scaled = (flags & _flags.FLAG_TASK_SCALED) != 0
+    for a, b in runs(scaled, EVENT_GAP):
+        smin = float(scale[a:b + 1].min())
+        out.append(Event("task-scaled", f"the task was scaled down to {smin:.3g} to keep the "
+                         f"limits (joints saturated: {joints(a, b)}): infeasible inside them",
+                         float(t[a]), float(t[b]), a, b, smin))
+    for a, b in runs(((flags & _flags.FLAG_SATURATED) != 0) & ~scaled, EVENT_GAP):
+        out.append(Event("saturated", f"{joints(a, b)} held at a bound; the task was solved "
+                         "exactly with the other joints", float(t[a]), float(t[b]), a, b,
+                         1.0, "info"))
+    return out
 
 
 def _divergence(t: NDArray[np.float64], n: int, FLAGS: NDArray[np.int64],

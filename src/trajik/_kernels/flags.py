@@ -16,5 +16,7 @@ FLAG_LIMIT = 64  # some joint or linear limit violated (negative slack)
 FLAG_OVERSPEED = 128  # some |qd| above its velocity limit
 FLAG_TASK_ERROR = 256  # ||e|| above the run's error tolerance
 FLAG_JUMP = 512  # (at the first sample not written) the step to it threw the joints
+FLAG_SATURATED = 1024  # hard limits: some joint saturated at a bound, the task re-solved
+FLAG_TASK_SCALED = 2048  # hard limits: the task was scaled down (infeasible inside the bounds)
 
 DIVERGE_RATE = 1e6  # |qd| (rad/s or m/s) beyond which the run is declared diverged

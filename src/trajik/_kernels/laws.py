@@ -11,9 +11,11 @@ Codes (``law``; the table with names, equations and gains is :data:`trajik.schem
 5   second order, inverse (11)  ``qdd = J^# (xdd_d - Jdot qd + Kd edot + Kp e)``
 ==  ==========================  =====================================================
 
-``J^#`` is the generalised inverse chosen by ``inv`` (see :mod:`trajik._kernels.linalg`); with a
-null-space gain, ``(I - J^+ J)`` times a joint-centring term is added (redundant chains). A
-law's formula is :func:`law_rhs`; everything else here is shared by all laws: the chain and
+``J^#`` is the generalised inverse chosen by ``inv`` (see :mod:`trajik._kernels.linalg`). With
+the scheme's redundancy on (null-space objectives, joint weights, task priority, hard limits, or
+a second-order law on a redundant task) the output goes through the one kernel
+:func:`trajik._kernels.sns.redundancy_into` instead: the weighted damped inverse, the null-space
+projection and saturation in the null space. A law's formula is :func:`law_rhs`; everything else here is shared by all laws: the chain and
 task evaluation, the smallest singular value, the inverse and the velocity limits.
 
 How it stays cheap (see :mod:`trajik._kernels.loop`): a square task Jacobian is LU-factored once
@@ -35,7 +37,9 @@ from trajik._kernels.chain import drift_only_into, joint_rates, tool_state_into
 from trajik._kernels.flags import (
     FLAG_GIMBAL,
     FLAG_NEAR_SINGULAR,
+    FLAG_SATURATED,
     FLAG_SINGULAR,
+    FLAG_TASK_SCALED,
     FLAG_VELOCITY_LIMIT,
 )
 from trajik._kernels.linalg import (
@@ -52,6 +56,7 @@ from trajik._kernels.linalg import (
     lu_solve,
     square_singular,
 )
+from trajik._kernels.sns import SCRATCH_ROWS, redundancy_into
 from trajik._kernels.tasks import TASK_SCRATCH, task_dims, task_eval_into
 
 RESOLVED_RATE = 0
@@ -88,22 +93,47 @@ class Work(NamedTuple):
     rdiag: NDArray[np.float64]  # (k,) reciprocal pivots
     sv: NDArray[np.float64]  # (k,) smallest singular vector, carried between samples
     svp: NDArray[np.float64]  # (k,) its value at the sample before (for the extrapolation)
-    nz: NDArray[np.float64]  # (dof,) null-space pull
+    nz: NDArray[np.float64]  # (dof,) scratch of trajik._kernels.sns
     Jz: NDArray[np.float64]  # (m,)
     proj: NDArray[np.float64]  # (dof,)
     qdd: NDArray[np.float64]  # (dof,) first-order laws: d/dt of the commanded velocity
+    # redundancy and hard limits (trajik._kernels.sns)
+    sns: NDArray[np.float64]  # (SCRATCH_ROWS, dof)
+    lo: NDArray[np.float64]  # (dof,) bounds of the output
+    hi: NDArray[np.float64]  # (dof,)
+    prev: NDArray[np.float64]  # (dof,) first order: the velocity commanded at the last sample
+    h: NDArray[np.float64]  # (1,) the time step (s)
+    scale: NDArray[np.float64]  # (1,) the task scale of the last evaluation
+    saturated: NDArray[np.int64]  # (1,) its saturated joints, one bit each
+    # the objectives' scratch (trajik._kernels.objectives.workspace, for mo task rows)
+    dJt: NDArray[np.float64]  # (nj, 6, nj)
+    oJ: NDArray[np.float64]  # (mo, dof)
+    odJ: NDArray[np.float64]  # (dof, mo, dof)
+    oM: NDArray[np.float64]  # (mo, mo)
+    oP: NDArray[np.float64]  # (mo, dof)
+    ob: NDArray[np.float64]  # (mo,)
+    og: NDArray[np.float64]  # (dof,)
+    opiv: NDArray[np.int64]  # (mo,)
 
 
-def work_buffers(nj: int, dof: int, m: int) -> Work:
-    """Fresh :class:`Work` for a chain of ``nj`` joints, ``dof`` coordinates and a task of ``m``."""
+def work_buffers(nj: int, dof: int, m: int, mo: int = 0) -> Work:
+    """Fresh :class:`Work` for a chain of ``nj`` joints, ``dof`` coordinates and a task of ``m``.
+
+    ``mo``: the task rows of a manipulability objective (0: none).
+    """
     k = max(m, dof)
     e = np.empty
+    ni = nj if mo else 0
     return Work(theta=e(nj), thetad=e(nj), z=e((nj, 3)), o=e((nj, 3)), wv=e((6, nj)),
                 R=e((3, 3)), p=e(3), Jt6=e((6, nj)), J=e((6, dof)), drift=e(6),
                 tw=e(TASK_SCRATCH), tpiv=e(3, dtype=np.int64), Jt=e((m, dof)), dr=e(m),
                 rhs=e(m), out=e(dof), G=e((k, k)), LU=e((k, k)), piv=e(k, dtype=np.int64),
                 y=e(k), rdiag=e(k), sv=np.zeros(k), svp=np.zeros(k), nz=e(dof), Jz=e(m),
-                proj=e(dof), qdd=e(dof))
+                proj=e(dof), qdd=e(dof), sns=np.zeros((SCRATCH_ROWS, dof)), lo=e(dof),
+                hi=e(dof), prev=np.zeros(dof), h=np.zeros(1), scale=np.ones(1),
+                saturated=np.zeros(1, dtype=np.int64),
+                dJt=e((ni, 6, ni)), oJ=e((mo, dof)), odJ=e((dof, mo, dof)), oM=e((mo, mo)),
+                oP=e((mo, dof)), ob=e(mo), og=e(dof), opiv=e(mo, dtype=np.int64))
 
 
 
@@ -263,7 +293,7 @@ def evaluate_law(chain, identity, task, scheme, q, qd, xref, vref, aref, w, x, e
     """
     chain_fixed, chain_axis, chain_kind, coupling, offset = chain
     pos_rows, orient, iseq, rev, A, b = task
-    law, inv, second, transpose, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax = scheme
+    law, inv, second, transpose, K, Kp, Kd, Kv, lam_max, eps, vmax, red = scheme
     dof = q.shape[0]
     tool_state_into(chain_fixed, chain_axis, chain_kind, coupling, offset, identity, q, qd,
                     second, w.theta, w.thetad, w.z, w.o, w.wv, w.R, w.p, w.Jt6, w.J, w.drift)
@@ -320,7 +350,20 @@ def evaluate_law(chain, identity, task, scheme, q, qd, xref, vref, aref, w, x, e
         if second:
             for j in range(dof):
                 w.out[j] -= Kv[j] * qd[j]
-    else:
+    if red.on:
+        # objectives, weights, task priority, hard limits: one kernel (a call, off the fast path)
+        ok, nsat, tscale = redundancy_into(chain_kind, coupling, w.z, w.o, w.p, w.Jt6, q, qd,
+                                          second, transpose, w.Jt, m, dof, lam2, w.rhs, red, w)
+        if nsat > 0:
+            flags |= FLAG_SATURATED
+        if tscale < 1.0:
+            flags |= FLAG_TASK_SCALED
+        if not ok:
+            flags |= FLAG_SINGULAR
+            for j in range(dof):
+                w.out[j] = np.nan
+            return flags, sigma, manip, detT, detJ
+    elif not transpose:
         # (the exact inverse of a square J was solved with the factorisation)
         ok = solved or _apply_factored_inverse(w.Jt, m, dof, inv, lam2, det, w.rhs, w.out, w.G,
                                                w.LU, w.piv, w.y)
@@ -329,24 +372,6 @@ def evaluate_law(chain, identity, task, scheme, q, qd, xref, vref, aref, w, x, e
             for j in range(dof):
                 w.out[j] = np.nan
             return flags, sigma, manip, detT, detJ
-        if null_gain > 0.0 and m < dof:
-            # (I - J^+ J) z with z pulling towards q_rest (velocity) or its PD version.
-            for j in range(dof):
-                if second:
-                    w.nz[j] = null_gain * (null_gain * (q_rest[j] - q[j]) - 2.0 * qd[j])
-                else:
-                    w.nz[j] = null_gain * (q_rest[j] - q[j])
-            for a in range(m):
-                s = 0.0
-                for j in range(dof):
-                    s += w.Jt[a, j] * w.nz[j]
-                w.Jz[a] = s
-            # the Moore-Penrose inverse (apply_inverse's PINV, spelled out: no literal mode)
-            k = gram_into(w.Jt, m, dof, w.G)
-            if factor_gram(w.G, k, 0.0, w.LU, w.piv) != 0.0:
-                gram_solve(w.Jt, m, dof, w.LU, w.piv, w.y, w.Jz, w.proj)
-            for j in range(dof):
-                w.out[j] += w.nz[j] - w.proj[j]
     if not second:
         scale = 1.0
         for j in range(dof):
@@ -356,7 +381,7 @@ def evaluate_law(chain, identity, task, scheme, q, qd, xref, vref, aref, w, x, e
             flags |= FLAG_VELOCITY_LIMIT
             for j in range(dof):
                 w.out[j] *= scale
-        if not transpose:
+        if not transpose and not red.on:
             _first_order_qdd(chain, identity, task, inv, transpose, K, lam2, q, xref, vref,
                              aref, w, x, e)
         else:

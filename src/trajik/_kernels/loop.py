@@ -128,11 +128,16 @@ def integrate(chain, task, scheme, rk4, t, ref, q0, qd0, band, limits, err_tol, 
                       qd_last=np.array(qd0, dtype=np.float64), info=e(4), Jdt=e((6, nj)),
                       Jd=e((6, dof)))
     c = kernel_ready
+    red = scheme.redundancy
+    work = work_buffers(nj, dof, m, red.rows.shape[0] + red.A.shape[0])
+    work.prev[:] = qd0  # the velocity "commanded" before the first sample
+    work.h[0] = t[1] - t[0] if t.shape[0] > 1 else 1.0  # (the grid is uniform)
     return _run(tuple(c(a) for a in chain), is_identity(chain.coupling), _ready(task),
-                _ready(scheme), bool(rk4), c(t), tuple(c(a) for a in ref),
-                np.array(q0, dtype=np.float64), np.array(qd0, dtype=np.float64),
+                _ready(scheme._replace(redundancy=type(red)(*_ready(red)))), bool(rk4), c(t),
+                tuple(c(a) for a in ref), np.array(q0, dtype=np.float64),
+                np.array(qd0, dtype=np.float64),
                 (float(band.steps), c(band.K), c(band.crossings)), tuple(c(a) for a in limits),
-                float(err_tol) ** 2, tuple(outputs), FLAGS, work_buffers(nj, dof, m),
+                float(err_tol) ** 2, tuple(outputs), FLAGS, work,
                 (e(nx), e(m), e(m)), stages, passage)
 
 
@@ -159,19 +164,19 @@ def _run(chain, identity, task, scheme, rk4, t, ref, q, qd, band_arrays, limits,
     fixed, axis, kind, coupling, offset = borrowed(chain)
     pos_rows, orient, iseq, rev, A, b = task
     pos_rows, iseq, A, b = borrowed(pos_rows), borrowed(iseq), borrowed(A), borrowed(b)
-    law, inv, second, transpose, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax = scheme
+    law, inv, second, transpose, K, Kp, Kd, Kv, lam_max, eps, vmax, red = scheme
     K, Kp, Kd, Kv = borrowed(K), borrowed(Kp), borrowed(Kd), borrowed(Kv)
-    q_rest, vmax, t = borrowed(q_rest), borrowed(vmax), borrowed(t)
+    vmax, t = borrowed(vmax), borrowed(t)
     xref, vref, aref = borrowed(ref)
     passage_m, K_band, crossings = band_arrays
     q, qd, K_band, crossings = borrowed(q), borrowed(qd), borrowed(K_band), borrowed(crossings)
-    Q, QD, QDD, X, E, ED, SIG, MAN, SIGNED, ALPHA, SLACK, STOP = borrowed(outputs)
+    Q, QD, QDD, X, E, ED, SIG, MAN, SIGNED, ALPHA, SLACK, STOP, SCALE, SAT = borrowed(outputs)
     lim_lo, lim_hi, lim_C = borrowed(limits)
     FLAGS, w, st, ps = borrowed(FLAGS), borrowed(work), borrowed(stages), borrowed(passage)
     x, e, edot = borrowed(sample)
     # the bundles again, of borrowed arrays, for the law
     task = (pos_rows, orient, iseq, rev, A, b)
-    scheme = (law, inv, second, transpose, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax)
+    scheme = (law, inv, second, transpose, K, Kp, Kd, Kv, lam_max, eps, vmax, red)
     N = t.shape[0]
     dof = q.shape[0]
     m, nx = task_dims(pos_rows, orient, A)
@@ -302,6 +307,9 @@ def _run(chain, identity, task, scheme, rk4, t, ref, q, qd, band_arrays, limits,
             if e2 > err_tol2:
                 fl |= FLAG_TASK_ERROR
             FLAGS[n] = fl
+            if SCALE.shape[0] > 0:
+                SCALE[n] = w.scale[0]
+                SAT[n] = w.saturated[0]
             bad = (fl & FLAG_SINGULAR) != 0
             for j in range(dof):
                 if not np.isfinite(w.out[j]) or abs(QD[n, j]) > DIVERGE_RATE:

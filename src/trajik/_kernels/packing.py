@@ -15,7 +15,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["BandArrays", "ChainArrays", "LimitArrays", "Outputs", "SchemeArrays", "TaskArrays"]
+__all__ = ["BandArrays", "ChainArrays", "LimitArrays", "Outputs", "RedundancyArrays", "SchemeArrays",
+           "TaskArrays"]
 
 
 class ChainArrays(NamedTuple):
@@ -39,6 +40,24 @@ class TaskArrays(NamedTuple):
     b: NDArray[np.float64]
 
 
+class RedundancyArrays(NamedTuple):
+    """Objectives, weights, task priority and hard limits (see :mod:`trajik._kernels.sns`)."""
+
+    on: bool  # the law's output goes through trajik._kernels.sns.redundancy_into
+    enforce: bool  # keep the bounds below at every sample (SNS)
+    winv: NDArray[np.float64]  # (dof,) inverse joint weights W^-1
+    kinds: NDArray[np.int64]  # (K,) objective codes (trajik._kernels.objectives)
+    params: NDArray[np.float64]  # (P,) their gains and parameters
+    rows: NDArray[np.int64]  # geometric Jacobian rows of the manipulability's task
+    A: NDArray[np.float64]  # (r, dof) its constant rows
+    Kn: float  # 1/s, second-order laws: damping of the null-space velocity
+    lower: NDArray[np.float64]  # (dof,) position limits (rad, m)
+    upper: NDArray[np.float64]  # (dof,)
+    amax: NDArray[np.float64]  # (dof,) acceleration limits (inf: none)
+    vmax: NDArray[np.float64]  # (dof,) velocity limits (inf: none)
+    n_primary: int  # task priority: the first n_primary rows are primary (0: no priority)
+
+
 class SchemeArrays(NamedTuple):
     """A scheme packed for a task of ``m`` coordinates and ``dof`` joints.
 
@@ -55,9 +74,8 @@ class SchemeArrays(NamedTuple):
     Kv: NDArray[np.float64]  # (dof,) 1/s
     lam_max: float  # damping
     eps: float  # smallest-singular-value threshold
-    null_gain: float  # 1/s
-    q_rest: NDArray[np.float64]  # (dof,)
     vmax: NDArray[np.float64]  # (dof,) velocity limits (inf: none)
+    redundancy: RedundancyArrays
 
 
 class LimitArrays(NamedTuple):
@@ -91,3 +109,5 @@ class Outputs(NamedTuple):
     ALPHA: NDArray[np.float64]  # (N, 2) with the passage on, else (0, 2)
     SLACK: NDArray[np.float64]  # (N, n_limits)
     STOP: NDArray[np.float64]  # (1,)
+    SCALE: NDArray[np.float64]  # (N,) task scale of the hard limits when enforced, else (0,)
+    SATURATED: NDArray[np.int64]  # (N,) bit j: joint j saturated (enforced limits), else (0,)

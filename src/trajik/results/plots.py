@@ -2,7 +2,9 @@
 
 * :func:`plot_errors` — the CLIK paper's Fig. 2: ``||e(t)||`` and ``||edot(t)||``;
 * :func:`plot_joints` — Muszyński & Tchoń's Fig. 3: positions, velocities, accelerations per joint;
-* :func:`plot_sigma` — the smallest singular value of the task Jacobian.
+* :func:`plot_sigma` — the smallest singular value of the task Jacobian;
+* :func:`plot_limits` — joint positions inside their limit bands, and the task scale of a run
+  with hard limits.
 
 Angles are drawn in degrees (a display edge); lengths in metres.
 """
@@ -17,7 +19,7 @@ import numpy as np
 
 from trajik.results.trajectory import JointTrajectory, guard_path
 
-__all__ = ["plot_errors", "plot_joints", "plot_sigma", "pyplot", "save_figure"]
+__all__ = ["plot_errors", "plot_joints", "plot_limits", "plot_sigma", "pyplot", "save_figure"]
 
 
 def pyplot() -> Any:
@@ -87,4 +89,48 @@ def plot_sigma(traj: JointTrajectory, path: str | Path, overwrite: bool = False)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("sigma_min(J)")
     ax.grid(True, alpha=0.3)
+    return save_figure(fig, path, overwrite)
+
+
+def plot_limits(traj: JointTrajectory, lower: Sequence[float], upper: Sequence[float],
+                path: str | Path, overwrite: bool = False, title: str | None = None) -> Path:
+    """Each joint's position against its limit band (shaded outside), then the task scale.
+
+    ``lower``, ``upper`` (dof,): the position limits (rad, m; infinite: no band). The last panel,
+    drawn when the run enforced its limits (``traj.task_scale``), is the factor the task was
+    scaled by over time (1: whole).
+    """
+    plt = pyplot()
+    n = traj.dof
+    panels = n + (1 if traj.task_scale is not None else 0)
+    cols = min(4, panels)
+    rows = -(-panels // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.0 * cols + 1, 2.4 * rows), squeeze=False,
+                             sharex=True)
+    flat = [ax for row in axes for ax in row]
+    for j in range(n):
+        ax = flat[j]
+        scale = 1.0 if traj.prismatic[j] else 180.0 / np.pi
+        ax.plot(traj.t, traj.q[:, j] * scale, lw=1.2)
+        for bound, side in ((lower[j], -1), (upper[j], 1)):
+            if np.isfinite(bound):
+                b = bound * scale
+                ax.axhline(b, color="k", lw=0.8)
+                span = max(np.ptp(traj.q[:, j] * scale), 1.0)
+                ax.axhspan(b, b + side * 0.2 * span, color="r", alpha=0.15)
+        unit = "m" if traj.prismatic[j] else "deg"
+        ax.set_title(f"{traj.coordinates[j]} [{unit}]", fontsize=9)
+        ax.grid(True, alpha=0.3)
+    if traj.task_scale is not None:
+        ax = flat[n]
+        ax.plot(traj.t, traj.task_scale, lw=1.2, color="C3")
+        ax.set_ylim(-0.05, 1.05)
+        ax.set_title("task scale", fontsize=9)
+        ax.grid(True, alpha=0.3)
+    for ax in flat[panels:]:
+        ax.set_visible(False)
+    for ax in flat[:panels]:
+        ax.set_xlabel("t [s]")
+    fig.suptitle(title or "Joint positions and their limits")
+    fig.tight_layout()
     return save_figure(fig, path, overwrite)

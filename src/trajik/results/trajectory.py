@@ -55,6 +55,10 @@ class JointTrajectory:
     events : tuple of Event
     info : dict
         Chain, task, scheme, integrator, dt, timings: everything to reproduce the run.
+    task_scale : ndarray, shape (N,), optional
+        With hard limits (``Scheme(enforce_limits=True)``): the factor (0..1) the task's
+        velocity (or acceleration) was scaled by at each sample, 1 where it was whole; None
+        otherwise.
     """
 
     t: NDArray[np.float64]
@@ -75,6 +79,7 @@ class JointTrajectory:
     status: str
     events: tuple[Event, ...] = ()
     info: dict[str, Any] = field(default_factory=dict)
+    task_scale: NDArray[np.float64] | None = None
 
     @property
     def dof(self) -> int:

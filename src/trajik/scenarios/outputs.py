@@ -82,7 +82,7 @@ def draw_figures(traj: JointTrajectory, directory: Path, names: tuple[str, ...],
                  overwrite: bool, title: str = "", chain: Chain | None = None) -> dict[str, Path]:
     """Draw the named figures (:data:`~trajik.scenarios.settings.FIGURES`) as PNG files.
 
-    ``"postures"`` needs the ``chain`` and is skipped without it.
+    ``"postures"`` and ``"limits"`` need the ``chain`` and are skipped without it.
 
     Returns
     -------
@@ -103,6 +103,10 @@ def draw_figures(traj: JointTrajectory, directory: Path, names: tuple[str, ...],
             out[name] = plots.plot_joints(traj, path, overwrite=overwrite)
         elif name == "sigma":
             out[name] = plots.plot_sigma(traj, path, overwrite)
+        elif name == "limits" and chain is not None:
+            assert chain.limits is not None
+            out[name] = plots.plot_limits(traj, chain.limits.lower, chain.limits.upper, path,
+                                          overwrite)
         elif name == "postures" and chain is not None:
             out[name] = plot_postures(chain, traj, path, overwrite=overwrite,
                                       title=f"{title}: postures" if title else None)

@@ -8,6 +8,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from trajik import objectives as obj
 from trajik.exceptions import InvalidScheme, ScenarioError
 from trajik.integration import Tolerances
 from trajik.models import Chain
@@ -20,7 +21,11 @@ __all__ = ["DEFAULT_FIGURES", "FIGURES", "FORMATS", "METHODS", "OutputSettings",
            "build_output", "build_run", "build_scheme"]
 
 SCHEME_KEYS = ("law", "inverse", "K", "Kp", "Kd", "Kv", "damping", "threshold", "null_gain",
-               "q_rest", "degrees")
+               "q_rest", "degrees", "objectives", "null_damping", "weights", "enforce_limits",
+               "primary_rows")
+#: ``type`` of an entry of ``scheme.objectives``, and the keys it takes besides ``type``.
+OBJECTIVE_KEYS = {"posture": ("gain", "q_rest", "degrees"), "joint-limit-avoidance": ("gain",),
+                  "manipulability": ("gain",)}
 RUN_KEYS = ("dt", "integrator", "t_start", "t_end", "q0", "q_guess", "qd0", "degrees",
             "method", "start_tolerance", "allow_start_error", "error_tolerance", "passage_window",
             "admissibility_tolerance", "fallback_speed")
@@ -29,9 +34,9 @@ PASSAGE_KEYS = ("passage_window", "admissibility_tolerance", "fallback_speed")
 OUTPUT_KEYS = ("directory", "formats", "figures", "report", "degrees")
 METHODS = ("clik", "normal-form", "generic")
 FORMATS = ("csv", "npz", "json")
-#: Figures a run can draw: :mod:`trajik.results.plots` (errors, joints, sigma) and
+#: Figures a run can draw: :mod:`trajik.results.plots` (errors, joints, sigma, limits) and
 #: :func:`trajik.results.postures.plot_postures`.
-FIGURES = ("errors", "joints", "sigma", "postures")
+FIGURES = ("errors", "joints", "sigma", "postures", "limits")
 #: Figures drawn when ``output.figures`` is not given.
 DEFAULT_FIGURES = ("errors", "joints", "sigma")
 _DEG = np.pi / 180.0
@@ -69,11 +74,49 @@ def build_scheme(table: Table, chain: Chain, m: int, degrees: bool) -> Scheme:
                                    table.boolean("degrees", degrees))
     elif "degrees" in table:
         table.boolean("degrees")
+    if "objectives" in table:
+        kwargs["objectives"] = _objectives(table, chain, table.boolean("degrees", degrees))
+    if "null_damping" in table:
+        kwargs["null_damping"] = table.number("null_damping", nonnegative=True)
+    if "weights" in table:
+        kwargs["weights"] = table.vector("weights", chain.dof).tolist()
+    if "enforce_limits" in table:
+        kwargs["enforce_limits"] = table.boolean("enforce_limits")
+    if "primary_rows" in table:
+        kwargs["primary_rows"] = table.integer("primary_rows")
     with library_errors("scheme"):
         scheme = Scheme(**kwargs)
         assert chain.limits is not None
         scheme.packed(m, chain.dof, chain.limits.velocity)
     return scheme
+
+
+def _objectives(table: Table, chain: Chain, degrees: bool) -> list[Any]:
+    # [[scheme.objectives]] tables: type = "posture" | "joint-limit-avoidance" | ...
+    items = table.get("objectives")
+    field = table.key("objectives")
+    if not isinstance(items, list):
+        raise ScenarioError(field, f"must be an array of tables, not {type_name(items)}",
+                            got=items, expected="[[scheme.objectives]] with type and gain")
+    out: list[Any] = []
+    for k, item in enumerate(items):
+        if not isinstance(item, dict):
+            raise ScenarioError(f"{field}[{k}]", f"must be a table, not {type_name(item)}",
+                                got=item)
+        entry = Table(item, f"{field}[{k}]")
+        kind = entry.string("type", choices=tuple(OBJECTIVE_KEYS))
+        entry.allow(("type", *OBJECTIVE_KEYS[kind]), f"a {kind} objective")
+        gain = entry.number("gain", 1.0, nonnegative=True)
+        with library_errors(f"scheme.objectives[{k}]"):
+            if kind == "posture":
+                rest = q_in_si(entry.get("q_rest"), entry.key("q_rest"), chain,
+                               entry.boolean("degrees", degrees))
+                out.append(obj.Posture(rest, gain))
+            elif kind == "joint-limit-avoidance":
+                out.append(obj.JointLimitAvoidance(gain))
+            else:
+                out.append(obj.Manipulability(gain))
+    return out
 
 
 def _law(table: Table) -> str:

@@ -6,16 +6,22 @@ The laws are tabled in :mod:`trajik.schemes.laws` and compiled in :mod:`trajik._
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from trajik._kernels import linalg as _la
-from trajik._kernels.packing import SchemeArrays
+from trajik._kernels.packing import RedundancyArrays, SchemeArrays
 from trajik.exceptions import InvalidScheme
+from trajik.objectives import CustomGradient, Objective, Posture, pack_objectives
 from trajik.schemes.laws import LAWS, Law, law_named
+
+if TYPE_CHECKING:
+    from trajik.kinematics.tasks import Task
+    from trajik.models import Chain
 
 __all__ = ["INVERSES", "LAWS", "Scheme"]
 
@@ -71,9 +77,32 @@ class Scheme:
         Smallest-singular-value threshold: adaptive damping starts, and samples are flagged
         near-singular, below it.
     null_gain : float
-        Redundant chains: gain (1/s) of the null-space motion towards ``q_rest``; 0 disables.
+        Shorthand for ``objectives=[Posture(q_rest, null_gain)]`` (first order; second order:
+        ``Posture(q_rest, null_gain**2)`` with ``null_damping = 2 null_gain``); 0 disables.
     q_rest : array_like, shape (dof,), optional
-        Rest posture of the null-space term (zero when omitted).
+        Rest posture of ``null_gain`` (zero when omitted).
+    objectives : sequence of objectives
+        Null-space objectives of :mod:`trajik.objectives` (``Posture``,
+        ``JointLimitAvoidance``, ``Manipulability``), summed: ``u_0 = sum_k g_k grad H_k``
+        enters the law as ``qd = J^# r + N u_0`` (second order ``qdd = J^# r + N (u_0 -
+        Kn qd)``) with ``N = I - J^# J``. Needs a redundant task and an inverse law.
+    null_damping : float, optional
+        ``Kn`` (1/s): second-order inverse laws on a redundant task damp the self-motion by
+        ``-N Kn qd``, so that it stays bounded; the mean of ``Kd`` when omitted.
+    weights : array_like, shape (dof,), optional
+        Joint weights ``W`` (positive) of the weighted inverse ``W^-1 J^T (J W^-1 J^T +
+        lambda^2 I)^-1``: a heavier joint moves less. Equal weights when omitted.
+    enforce_limits : bool
+        Keep the chain's position, velocity and acceleration limits at every sample by
+        saturation in the null space (SNS, Flacco, De Luca and Khatib 2015): a joint that would
+        leave its bounds is held at the bound and the task solved again with the others; the
+        task is scaled down only when that is infeasible (``task-scaled`` events, the result's
+        ``task_scale``). Forward Euler only; transpose laws are kept in bounds by saturation.
+    primary_rows : int, optional
+        Task priority (Chiaverini 1997, singularity-robust): the task's first ``primary_rows``
+        coordinates are the primary task, the rest the secondary, solved in the primary's null
+        space, ``qd = J1^# r1 + N1 J2^# r2`` (e.g. ``Task.pose()`` with ``primary_rows=3``:
+        position first, orientation best effort). None: one task.
 
     Examples
     --------
@@ -93,6 +122,11 @@ class Scheme:
     null_gain: float = 0.0
     q_rest: Any = None
     label: str = field(default="")
+    objectives: Sequence[Objective] = ()
+    null_damping: float | None = None
+    weights: Any = None
+    enforce_limits: bool = False
+    primary_rows: int | None = None
 
     def __post_init__(self) -> None:
         law = law_named(self.law, "scheme.law")
@@ -114,7 +148,8 @@ class Scheme:
         if self.inverse == "dls-adaptive" and self.threshold <= 0:
             raise InvalidScheme("scheme.threshold", "adaptive damping needs a positive "
                                 "threshold", got=self.threshold)
-        for name in ("K", "Kp", "Kd", "Kv", "q_rest"):
+        self._check_redundancy(law)
+        for name in ("K", "Kp", "Kd", "Kv", "q_rest", "weights"):
             # a private, read-only copy of a vector: the caller's later edits cannot reach the
             # scheme (nor the packing it keeps)
             v = getattr(self, name)
@@ -125,6 +160,45 @@ class Scheme:
                     continue  # not numeric: packing names it
                 arr.setflags(write=False)
                 object.__setattr__(self, name, arr)
+
+    def _check_redundancy(self, law: Law) -> None:
+        # the redundancy settings on their own (packing checks them against chain and task)
+        if isinstance(self.objectives, (str, bytes)) or not isinstance(self.objectives,
+                                                                       Sequence):
+            raise InvalidScheme("scheme.objectives", "must be a list of objectives",
+                                got=self.objectives, expected="e.g. [JointLimitAvoidance(1.0)]")
+        object.__setattr__(self, "objectives", tuple(self.objectives))
+        for k, obj in enumerate(self.objectives):
+            if isinstance(obj, CustomGradient):
+                raise InvalidScheme(f"scheme.objectives[{k}]", "a CustomGradient is Python "
+                                    "code: the compiled loop cannot call it per sample",
+                                    expected="Posture, JointLimitAvoidance or Manipulability "
+                                    "(a custom gradient needs its own compiled kernel)")
+        if (self.objectives or self.null_gain > 0) and not law.inverts:
+            raise InvalidScheme("scheme.objectives", f"the {law.name!r} law applies J^T: it "
+                                "has no null-space projector for objectives",
+                                expected="an inverse law, e.g. 'inverse' or "
+                                "'resolved-acceleration' with inverse='pinv'")
+        if self.null_damping is not None:
+            v = self.null_damping
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) \
+                    or v < 0:
+                raise InvalidScheme("scheme.null_damping", "must be a finite number >= 0 (1/s)",
+                                    got=v)
+        if not isinstance(self.enforce_limits, (bool, np.bool_)):
+            raise InvalidScheme("scheme.enforce_limits", "must be True or False",
+                                got=self.enforce_limits)
+        if self.weights is not None:
+            w = _gain(self.weights, None, "scheme.weights")
+            object.__setattr__(self, "weights", w)
+        if self.primary_rows is not None:
+            n = self.primary_rows
+            if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+                raise InvalidScheme("scheme.primary_rows", "must be a positive number of task "
+                                    "coordinates", got=n, expected="e.g. 3 (position first)")
+            if not law.inverts:
+                raise InvalidScheme("scheme.primary_rows", f"the {law.name!r} law applies J^T: "
+                                    "task priority needs an inverse law", got=n)
 
     @property
     def law_spec(self) -> Law:
@@ -154,19 +228,74 @@ class Scheme:
             return _gain(self.Kp, m, "scheme.Kp") / _gain(self.Kd, m, "scheme.Kd")
         return np.zeros(m)
 
-    def packed(self, m: int, dof: int, velocity_limits: ArrayLike | None = None) -> SchemeArrays:
+    def packed(self, m: int, dof: int, velocity_limits: ArrayLike | None = None,
+               redundancy: RedundancyArrays | None = None) -> SchemeArrays:
         """Validate the gains against the task size ``m`` and pack them for the loop.
 
-        The packing of a given ``(m, dof, velocity_limits)`` is kept: the scheme is frozen, and
-        the loop never writes its arrays.
+        ``redundancy``: from :meth:`redundancy` (None: off). The packing of a given ``(m, dof,
+        velocity_limits)`` without redundancy is kept: the scheme is frozen, and the loop never
+        writes its arrays.
         """
         vmax = (np.full(dof, np.inf) if velocity_limits is None
                 else np.array(velocity_limits, dtype=float))  # a copy the loop may take
+        if redundancy is not None and redundancy.on:
+            return self._pack(m, dof, vmax)._replace(redundancy=redundancy)
         key = (m, dof, vmax.tobytes())
         cache = self.__dict__.setdefault("_packed", {})  # (a frozen dataclass has a __dict__)
         if key not in cache:
             cache[key] = self._pack(m, dof, vmax)
         return cache[key]
+
+    def all_objectives(self, dof: int) -> tuple[Objective, ...]:
+        """``objectives`` with the ``null_gain`` shorthand as a :class:`Posture` (first)."""
+        if self.null_gain <= 0:
+            return tuple(self.objectives)
+        rest = np.zeros(dof) if self.q_rest is None else self.q_rest
+        gain = self.null_gain ** 2 if self.is_second_order else self.null_gain
+        try:
+            posture = Posture(rest, gain)
+        except InvalidScheme as exc:
+            raise InvalidScheme("scheme.q_rest", "one finite value per coordinate",
+                                got=self.q_rest, expected=f"({dof},)") from exc
+        return (posture, *self.objectives)
+
+    def redundancy(self, chain: Chain, task: Task) -> RedundancyArrays:
+        """Objectives, weights, priority and limits checked against ``chain`` and ``task``.
+
+        Raises
+        ------
+        InvalidScheme
+            Objectives on a task with no null space, weights or ``primary_rows`` of the wrong
+            size, ``q_rest`` of the wrong length.
+        """
+        dof, m = chain.dof, task.m
+        law = LAWS[self.law]
+        objs = self.all_objectives(dof)
+        packed = pack_objectives(objs, chain, task)
+        winv = np.ones(dof)
+        if self.weights is not None:
+            winv = 1.0 / _gain(self.weights, dof, "scheme.weights")
+        n1 = 0
+        if self.primary_rows is not None:
+            if self.primary_rows >= m:
+                raise InvalidScheme("scheme.primary_rows", f"the task has {m} coordinates: "
+                                    "the primary must leave some for the secondary",
+                                    got=self.primary_rows, expected=f"1..{m - 1}")
+            n1 = int(self.primary_rows)
+        Kn = self.null_damping
+        if Kn is None:
+            Kn = float(np.mean(_gain(self.Kd, m, "scheme.Kd"))) if "Kd" in law.gains else 0.0
+        if self.null_gain > 0 and self.is_second_order and self.null_damping is None:
+            Kn = 2.0 * self.null_gain
+        second_redundant = law.is_second_order and law.inverts and m < dof and Kn > 0
+        on = bool(objs) or self.enforce_limits or self.weights is not None or n1 > 0 or \
+            second_redundant
+        lim = chain.limits
+        assert lim is not None
+        vmax, amax = lim.rate_bounds()
+        return RedundancyArrays(on, bool(self.enforce_limits), winv, packed.kinds,
+                                packed.params, packed.rows, packed.A, float(Kn),
+                                np.array(lim.lower), np.array(lim.upper), amax, vmax, n1)
 
     def _pack(self, m: int, dof: int, vmax: NDArray[np.float64]) -> SchemeArrays:
         law = LAWS[self.law]
@@ -178,18 +307,16 @@ class Scheme:
               else np.zeros(dof))
         if self.inverse == "exact" and m != dof and law.inverts:
             raise InvalidScheme("scheme.inverse", f"'exact' needs a square task Jacobian but "
-                                f"the task has {m} coordinates for {dof} joints",
+                                f"the task has {m} coordinates for {dof} joints (a redundant "
+                                "task: pass Scheme(..., inverse='pinv'))",
                                 expected="'pinv', 'dls' or 'dls-adaptive'")
-        if self.q_rest is None:
-            q_rest = np.zeros(dof)
-        else:
-            q_rest = np.asarray(self.q_rest, dtype=float)
-            if q_rest.shape != (dof,) or not np.all(np.isfinite(q_rest)):
-                raise InvalidScheme("scheme.q_rest", "one finite value per coordinate",
-                                    got=self.q_rest, expected=f"({dof},)")
+        off = RedundancyArrays(False, False, np.ones(dof), np.zeros(0, dtype=np.int64),
+                               np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros((0, dof)),
+                               0.0, np.full(dof, -np.inf), np.full(dof, np.inf),
+                               np.full(dof, np.inf), vmax, 0)
         return SchemeArrays(law.code, INVERSES[self.inverse], law.is_second_order,
                             not law.inverts, K, Kp, Kd, Kv, float(self.damping),
-                            float(self.threshold), float(self.null_gain), q_rest, vmax)
+                            float(self.threshold), vmax, off)
 
     def describe(self) -> dict[str, Any]:
         """JSON-friendly description (gains as given)."""
@@ -198,4 +325,7 @@ class Scheme:
         return {"law": self.law, "equation": self.equation, "inverse": self.inverse,
                 "K": plain(self.K), "Kp": plain(self.Kp), "Kd": plain(self.Kd),
                 "Kv": plain(self.Kv), "damping": self.damping, "threshold": self.threshold,
-                "null_gain": self.null_gain, "q_rest": plain(self.q_rest)}
+                "null_gain": self.null_gain, "q_rest": plain(self.q_rest),
+                "objectives": [type(o).__name__ for o in self.objectives],
+                "null_damping": self.null_damping, "weights": plain(self.weights),
+                "enforce_limits": bool(self.enforce_limits), "primary_rows": self.primary_rows}

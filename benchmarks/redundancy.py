@@ -1,0 +1,213 @@
+"""The Panda case of the redundancy issue: limits, objectives, SNS, and the per-step cost vs pink.
+
+Run from the repository root (``pip install ".[bench]"`` for pink; see benchmarks/README.md)::
+
+    PYTHONPATH=src python benchmarks/redundancy.py --markdown benchmarks/results/redundancy.md
+
+The case: the Franka Emika Panda preset (``panda_link0`` to ``panda_hand_tcp``), q0 = (0, -0.3, 0,
+-2.2, 0, 2.0, 0.785) rad, a 0.576 m straight line along (-0.96, 0, -0.28) in 2 s (sinusoidal
+velocity), first-order CLIK (6) with K = 100, forward Euler at 2 ms, position task (3 of 7
+joints' worth: redundant). For every setting: the largest limit violation over the run (rad),
+the largest task error (m), the smallest task scale, and the events. Then a pose version of the
+same move (the tool's start orientation held): it cannot be tracked inside the limits, and the
+table says what is lost. Finally the per-step cost of the compiled loop with SNS against pink
+(``pink.solve_ik`` with ``ConfigurationLimit`` and ``VelocityLimit``, solver daqp, a
+``FrameTask`` on the TCP position) on the same move, interleaved rounds, median of
+``--repeats``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from trajik import Scheme, presets, track
+from trajik.kinematics import Task
+from trajik.objectives import JointLimitAvoidance, Manipulability, Posture
+from trajik.references import ConstantOrientation, Line, PathReference, PoseFromParts, Sinusoidal
+
+Q0 = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])
+DIRECTION = np.array([-0.96, 0.0, -0.28]) / np.linalg.norm([-0.96, 0.0, -0.28])
+LENGTH, DURATION, DT, K = 0.576, 2.0, 0.002, 100.0
+URDF = Path(__file__).resolve().parents[1] / "src/trajik/data/robots/panda/panda.urdf"
+
+
+def _case() -> tuple[Any, Line]:
+    arm = presets.panda()
+    p0 = arm.fk(Q0)[:3, 3]
+    return arm, Line(p0, p0 + LENGTH * DIRECTION)
+
+
+def _row(label: str, traj: Any, pose: bool = False) -> dict[str, Any]:
+    pos = np.linalg.norm(traj.e[:, :3], axis=1).max()
+    row = {"setting": label, "violation_rad": max(0.0, -float(traj.limit_slack.min())),
+           "position_error_m": float(pos),
+           "min_scale": None if traj.task_scale is None else float(traj.task_scale.min()),
+           "events": "; ".join(str(ev) for ev in traj.events if ev.kind != "velocity-limit")
+           or "none"}
+    if pose:
+        row["orientation_error_rad"] = float(np.linalg.norm(traj.e[:, 3:], axis=1).max())
+    return row
+
+
+def settings_table() -> list[dict[str, Any]]:
+    """The position move under each setting."""
+    arm, line = _case()
+    ref = PathReference(line, Sinusoidal(), duration=DURATION)
+    mid = 0.5 * (arm.limits.lower + arm.limits.upper)
+    cases = [
+        ("pinv (min-norm)", Scheme("inverse", K=K, inverse="pinv")),
+        ("JointLimitAvoidance(50)", Scheme("inverse", K=K, inverse="pinv",
+                                           objectives=[JointLimitAvoidance(50.0)])),
+        ("JointLimitAvoidance(500)", Scheme("inverse", K=K, inverse="pinv",
+                                            objectives=[JointLimitAvoidance(500.0)])),
+        ("Manipulability(5)", Scheme("inverse", K=K, inverse="pinv",
+                                     objectives=[Manipulability(5.0)])),
+        ("Posture(mid-range, 2)", Scheme("inverse", K=K, inverse="pinv",
+                                         objectives=[Posture(mid, 2.0)])),
+        ("enforce_limits", Scheme("inverse", K=K, inverse="pinv", enforce_limits=True)),
+        ("enforce_limits + JointLimitAvoidance(500)",
+         Scheme("inverse", K=K, inverse="pinv", enforce_limits=True,
+                objectives=[JointLimitAvoidance(500.0)])),
+        ("enforce_limits, resolved-acceleration (11)",
+         Scheme("eq11", inverse="pinv", enforce_limits=True,
+                objectives=[JointLimitAvoidance(500.0)])),
+    ]
+    return [_row(label, track(arm, ref, s, q0=Q0, dt=DT, task=Task.position_only()))
+            for label, s in cases]
+
+
+def pose_table() -> list[dict[str, Any]]:
+    """The same move with the start orientation held: infeasible inside the limits."""
+    arm, line = _case()
+    ref = PoseFromParts(PathReference(line, Sinusoidal(), duration=DURATION),
+                        ConstantOrientation(arm.fk(Q0)[:3, :3], t_end=DURATION))
+    rows = []
+    for label, s in (("pinv (min-norm)", Scheme("inverse", K=K, inverse="pinv")),
+                     ("enforce_limits", Scheme("inverse", K=K, inverse="pinv",
+                                               enforce_limits=True)),
+                     ("enforce_limits, position first (primary_rows=3)",
+                      Scheme("inverse", K=K, inverse="pinv", enforce_limits=True,
+                             primary_rows=3))):
+        rows.append(_row(label, track(arm, ref, s, q0=Q0, dt=DT, task=Task.pose()), pose=True))
+    return rows
+
+
+def _pink_runner() -> Any:
+    import pink  # noqa: PLC0415
+    import pinocchio as pin  # noqa: PLC0415
+    from pink.limits import ConfigurationLimit, VelocityLimit  # noqa: PLC0415
+    from pink.tasks import FrameTask  # noqa: PLC0415
+
+    model = pin.buildModelFromUrdf(str(URDF))
+    _, line = _case()
+    t = np.arange(0.0, DURATION + DT / 2, DT)
+    points = np.asarray(PathReference(line, Sinusoidal(), duration=DURATION).sample(t).x)
+    limits = [ConfigurationLimit(model), VelocityLimit(model)]
+
+    def run() -> tuple[float, float, float]:
+        data = model.createData()
+        config = pink.Configuration(model, data, Q0.copy())
+        task = FrameTask("panda_hand_tcp", position_cost=1.0, orientation_cost=0.0)
+        target = config.get_transform_frame_to_world("panda_hand_tcp").copy()
+        tic = time.perf_counter()
+        for p in points:
+            target.translation = p
+            task.set_target(target)
+            v = pink.solve_ik(config, [task], DT, solver="daqp", limits=limits)
+            config.integrate_inplace(v, DT)
+        elapsed = time.perf_counter() - tic
+        q = config.q
+        tip = config.get_transform_frame_to_world("panda_hand_tcp").translation
+        worst_err = float(np.linalg.norm(tip - points[-1]))
+        worst_out = float(max(0.0, np.max(model.lowerPositionLimit - q),
+                              np.max(q - model.upperPositionLimit)))
+        return elapsed / len(points), worst_err, worst_out
+
+    return run
+
+
+def timing(repeats: int) -> dict[str, Any]:
+    """Per-step cost of trajik's loop with SNS and of pink, interleaved."""
+    arm, line = _case()
+    ref = PathReference(line, Sinusoidal(), duration=DURATION)
+    scheme = Scheme("inverse", K=K, inverse="pinv", enforce_limits=True,
+                    objectives=[JointLimitAvoidance(500.0)])
+    plain = Scheme("inverse", K=K, inverse="pinv")
+
+    def ours(s: Scheme) -> float:
+        traj = track(arm, ref, s, q0=Q0, dt=DT, task=Task.position_only())
+        return float(traj.info["timings"]["us_per_step"]) * 1e-6
+
+    ours(scheme)
+    ours(plain)  # compiled or loaded from the cache before timing
+    try:
+        pink_run = _pink_runner()
+        pink_run()
+    except ImportError as exc:
+        pink_run = None
+        missing = str(exc)
+    sns_t, plain_t, pink_t = [], [], []
+    pink_end: tuple[float, float] = (float("nan"), float("nan"))
+    for _ in range(repeats):
+        sns_t.append(ours(scheme))
+        plain_t.append(ours(plain))
+        if pink_run is not None:
+            step, err, out = pink_run()
+            pink_t.append(step)
+            pink_end = (err, out)
+    out: dict[str, Any] = {"trajik_sns_us": 1e6 * statistics.median(sns_t),
+                           "trajik_pinv_us": 1e6 * statistics.median(plain_t)}
+    if pink_t:
+        out["pink_us"] = 1e6 * statistics.median(pink_t)
+        out["ratio"] = out["pink_us"] / out["trajik_sns_us"]
+        out["pink_final_error_m"], out["pink_violation_rad"] = pink_end
+    else:
+        out["pink"] = f"not installed ({missing}): pip install 'trajik[bench]'"
+    return out
+
+
+def _table(rows: list[dict[str, Any]]) -> str:
+    keys = list(rows[0])
+    lines = ["| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    for r in rows:
+        cells = []
+        for k in keys:
+            v = r[k]
+            cells.append(f"{v:.3g}" if isinstance(v, float) else str(v))
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    """Measure and write the tables."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--markdown", type=Path)
+    ap.add_argument("--repeats", type=int, default=7)
+    args = ap.parse_args()
+    t = timing(args.repeats)
+    text = ["# Redundancy: the Panda line of the issue", "",
+            "`PYTHONPATH=src python benchmarks/redundancy.py --markdown "
+            "benchmarks/results/redundancy.md`", "",
+            f"Panda preset, q0 = {Q0.tolist()}, {LENGTH} m line along (-0.96, 0, -0.28) in "
+            f"{DURATION} s, law (6) K = {K:g}, Euler at {DT * 1e3:g} ms.", "",
+            "## Position task (3 coordinates, 7 joints)", "", _table(settings_table()), "",
+            "## Pose task, start orientation held (infeasible inside the limits)", "",
+            _table(pose_table()), "",
+            "## Per-step cost (median of interleaved rounds)", ""]
+    for k, v in t.items():
+        text.append(f"* {k}: {v:.4g}" if isinstance(v, float) else f"* {k}: {v}")
+    text.append("")
+    out = "\n".join(text)
+    if args.markdown:
+        args.markdown.write_text(out)
+    print(out)
+
+
+if __name__ == "__main__":
+    main()
