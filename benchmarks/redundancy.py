@@ -99,10 +99,10 @@ def pose_table() -> list[dict[str, Any]]:
 
 
 def _pink_runner() -> Any:
-    import pink  # noqa: PLC0415
-    import pinocchio as pin  # noqa: PLC0415
-    from pink.limits import ConfigurationLimit, VelocityLimit  # noqa: PLC0415
-    from pink.tasks import FrameTask  # noqa: PLC0415
+    import pink
+    import pinocchio as pin
+    from pink.limits import ConfigurationLimit, VelocityLimit
+    from pink.tasks import FrameTask
 
     model = pin.buildModelFromUrdf(str(URDF))
     _, line = _case()

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from trajik import presets, track
+from trajik import Tolerances, presets, track
 from trajik._kernels import sns
 from trajik.exceptions import InvalidInput, InvalidScheme, OutsideLimits
 from trajik.kinematics import Task
@@ -107,7 +107,7 @@ def test_sns_scales_the_task_only_when_infeasible(rng):
     J = rng.normal(size=(3, 7))
     r = rng.normal(size=3)
     b = 0.2 * np.abs(_resolve(J, r, np.zeros(7))[3]).max()
-    ok, s, nsat, out = _resolve(J, r, np.zeros(7), lo=np.full(7, -b), hi=np.full(7, b))
+    ok, s, _, out = _resolve(J, r, np.zeros(7), lo=np.full(7, -b), hi=np.full(7, b))
     assert ok and 0.0 < s < 1.0
     assert np.all(np.abs(out) <= b * (1 + 1e-12))
     np.testing.assert_allclose(J @ out, s * r, atol=1e-11)
@@ -229,8 +229,8 @@ def test_bad_redundancy_settings_are_named():
     with pytest.raises(InvalidScheme, match="scheme.inverse.*inverse='pinv'"):
         track(arm, ref, Scheme("inverse"), q0=PANDA_Q0, dt=0.002, task=Task.position_only())
     with pytest.raises(InvalidScheme, match="objectives.*no null space"):
-        track(arm, ref, Scheme("inverse", objectives=[Posture(PANDA_Q0)]), q0=PANDA_Q0,
-              dt=0.002, task=Task.chart("xyz", np.eye(7)[:4]))
+        Scheme("inverse", objectives=[JointLimitAvoidance(1.0)]).redundancy(
+            presets.puma560_arm(), Task.position_only())
     with pytest.raises(InvalidScheme, match="gain"):
         Scheme("inverse", inverse="pinv", objectives=[JointLimitAvoidance(-1.0)])
     with pytest.raises(InvalidScheme, match="CustomGradient"):
@@ -260,5 +260,4 @@ def test_a_start_outside_the_limits_or_unable_to_brake_is_named():
 
 
 def _loose():
-    from trajik import Tolerances  # noqa: PLC0415
     return Tolerances(start=1.0, allow_start_error=True)

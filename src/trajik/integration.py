@@ -339,7 +339,7 @@ def integrate(chain: Chain, scheme: Scheme, sampled: Sampled, q_start: NDArray[n
                 "the singularity, or use inverse='dls-adaptive' or a transpose law")
         events.append(_divergence(t, n, FLAGS, out))
         t, FLAGS = t[:n], FLAGS[:n]
-        out = Outputs(*(a[:n] if a is not out.STOP else a for a in out))
+        out = out._replace(**{k: v[:n] for k, v in out._asdict().items() if k != "STOP"})
     Q, QD, QDD, X, E, ED, SIG, MAN, SIGNED, ALPHA, SLACK, _, SCALE, SAT = out
     bits = int(np.bitwise_or.reduce(FLAGS)) if len(FLAGS) else 0  # what to look for
     # A second-order law's qdd is its output, finite at every sample the loop kept (it stops

@@ -15,8 +15,9 @@ Codes (``law``; the table with names, equations and gains is :data:`trajik.schem
 the scheme's redundancy on (null-space objectives, joint weights, task priority, hard limits, or
 a second-order law on a redundant task) the output goes through the one kernel
 :func:`trajik._kernels.sns.redundancy_into` instead: the weighted damped inverse, the null-space
-projection and saturation in the null space. A law's formula is :func:`law_rhs`; everything else here is shared by all laws: the chain and
-task evaluation, the smallest singular value, the inverse and the velocity limits.
+projection and saturation in the null space. A law's formula is :func:`law_rhs`; everything
+else here is shared by all laws: the chain and task evaluation, the smallest singular value,
+the inverse and the velocity limits.
 
 How it stays cheap (see :mod:`trajik._kernels.loop`): a square task Jacobian is LU-factored once
 per evaluation for its determinant (manipulability, sign of sigma), the inverse iteration that
@@ -352,7 +353,9 @@ def evaluate_law(chain, identity, task, scheme, q, qd, xref, vref, aref, w, x, e
                 w.out[j] -= Kv[j] * qd[j]
     if red.on:
         # objectives, weights, task priority, hard limits: one kernel (a call, off the fast path)
-        ok, nsat, tscale = redundancy_into(chain_kind, coupling, w.z, w.o, w.p, w.Jt6, q, qd,
+        # (the Jacobian in the joint variables: J itself for an identity coupling)
+        Jth = w.J if identity else w.Jt6
+        ok, nsat, tscale = redundancy_into(chain_kind, coupling, w.z, w.o, w.p, Jth, q, qd,
                                           second, transpose, w.Jt, m, dof, lam2, w.rhs, red, w)
         if nsat > 0:
             flags |= FLAG_SATURATED

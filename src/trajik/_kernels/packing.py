@@ -15,8 +15,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-__all__ = ["BandArrays", "ChainArrays", "LimitArrays", "Outputs", "RedundancyArrays", "SchemeArrays",
-           "TaskArrays"]
+__all__ = ["BandArrays", "ChainArrays", "LimitArrays", "Outputs", "RedundancyArrays",
+           "SchemeArrays", "TaskArrays"]
 
 
 class ChainArrays(NamedTuple):

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from trajik.results.trajectory import JointTrajectory, guard_path
 
@@ -92,7 +93,7 @@ def plot_sigma(traj: JointTrajectory, path: str | Path, overwrite: bool = False)
     return save_figure(fig, path, overwrite)
 
 
-def plot_limits(traj: JointTrajectory, lower: Sequence[float], upper: Sequence[float],
+def plot_limits(traj: JointTrajectory, lower: ArrayLike, upper: ArrayLike,
                 path: str | Path, overwrite: bool = False, title: str | None = None) -> Path:
     """Each joint's position against its limit band (shaded outside), then the task scale.
 
@@ -101,6 +102,8 @@ def plot_limits(traj: JointTrajectory, lower: Sequence[float], upper: Sequence[f
     scaled by over time (1: whole).
     """
     plt = pyplot()
+    lower = np.asarray(lower, dtype=float)
+    upper = np.asarray(upper, dtype=float)
     n = traj.dof
     panels = n + (1 if traj.task_scale is not None else 0)
     cols = min(4, panels)
