@@ -44,7 +44,7 @@ from typing import Any, ClassVar, NamedTuple, Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from trajik import _checks
+from trajik import validation
 from trajik._kernels import objectives as _ko
 from trajik.exceptions import InvalidScheme
 from trajik.kinematics.tasks import Task
@@ -91,15 +91,9 @@ class PackedObjectives(NamedTuple):
 
 
 def _gain(value: Any, owner: str) -> float:
-    field = f"objectives.{owner}.gain"
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise InvalidScheme(field, "must be a number", got=value, expected="a finite gain >= 0")
-    g = float(value)
-    if not np.isfinite(g) or g < 0:
-        raise InvalidScheme(field, "must be finite and >= 0 (a negative gain would descend the "
-                            "objective instead of ascending it)", got=value,
-                            expected="a finite gain >= 0; 0 switches the objective off")
-    return g
+    # 0 switches an objective off; a negative gain would descend it instead
+    return validation.real(value, f"objectives.{owner}.gain", nonnegative=True,
+                           error=InvalidScheme)
 
 
 def _q(chain: Chain, q: ArrayLike) -> NDArray[np.float64]:
@@ -138,8 +132,9 @@ class Posture:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gain", _gain(self.gain, "Posture"))
-        object.__setattr__(self, "q_rest", _checks.as_array(
-            self.q_rest, "objectives.Posture.q_rest", (None,), InvalidScheme, readonly=True))
+        object.__setattr__(self, "q_rest", validation.array(
+            self.q_rest, "objectives.Posture.q_rest", shape=(None,), copy=True,
+            error=InvalidScheme))
 
     def parameters(self, chain: Chain) -> NDArray[np.float64]:
         """``q_rest`` (dof,), checked against the chain."""
@@ -260,8 +255,8 @@ class CustomGradient:
                  ) -> NDArray[np.float64]:
         """``fn(q)``, checked: shape (dof,), finite."""
         qq = _q(chain, q)
-        return _checks.as_array(self.fn(qq.copy()), "objectives.CustomGradient.fn(q)",
-                                (chain.dof,), InvalidScheme)
+        return validation.array(self.fn(qq.copy()), "objectives.CustomGradient.fn(q)",
+                                shape=(chain.dof,), copy=True, error=InvalidScheme)
 
 
 def _run_kernel(obj: Objective, chain: Chain, q: NDArray[np.float64], task: Task | None

@@ -1,10 +1,10 @@
 """Built-in robots: the papers' PUMA 560 and IRb-6, a planar 2R, and arms people own.
 
-The PUMA 560 and the IRb-6 follow the papers' tables; every preset is a plain
-:class:`~trajik.models.Chain`. The Franka Emika Panda, the Universal Robots UR5e and the KUKA LBR
-iiwa 14 R820 are read from the URDF files shipped in ``trajik/data/robots/`` (each with its source
-and licence in a NOTICE and LICENSE beside it), with the limits those files publish and, where the
-manufacturer publishes them, acceleration limits.
+The PUMA 560 and the IRb-6 follow the papers' tables (``docs/theory.md``); every preset is a
+plain :class:`~trajik.models.Chain`. The Franka Emika Panda, the Universal Robots UR5e and the
+KUKA LBR iiwa 14 R820 are read from the URDF files shipped in ``trajik/data/robots/`` (each with
+its source and licence in a NOTICE and LICENSE beside it), with the limits those files publish
+and, where the manufacturer publishes them, acceleration limits.
 
 Examples
 --------

@@ -35,7 +35,7 @@ def test_a_non_positive_rate_limit_names_its_joint(label, bad):
 
 
 def test_a_rate_limit_of_the_wrong_length_says_how_many():
-    with pytest.raises(InvalidModel, match=r"limits\.acceleration: needs one value per"):
+    with pytest.raises(InvalidModel, match=r"limits\.acceleration: has the wrong shape"):
         JointLimits(np.full(3, -1.0), np.full(3, 1.0), NAMES, acceleration=[1.0, 2.0])
 
 

@@ -171,7 +171,9 @@ def objective_gradient_into(kind, z, o, p, Jt, coupling, q, rows, A, kinds, para
     Posture ``H = -|q - q_rest|^2 / 2``; joint-limit avoidance
     ``H = -(1/2n) sum_i ((q_i - mid_i)/(upper_i - lower_i))^2`` over the ``n`` coordinates with
     finite bounds; manipulability ``w`` (:func:`manipulability_gradient_into`). The frames
-    ``z, o, p, Jt`` are those at ``q`` (the loop's, from ``jacobian_into``); ``work`` from
+    ``z, o, p`` and the joint-variable Jacobian ``Jt`` (6, nj) are those at ``q``: the loop's,
+    from ``jacobian_into`` (which, for an identity coupling, writes ``Jt`` into its ``J``
+    output and leaves its ``Jt`` scratch alone: pass that ``J`` then); ``work`` from
     :func:`workspace`; allocates nothing. Returns False when a manipulability gradient was asked
     for at a singular task Jacobian (its term is then zero).
     """

@@ -108,6 +108,6 @@ class Outputs(NamedTuple):
     SIGNED: NDArray[np.float64]  # (N,) with the passage on, else (0,)
     ALPHA: NDArray[np.float64]  # (N, 2) with the passage on, else (0, 2)
     SLACK: NDArray[np.float64]  # (N, n_limits)
-    STOP: NDArray[np.float64]  # (1,)
     SCALE: NDArray[np.float64]  # (N,) task scale of the hard limits when enforced, else (0,)
     SATURATED: NDArray[np.int64]  # (N,) bit j: joint j saturated (enforced limits), else (0,)
+    STOP: NDArray[np.float64]  # (1,)

@@ -14,8 +14,8 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik.exceptions import InvalidModel, OutsideLimits
-from trajik.models._validate import as_array
 
 __all__ = ["JointLimits", "LimitViolation", "LinearLimit"]
 
@@ -39,7 +39,8 @@ class LinearLimit:
     upper: float
 
     def __post_init__(self) -> None:
-        c = as_array(self.coefficients, f"limits.linear[{self.name}].coefficients", (None,))
+        c = validation.array(self.coefficients, f"limits.linear[{self.name}].coefficients",
+                             shape=(None,), error=InvalidModel)
         object.__setattr__(self, "coefficients", c)
         _check_bounds(f"limits.linear[{self.name}]", self.lower, self.upper)
 
@@ -78,19 +79,12 @@ def _rate_limit(value: ArrayLike, label: str, unit: str,
                 names: tuple[str, ...]) -> NDArray[np.float64]:
     # a private read-only copy of positive bounds, one per coordinate (inf: none)
     n = len(names)
-    try:
-        v = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidModel(f"limits.{label}", "must be numbers", got=value,
-                           expected=f"{n} values > 0 ({unit}; inf: none)") from None
-    if v.shape != (n,):
-        raise InvalidModel(f"limits.{label}", "needs one value per coordinate", got=v.shape,
-                           expected=f"({n},) values > 0 ({unit}; inf: none)")
+    v = validation.array(value, f"limits.{label}", shape=(n,), copy=True, finite=False,
+                         error=InvalidModel)
     for i in range(n):
         if np.isnan(v[i]) or v[i] <= 0:
             raise InvalidModel(f"limits.{label}[{names[i]}]", "must be positive",
                                got=float(v[i]), expected=f"a bound > 0 ({unit}; inf: none)")
-    v.setflags(write=False)
     return v
 
 
@@ -199,7 +193,7 @@ class JointLimits:
             Listing every violated limit, its value, its interval and by how much (SI units),
             and pointing to :func:`trajik.solve_ik`; ``violations`` holds them.
         """
-        Q = as_array(q, name, (self.dof,))
+        Q = validation.array(q, name, shape=(self.dof,), error=InvalidModel)
         bad = self.check(Q)
         if bad:
             raise OutsideLimits(name, bad, Q.tolist())
@@ -243,7 +237,7 @@ class JointLimits:
         ndarray, shape (n_limits,) or (N, n_limits)
             Columns ordered as :attr:`limit_names`; ``inf`` for unbounded limits.
         """
-        Q = as_array(q, "q", (None,) * np.ndim(q))
+        Q = validation.array(q, "q", shape=None, error=InvalidModel)
         if Q.shape[-1] != self.dof:
             raise InvalidModel("q", "has the wrong length", got=Q.shape[-1],
                                expected=f"{self.dof} coordinates")
@@ -253,7 +247,7 @@ class JointLimits:
 
     def check(self, q: ArrayLike) -> list[LimitViolation]:
         """Every limit that configuration ``q`` (dof,) violates, with the amount."""
-        Q = as_array(q, "q", (self.dof,))
+        Q = validation.array(q, "q", shape=(self.dof,), error=InvalidModel)
         vals, lo, hi = self._values(Q)
         names = self.limit_names
         return [

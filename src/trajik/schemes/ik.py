@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik.exceptions import InvalidInput, NoSolution
 from trajik.kinematics.tasks import Task
 from trajik.models import Chain
@@ -29,16 +30,12 @@ class IKSolution:
 
 
 def _check_settings(tol: float, max_iterations: int, damping: float, seeds: int) -> None:
-    for name, value in (("tol", tol), ("damping", damping)):
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)):
-            raise InvalidInput(name, "must be a number", got=value)
-        if not np.isfinite(value) or value < 0 or (name == "tol" and value == 0):
-            raise InvalidInput(name, "must be finite and " + ("> 0" if name == "tol" else ">= 0"),
-                               got=value, expected="e.g. 1e-12" if name == "tol" else
-                               "the initial Levenberg–Marquardt damping, e.g. 1e-6")
+    validation.real(tol, "tol", positive=True)
+    validation.real(damping, "damping", nonnegative=True)
     for name, count, least in (("max_iterations", max_iterations, 1), ("seeds", seeds, 0)):
-        if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < least:
-            raise InvalidInput(name, f"must be an integer >= {least}", got=count)
+        if validation.real(count, name, integer=True) < least:
+            raise InvalidInput(name, f"must be at least {least}", got=count,
+                               expected=f"an integer >= {least}")
 
 
 def _descend(chain: Chain, task: Task, target: NDArray[np.float64], q: NDArray[np.float64],
