@@ -105,8 +105,8 @@ class Tracker:
                                 "hard limits yet", got=True,
                                 expected="enforce_limits=False here, or trajik.track")
         packed = scheme.packed(m, dof, chain.limits.velocity, red)
-        packed = packed._replace(redundancy=type(red)(*(
-            kernel_ready(v) if isinstance(v, np.ndarray) else v for v in red)))
+        packed = packed._replace(redundancy=red._replace(**{
+            k: kernel_ready(v) for k, v in red._asdict().items() if isinstance(v, np.ndarray)}))
         self._constant = (
             tuple(kernel_ready(a) for a in chain.packed), is_identity(chain.packed.coupling),
             tuple(kernel_ready(v) if isinstance(v, np.ndarray) else v for v in task_arrays),
@@ -283,7 +283,8 @@ class Tracker:
         n = self._n
         if n == 0:
             raise InvalidInput("trajectory", "no step was taken yet", expected="tracker.step(...)")
-        out = type(self._out)(*(a[:n].copy() if a.shape[0] else a for a in self._out))
+        out = self._out._replace(**{k: a[:n].copy() if a.shape[0] else a
+                                    for k, a in self._out._asdict().items()})
         return build_result(self.chain, self.scheme, self.task, self.integrator, self.dt,
                             self._t[:n].copy(), out, self._flags[:n].copy(), n,
                             self.tolerances.task_error)

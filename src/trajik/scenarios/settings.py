@@ -13,7 +13,7 @@ from trajik import validation
 from trajik.exceptions import InvalidScheme, ScenarioError
 from trajik.integration import Tolerances
 from trajik.models import Chain
-from trajik.scenarios._doc import Table, library_errors, suggest
+from trajik.scenarios._doc import Table, library_errors, suggest, type_name
 from trajik.scenarios.robot import q_in_si
 from trajik.schemes.scheme import INVERSES, LAWS, Scheme
 from trajik.singular.passage import PassageSettings

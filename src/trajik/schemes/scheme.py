@@ -6,8 +6,8 @@ The laws are tabled in :mod:`trajik.schemes.laws` and compiled in :mod:`trajik._
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 import functools
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
