@@ -104,7 +104,10 @@ def _pink_runner() -> Any:
     from pink.limits import ConfigurationLimit, VelocityLimit
     from pink.tasks import FrameTask
 
-    model = pin.buildModelFromUrdf(str(URDF))
+    full = pin.buildModelFromUrdf(str(URDF))
+    # the shipped URDF has the two finger joints too: lock them (the TCP does not depend on them)
+    fingers = [full.getJointId(n) for n in full.names if "finger" in n]
+    model = pin.buildReducedModel(full, fingers, pin.neutral(full))
     _, line = _case()
     t = np.arange(0.0, DURATION + DT / 2, DT)
     points = np.asarray(PathReference(line, Sinusoidal(), duration=DURATION).sample(t).x)
@@ -115,19 +118,21 @@ def _pink_runner() -> Any:
         config = pink.Configuration(model, data, Q0.copy())
         task = FrameTask("panda_hand_tcp", position_cost=1.0, orientation_cost=0.0)
         target = config.get_transform_frame_to_world("panda_hand_tcp").copy()
+        qs = np.empty((len(points), model.nq))
         tic = time.perf_counter()
-        for p in points:
+        for k, p in enumerate(points):
             target.translation = p
             task.set_target(target)
-            v = pink.solve_ik(config, [task], DT, solver="daqp", limits=limits)
+            v = pink.solve_ik(config, [task], DT, solver="daqp", limits=limits,
+                              safety_break=False)  # (it reaches its bound to 1e-9)
             config.integrate_inplace(v, DT)
+            qs[k] = config.q
         elapsed = time.perf_counter() - tic
-        q = config.q
         tip = config.get_transform_frame_to_world("panda_hand_tcp").translation
-        worst_err = float(np.linalg.norm(tip - points[-1]))
-        worst_out = float(max(0.0, np.max(model.lowerPositionLimit - q),
-                              np.max(q - model.upperPositionLimit)))
-        return elapsed / len(points), worst_err, worst_out
+        end_err = float(np.linalg.norm(tip - points[-1]))
+        worst_out = float(max(0.0, np.max(model.lowerPositionLimit - qs),
+                              np.max(qs - model.upperPositionLimit)))
+        return elapsed / len(points), end_err, worst_out
 
     return run
 

@@ -472,7 +472,7 @@ def saturation_events(t: NDArray[np.float64], flags: NDArray[np.int64],
     def joints(a: int, b: int) -> str:
         bits = int(np.bitwise_or.reduce(saturated[a:b + 1])) if b >= a else 0
         held = [n for j, n in enumerate(names) if bits >> j & 1]
-        return ", ".join(held) or "none"
+        return ", ".join(held) or "none: the bounds of the free joints leave no room"
 
     out: list[Event] = []
     scaled = (flags & _flags.FLAG_TASK_SCALED) != 0
