@@ -99,17 +99,25 @@ class Tracker:
         self._ref = (np.zeros((rows, nx)), np.zeros((rows, m)), np.zeros((rows, m)))
         task_arrays = self.task.packed(dof)
         self._position_rows = np.asarray(task_arrays.pos_rows, dtype=np.int64)
+        red = scheme.redundancy(chain, self.task)
+        if red.enforce:
+            raise InvalidScheme("scheme.enforce_limits", "the online tracker does not enforce "
+                                "hard limits yet", got=True,
+                                expected="enforce_limits=False here, or trajik.track")
+        packed = scheme.packed(m, dof, chain.limits.velocity, red)
+        packed = packed._replace(redundancy=red._replace(**{
+            k: kernel_ready(v) for k, v in red._asdict().items() if isinstance(v, np.ndarray)}))
         self._constant = (
             tuple(kernel_ready(a) for a in chain.packed), is_identity(chain.packed.coupling),
             tuple(kernel_ready(v) if isinstance(v, np.ndarray) else v for v in task_arrays),
-            tuple(kernel_ready(v) if isinstance(v, np.ndarray) else v
-                  for v in scheme.packed(m, dof, chain.limits.velocity)),
+            tuple(kernel_ready(v) if isinstance(v, np.ndarray) else v for v in packed),
             integrator == "rk4")
         self._band = (0.0, np.zeros(m), np.empty(0))
         self._limits = tuple(kernel_ready(a) for a in chain.limits.packed)
         nj = chain.packed.axis.shape[0]
         e = np.empty
-        self._scratch = (work_buffers(nj, dof, m), (e(nx), e(m), e(m)),
+        self._scratch = (work_buffers(nj, dof, m, red.rows.shape[0] + red.A.shape[0]),
+                         (e(nx), e(m), e(m)),
                          _loop.Stages(q=e(dof), qd=e(dof), kq=e((4, dof)), kv=e((4, dof)),
                                       x=e(nx), e=e(m), edot=e(m)))
         self._q0 = chain.check_q(q0, "q0")
@@ -275,7 +283,8 @@ class Tracker:
         n = self._n
         if n == 0:
             raise InvalidInput("trajectory", "no step was taken yet", expected="tracker.step(...)")
-        out = type(self._out)(*(a[:n].copy() if a.shape[0] else a for a in self._out))
+        out = self._out._replace(**{k: a[:n].copy() if a.shape[0] else a
+                                    for k, a in self._out._asdict().items()})
         return build_result(self.chain, self.scheme, self.task, self.integrator, self.dt,
                             self._t[:n].copy(), out, self._flags[:n].copy(), n,
                             self.tolerances.task_error)

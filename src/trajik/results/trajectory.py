@@ -59,6 +59,10 @@ class JointTrajectory:
     events : tuple of Event
     info : dict
         Chain, task, scheme, integrator, dt, timings: everything to reproduce the run.
+    task_scale : ndarray, shape (N,), optional
+        With hard limits (``Scheme(enforce_limits=True)``): the factor (0..1) the task's
+        velocity (or acceleration) was scaled by at each sample, 1 where it was whole; None
+        otherwise.
     """
 
     t: NDArray[np.float64]
@@ -79,6 +83,7 @@ class JointTrajectory:
     status: str
     events: tuple[Event, ...] = ()
     info: dict[str, Any] = field(default_factory=dict)
+    task_scale: NDArray[np.float64] | None = None
 
     @property
     def dof(self) -> int:
@@ -226,7 +231,7 @@ class JointTrajectory:
         from trajik.results import ros2
 
         p = Path(path)
-        points = ros2.controller_points(self, dt=dt, drop_start=drop_start, names=names)
+        points = self._controller_points(dt, drop_start, names)
         text = (ros2.goal_yaml(points, path_tolerance=path_tolerance,
                                goal_tolerance=goal_tolerance,
                                goal_time_tolerance=goal_time_tolerance)
@@ -246,8 +251,16 @@ class JointTrajectory:
         """
         from trajik.results import ros2
 
-        points = ros2.controller_points(self, dt=dt, drop_start=drop_start, names=names)
+        points = self._controller_points(dt, drop_start, names)
         return ros2.write_bag(points, Path(path), topic or ros2.DEFAULT_TOPIC)
+
+    def _controller_points(self, dt: float | None, drop_start: bool,
+                           names: Sequence[str] | None) -> Any:
+        from trajik.results import ros2
+
+        return ros2.controller_points(self.t, self.q, self.qd, self.qdd,
+                                      ros2.joint_names(self.coordinates, self.dof, names),
+                                      dt=dt, drop_start=drop_start)
 
     def summary(self) -> dict[str, Any]:
         """Headline figures: errors, speeds, limit slack, status and events (SI units)."""
