@@ -52,7 +52,7 @@ def track(
     allow_start_error: bool = False,
     passage: bool = False,
     passage_window: float | None = None,
-    admissibility_tolerance: float = 1e-6,
+    admissibility_tolerance: float | None = None,
     fallback_speed: float = 1.0,
     error_tolerance: float = 1e-2,
 ) -> JointTrajectory:
@@ -98,8 +98,10 @@ def track(
     passage_window : float, optional
         Half-width of the passage band in steps, ``eps = window · dt · |dsigma/dt|``; 1 for RK4
         and 8 for Euler by default (an Euler band narrower than a step can pick the wrong branch).
-    admissibility_tolerance : float
-        Largest residual ``|rho_p|`` (task units) or ``|rho_v|`` (per second) deemed admissible.
+    admissibility_tolerance : float, optional
+        Largest residual ``|rho_p|`` (task units) deemed admissible; by default each
+        crossing's own resolution (what the reference and the analysis step resolve, see
+        :class:`trajik.singular.analysis.Crossing`).
     fallback_speed : float
         Joint speed (rad/s or m/s) the fallback damping is sized for:
         ``lambda = K |rho| / (2 fallback_speed)`` bounds the null-direction speed

@@ -125,7 +125,7 @@ class RunSettings:
     allow_start_error: bool
     degrees: bool
     passage: dict[str, float]
-    admissibility_tolerance: float = 1e-6
+    admissibility_tolerance: float | None = None
 
 
 def build_run(table: Table, chain: Chain) -> RunSettings:
@@ -162,7 +162,7 @@ def build_run(table: Table, chain: Chain) -> RunSettings:
         t_end=table.optional_number("t_end"), q0=q0, q_guess=q_guess, qd0=qd0, method=method,
         start_tolerance=table.number("start_tolerance", 1e-6, positive=True),
         allow_start_error=table.boolean("allow_start_error", False), degrees=degrees,
-        passage=passage, admissibility_tolerance=passage.get("admissibility_tolerance", 1e-6))
+        passage=passage, admissibility_tolerance=passage.get("admissibility_tolerance"))
 
 
 @dataclass(frozen=True)

@@ -1,17 +1,25 @@
-"""Singular crossings of a reference, their type and admissibility (SPEC section 4.1).
+"""Singular crossings of a reference, their type and admissibility.
 
 :func:`analyze` predicts the joint path with a bounded solver (adaptive damped least squares),
 finds where the task Jacobian becomes singular along it (sign changes of ``det J``, or minima of the
-smallest singular value below a threshold), and then solves for the crossing point exactly:
+smallest singular value below a threshold), and then solves for the crossing point exactly. Both
+types are located where the reference is tangent to the singular set's image: the foot point
+``(I − u u^T) e = 0, sigma(q) = 0`` and ``u^T xd_d(t) = 0``, solved for ``(q, t)`` together. That
+is a simple root in ``t`` (a fold's contact ``e = 0, sigma = 0`` is a double one: the distance to
+the image is quadratic in ``t − t0``, and the contact time found from it is ill-conditioned).
+There ``rho_p = u . e`` is the reference's distance to the image along ``u``:
 
 * **kernel-tangent** singularities (``u . H(v, v) ≈ 0``: the IRb-6 at ``q2 = 90°``, a spherical
-  wrist at ``q5 = 0``): solve ``(I − u u^T) e = 0, sigma(q) = 0, u^T xd_d(t) = 0`` for ``(q, t)``;
-  admissibility is position-level, ``rho_p = u . e`` must vanish (for the IRb-6 this is the paper's
+  wrist at ``q5 = 0``): ``rho_p`` must vanish (for the IRb-6 this is the second paper's
   condition (26) seen through ``u``). A velocity test is blind here: a constant offset of the
   reference leaves ``xd_d`` unchanged.
-* **folds** (``u . H(v, v) != 0``: the elbow of a 2R or of the PUMA): solve the contact
-  ``e = 0, sigma(q) = 0``; admissibility is velocity-level, ``rho_v = u . xd_d`` there. A fold
-  reference slightly inside the image has no contact: it turns back smoothly (admissible).
+* **folds** (``u . H(v, v) != 0``: the elbow of a 2R or of the PUMA): the image lies on the side
+  of ``u . H(v, v)``. ``rho_p ≈ 0`` is a contact (the reference passes); a reference inside the
+  image has no contact and turns back smoothly (admissible); one outside it leaves the image,
+  meeting the fold transversally with ``rho_v = u . xd_d != 0`` (inadmissible).
+
+"≈ 0" is judged against what the reference and the analysis step resolve
+(:attr:`Crossing.resolution_p`), not against a fixed number.
 """
 
 from __future__ import annotations
@@ -47,16 +55,28 @@ class Crossing:
     corank : int
         Number of singular values below the tolerance (1 for the passages trajik performs).
     rho_p : float
-        Position-level residual ``u . e`` (task units, e.g. m): must vanish at a kernel-tangent
-        crossing.
+        Position-level residual ``u . e`` (task units, e.g. m) where the reference is tangent
+        to the singular set's image (``u . xd_d = 0``): the reference's distance to that image
+        along ``u``. It must vanish at a kernel-tangent crossing and at a fold contact.
     rho_v : float
-        Velocity-level residual ``u . xd_d`` (task units / s): must vanish at a fold contact.
+        Velocity-level residual ``u . xd_d`` (task units / s) at the crossing: zero at a
+        contact, the speed at which the reference leaves the image at an inadmissible fold.
     admissible : bool
-        Whether a bounded joint solution can pass (within ``tolerance``).
+        Whether a bounded joint solution can pass: ``|rho_p| <= resolution_p``, or a fold
+        reference inside the image.
     converged : bool
-        Whether the exact crossing solve converged (when False the fold reference does not reach
-        the singular set: it turns back inside the image).
+        Whether the reference reaches the singular set here: False when the crossing solve did
+        not converge, or when a fold reference stays inside the image (it turns back).
     note : str
+        The verdict and how close it was (the residual against its resolution).
+    resolution_p, resolution_v : float
+        The smallest ``|rho_p|`` (task units) and ``|rho_v|`` (per s) the analysis can tell
+        from zero: a reference that leaves the image by less stays out of it for less than one
+        analysis step (``d'' h^2 / 8`` and ``d'' h / 2``, ``d''`` its acceleration along
+        ``u``), or the residuals' round-off.
+    t_uncertainty : float
+        Uncertainty of ``t`` (s) from the conditioning of the crossing solve (NaN when the
+        tangency could not be solved).
     """
 
     t: float
@@ -70,18 +90,26 @@ class Crossing:
     admissible: bool
     converged: bool
     note: str = ""
+    resolution_p: float = float("nan")
+    resolution_v: float = float("nan")
+    t_uncertainty: float = float("nan")
+
+    @property
+    def margin(self) -> float:
+        """``|rho_p| / resolution_p``: how close the decision was (at most 1: admissible)."""
+        return abs(self.rho_p) / self.resolution_p
 
     def as_dict(self) -> dict[str, Any]:
         """JSON-friendly form."""
         return {"t": self.t, "q": self.q.tolist(), "kind": self.kind, "u": self.u.tolist(),
                 "v": self.v.tolist(), "corank": self.corank, "rho_p": self.rho_p,
                 "rho_v": self.rho_v, "admissible": self.admissible, "converged": self.converged,
-                "note": self.note}
+                "note": self.note, "resolution_p": self.resolution_p,
+                "resolution_v": self.resolution_v, "t_uncertainty": self.t_uncertainty}
 
     def __str__(self) -> str:
         verdict = "admissible" if self.admissible else "INADMISSIBLE"
-        res = (f"rho_p = {self.rho_p:.3g}" if self.kind == "kernel-tangent"
-               else f"rho_v = {self.rho_v:.3g}")
+        res = f"rho_p = {self.rho_p:.3g}, rho_v = {self.rho_v:.3g}"
         return f"{self.kind} crossing at t = {self.t:.6g} s: {verdict} ({res}); {self.note}"
 
 
@@ -119,8 +147,12 @@ class _Problem:
         self.chain, self.task, self.reference = chain, task, reference
 
     def ref(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        return self.ref3(t)[:2]
+
+    def ref3(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                      NDArray[np.float64]]:
         r = self.task.adapt(self.reference.sample(np.array([t])))
-        return r.x[0], r.xd[0]
+        return r.x[0], r.xd[0], r.xdd[0]
 
     def state(self, q: NDArray[np.float64], t: float) -> tuple[NDArray[np.float64], ...]:
         x, xd = self.ref(t)
@@ -129,6 +161,18 @@ class _Problem:
 
     def drift(self, q: NDArray[np.float64], a: NDArray[np.float64]) -> NDArray[np.float64]:
         return self.task.evaluate(self.chain, q, a).drift
+
+
+def _fd_jacobian(residual: Any, z: NDArray[np.float64], F: NDArray[np.float64] | None = None,
+                 h: float = 1e-7) -> NDArray[np.float64]:
+    """Central-difference Jacobian of ``residual`` at ``z``, shape (len(F), len(z))."""
+    F = residual(z) if F is None else F
+    Jz = np.empty((F.size, z.size))
+    for i in range(z.size):
+        dz = np.zeros_like(z)
+        dz[i] = h
+        Jz[:, i] = (residual(z + dz) - residual(z - dz)) / (2 * h)
+    return Jz
 
 
 def _lm(residual: Any, z0: NDArray[np.float64], iterations: int = 40,
@@ -141,12 +185,7 @@ def _lm(residual: Any, z0: NDArray[np.float64], iterations: int = 40,
         norm = float(np.linalg.norm(F))
         if norm < tol:
             return z, norm, True
-        h = 1e-7
-        Jz = np.empty((F.size, z.size))
-        for i in range(z.size):
-            dz = np.zeros_like(z)
-            dz[i] = h
-            Jz[:, i] = (residual(z + dz) - residual(z - dz)) / (2 * h)
+        Jz = _fd_jacobian(residual, z, F)
         g = Jz.T @ F
         H = Jz.T @ Jz
         while True:
@@ -172,7 +211,7 @@ def analyze(
     dt: float = 0.002,
     t_start: float | None = None,
     t_end: float | None = None,
-    tolerance: float = 1e-6,
+    tolerance: float | None = None,
     sigma_threshold: float = 1e-2,
 ) -> SingularityReport:
     """Find, classify and check every singular crossing of ``reference`` from ``q0``.
@@ -185,8 +224,10 @@ def analyze(
         Start configuration.
     dt : float
         Step of the predicting run (s).
-    tolerance : float
-        Largest ``|rho_p|`` (task units) or ``|rho_v|`` (task units / s) deemed admissible.
+    tolerance : float, optional
+        Largest ``|rho_p|`` (task units) deemed admissible. By default each crossing's own
+        resolution (:attr:`Crossing.resolution_p`): what the reference's acceleration along
+        ``u`` and the step ``dt`` can resolve.
     sigma_threshold : float
         A minimum of the smallest singular value below this is examined even without a sign
         change of ``det J`` (a near-contact).
@@ -222,7 +263,9 @@ def analyze(
         elif sigma[k] < sigma[picked[-1]]:
             picked[-1] = k
     problem = _Problem(chain, task, reference)
-    crossings = tuple(_examine(problem, predicted.t, predicted.q, k, tolerance) for k in picked)
+    h = (t1 - t0) / steps
+    crossings = tuple(_examine(problem, predicted.t, predicted.q, k, h, tolerance)
+                      for k in picked)
     return SingularityReport(crossings, predicted.t, np.asarray(sigma, dtype=np.float64),
                              np.asarray(det, dtype=np.float64))
 
@@ -252,57 +295,135 @@ def _is_kernel_tangent(problem: _Problem, q: NDArray[np.float64], t: float) -> b
     return abs(float(u @ problem.drift(q, v))) <= 1e-6 * max(h_scale, 1e-12)
 
 
+def _oriented(J: NDArray[np.float64], u_ref: NDArray[np.float64]
+              ) -> tuple[float, NDArray[np.float64]]:
+    """Signed smallest singular value and its left vector, turned to agree with ``u_ref``.
+
+    The sign of an SVD's singular vectors is arbitrary: without a fixed orientation ``u . xd_d``
+    would flip between the evaluations of a finite-difference Jacobian.
+    """
+    s, u, _, _ = _signed_sigma(J)
+    return s, (u if u @ u_ref >= 0 else -u)
+
+
+def _resolution(problem: _Problem, q: NDArray[np.float64], t: float, u: NDArray[np.float64],
+                curvature: float, h: float) -> tuple[float, float]:
+    """The smallest position and velocity residuals (task units, per s) the analysis resolves.
+
+    Near a crossing the distance of the reference to the singular set's image along ``u`` is
+    ``d(t) ≈ d0 + d1 tau + d2 tau^2 / 2`` with ``d2`` the reference's acceleration along ``u``
+    seen from the singular set (``curvature``, or ``u . xdd_d`` where that is not known). A
+    reference that leaves the image by less than ``d2 h^2 / 8`` is out of it for less than one
+    analysis step ``h``, and its velocity along ``u`` there is below ``d2 h / 2``: a grid of
+    step ``h`` cannot tell it from a contact. Round-off of the residuals sets the floor.
+    """
+    x, xd, xdd = problem.ref3(t)
+    accel = max(abs(curvature), abs(float(u @ xdd)))
+    size = 1.0 + float(np.linalg.norm(x)) + h * float(np.linalg.norm(xd))
+    return (max(accel * h * h / 8.0, _ROUND_OFF * size),
+            max(accel * h / 2.0, _ROUND_OFF * size / h))
+
+
+# Relative round-off of the residuals u . e and u . xd_d: the solves converge to ~1e-13.
+_ROUND_OFF = 1e-11
+
+
+def _contact_curvature(residual: Any, z: NDArray[np.float64], F: NDArray[np.float64]
+                       ) -> tuple[float, float]:
+    """``d'' = d(u . xd_d)/dt`` along the singular set's foot points, and the time uncertainty.
+
+    ``residual`` is the tangency system (foot-point rows, then ``u . xd_d``) and ``z = (q, t)``
+    its solution. The foot-point rows define a curve ``(q_S(t), t)``: its tangent is the null
+    vector of their Jacobian, and the last row's derivative along it is ``d''``. The uncertainty
+    of ``t`` is the Gauss-Newton step the remaining residual (and its round-off) would still take.
+    """
+    Jz = _fd_jacobian(residual, z, F)
+    _, S, Vt = np.linalg.svd(Jz[:-1])
+    w = Vt[-1]
+    well_posed = S[-2] > 1e-6 * S[0] and abs(w[-1]) > 1e-6 * np.linalg.norm(w)
+    curvature = float(Jz[-1] @ w / w[-1]) if well_posed else 0.0
+    step = np.linalg.lstsq(Jz, np.abs(F) + 1e-15, rcond=None)[0]
+    return curvature, abs(float(step[-1]))
+
+
 def _examine(problem: _Problem, t: NDArray[np.float64], Q: NDArray[np.float64], k: int,
-             tolerance: float) -> Crossing:
+             h: float, tolerance: float | None) -> Crossing:
     q_guess, t_guess = Q[k].copy(), float(t[k])
     n = len(q_guess)
-    kernel_tangent = _is_kernel_tangent(problem, _project_to_singular(problem, q_guess, t_guess),
-                                        t_guess)
+    q_sing = _project_to_singular(problem, q_guess, t_guess)
+    kernel_tangent = _is_kernel_tangent(problem, q_sing, t_guess)
+    u_ref = _signed_sigma(problem.state(q_sing, t_guess)[1])[1]
 
-    def crossing_residual(z: NDArray[np.float64]) -> NDArray[np.float64]:
+    def tangency(z: NDArray[np.float64]) -> NDArray[np.float64]:
+        # foot point on the singular set, and the reference tangent to its image there
         e, Jz, xd = problem.state(z[:n], float(z[n]))
-        s, uu, _, _ = _signed_sigma(Jz)
+        s, uu = _oriented(Jz, u_ref)
         return np.concatenate([e - uu * (uu @ e), [s, uu @ xd]])
 
-    def contact_residual(z: NDArray[np.float64]) -> NDArray[np.float64]:
+    def contact(z: NDArray[np.float64]) -> NDArray[np.float64]:
         e, Jz, _ = problem.state(z[:n], float(z[n]))
         return np.concatenate([e, [_signed_sigma(Jz)[0]]])
 
+    # The tangency u . xd_d = 0 is a simple root in t wherever the reference meets the image
+    # (a fold's contact, from positions, is a double root: ill-conditioned in t).
     z0 = np.concatenate([q_guess, [t_guess]])
-    z, _res, ok = _lm(crossing_residual if kernel_tangent else contact_residual, z0)
-    if not ok and kernel_tangent:
-        # some kernel-tangent crossings are better conditioned through the contact system
-        z, _res, ok = _lm(contact_residual, z0)
-    if not ok and not kernel_tangent:
-        # A reference that touches the fold's image tangentially (the admissible case) is a
-        # double root of the contact system, where Newton crawls. The crossing system imposes
-        # the tangency (u . xd = 0) instead: a simple root, a contact when u . e vanishes there.
-        z2, _res, ok2 = _lm(crossing_residual, z0)
-        e2, J2, _ = problem.state(z2[:n], float(z2[n]))
-        if ok2 and abs(float(_signed_sigma(J2)[1] @ e2)) <= tolerance:
-            z, ok = z2, True
+    z, _res, ok = _lm(tangency, z0)
+    system = tangency
+    if not ok:
+        z, _res, ok = _lm(contact, z0)
+        system = contact
     q_c, t_c = z[:n], float(z[n])
     e, Jc, xd = problem.state(q_c, t_c)
     _, u, v, S = _signed_sigma(Jc)
+    u = u if u @ u_ref >= 0 else -u
     corank = int(np.sum(S < 1e-8 * max(S[0], 1e-300)))
+    curvature, t_unc = (_contact_curvature(tangency, z, tangency(z)) if system is tangency
+                        else (0.0, float("nan")))
+    res_p, res_v = _resolution(problem, q_c, t_c, u, curvature, h)
+    if tolerance is not None:
+        res_p = res_v = tolerance
     rho_p = float(u @ e)
     rho_v = float(u @ xd)
+    common = {"kind": "kernel-tangent" if kernel_tangent else "fold", "corank": max(corank, 1),
+              "resolution_p": res_p, "resolution_v": res_v, "t_uncertainty": t_unc}
+    if not ok:
+        return Crossing(t_guess, q_guess, u=u, v=v, rho_p=rho_p, rho_v=rho_v, admissible=False,
+                        converged=False, note="the crossing solve did not converge; treated as "
+                        "inadmissible", **common)
+    ratio = f"|rho_p| = {abs(rho_p):.3g} against a resolvable {res_p:.3g}"
     if kernel_tangent:
-        admissible = ok and abs(rho_p) <= tolerance
-        note = ("position-level test (26): the reference must meet the singular set's image"
-                if admissible else
-                f"the reference misses the singular set's image by {abs(rho_p):.3g}: no bounded "
-                "joint solution passes; the passage will not be forced")
-        if not ok:
-            note = "the crossing solve did not converge; treated as inadmissible"
-    else:
-        if ok:
-            admissible = abs(rho_v) <= tolerance
-            note = ("fold contact with tangential reference velocity" if admissible else
-                    f"the reference leaves the image at the fold (rho_v = {rho_v:.3g})")
-        else:
-            admissible = True
-            note = "no contact: the reference turns back inside the image (no crossing)"
-    return Crossing(t_c if ok else t_guess, q_c if ok else q_guess,
-                    "kernel-tangent" if kernel_tangent else "fold", u, v, max(corank, 1),
-                    rho_p, rho_v, admissible, ok, note)
+        admissible = abs(rho_p) <= res_p
+        note = (f"position-level test (26): the reference meets the singular set's image "
+                f"({ratio})" if admissible else
+                f"the reference misses the singular set's image by {abs(rho_p):.3g} ({ratio}, "
+                f"{abs(rho_p) / res_p:.3g} times): no bounded joint solution passes; the passage "
+                "will not be forced")
+        return Crossing(t_c, q_c, u=u, v=v, rho_p=rho_p, rho_v=rho_v, admissible=admissible,
+                        converged=True, note=note, **common)
+    # A fold's image lies on the side of u . H(v, v): d = u . e there is the reference's
+    # distance inside it (> 0), outside it (< 0), or a contact (within the resolution).
+    side = float(np.sign(u @ problem.drift(q_c, v))) or 1.0
+    inside = side * rho_p
+    if abs(rho_p) <= res_p:
+        return Crossing(t_c, q_c, u=u, v=v, rho_p=rho_p, rho_v=rho_v, admissible=True,
+                        converged=True, note=f"fold contact with tangential reference velocity "
+                        f"({ratio}, t0 to {t_unc:.1g} s)", **common)
+    if inside > 0:
+        return Crossing(t_c, q_c, u=u, v=v, rho_p=rho_p, rho_v=rho_v, admissible=True,
+                        converged=False, note=f"no contact: the reference turns back "
+                        f"{inside:.3g} inside the image ({ratio}; no crossing)", **common)
+    # The reference leaves the image: it meets the fold's image transversally at two simple
+    # roots of the contact system, tau = -+ sqrt(2 |d0| / d''); the entry is the crossing.
+    lead = np.sqrt(2.0 * abs(rho_p) / max(abs(curvature), 1e-12))
+    z_in, _res, ok_in = _lm(contact, np.concatenate([q_c, [t_c - lead]]))
+    if ok_in and float(z_in[n]) < t_c:
+        q_c, t_c = z_in[:n], float(z_in[n])
+        e, Jc, xd = problem.state(q_c, t_c)
+        _, u_in, v, _ = _signed_sigma(Jc)
+        u = u_in if u_in @ u_ref >= 0 else -u_in
+        rho_v = float(u @ xd)
+    note = (f"the reference leaves the image at the fold by {abs(rho_p):.3g} ({ratio}, "
+            f"{abs(rho_p) / res_p:.3g} times; rho_v = {rho_v:.3g} at the entry, resolvable "
+            f"{res_v:.3g})")
+    return Crossing(t_c, q_c, u=u, v=v, rho_p=rho_p, rho_v=rho_v, admissible=False,
+                    converged=True, note=note, **common)
