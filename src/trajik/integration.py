@@ -194,14 +194,16 @@ def integrate(chain: Chain, task: Task, scheme: Scheme, t: NDArray[np.float64],
               ref: TaskReference, q_start: NDArray[np.float64], qd_start: NDArray[np.float64],
               integrator: str, window: float, error_tolerance: float,
               events: list[Event], info: dict[str, Any],
-              crossings: NDArray[np.float64] | None = None) -> JointTrajectory:
+              crossings: NDArray[np.float64] | None = None,
+              reduce: bool = False) -> JointTrajectory:
     """Run the compiled loop over the sampled reference and build the result.
 
     ``ref`` is the reference in the task's layout (:meth:`Task.adapt`), ``window`` the passage
     half-width in steps (0: no passage), ``events`` those found before the run and ``info`` the
     run's description, completed with the timings. The result's events are in time order.
     ``crossings``: times (s) of crossings an analysis predicted; with the passage on, the band
-    covers each of them whatever the run's own sigma does.
+    covers each of them whatever the run's own sigma does. ``reduce``: the band drops the
+    task's component along the left null vector instead of passing (the reduced task).
     """
     check_error_tolerance(error_tolerance)
     dof = chain.dof
@@ -242,7 +244,8 @@ def integrate(chain: Chain, task: Task, scheme: Scheme, t: NDArray[np.float64],
                         np.ascontiguousarray(ref.xdd), q_start, qd_start, float(window), K_band,
                         _NO_CROSSINGS if crossings is None else np.asarray(crossings, float),
                         lim_lo, lim_hi, lim_C, error_tolerance,
-                        Q, QD, QDD, X, E, ED, SIG, MAN, FLAGS, SIGNED, ALPHA, SLACK, STOP)
+                        Q, QD, QDD, X, E, ED, SIG, MAN, FLAGS, SIGNED, ALPHA, SLACK, STOP,
+                        reduce=reduce)
     loop_s = time.perf_counter() - tic
     _loop_loaded = True
     status = "ok"

@@ -17,7 +17,6 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from trajik._version import __version__
-from trajik.exceptions import InvalidScheme
 from trajik.integration import (
     Integrator,
     check_error_tolerance,
@@ -54,6 +53,7 @@ def track(
     passage_window: float | None = None,
     admissibility_tolerance: float | None = None,
     fallback_speed: float = 1.0,
+    passage_remedy: str = "damp",
     error_tolerance: float = 1e-2,
 ) -> JointTrajectory:
     """Solve a task trajectory into a joint trajectory by closed-loop inverse kinematics.
@@ -85,8 +85,9 @@ def track(
         Continue (and record a ``start-error`` event) when the start is off by more.
     passage : bool
         Analyse the reference's singular crossings first, then drive through the admissible
-        ones with the generic singular passage of SPEC section 4.1 (square task Jacobian; laws
-        ``resolved-rate``, ``inverse`` or ``resolved-acceleration`` with the exact inverse).
+        ones with the generic singular passage (square task Jacobian; laws
+        ``resolved-rate``, ``inverse`` or ``resolved-acceleration`` with the exact inverse;
+        :mod:`trajik.singular.passage` says what is done at each crossing).
         The passage band is held open around each crossing the analysis predicted (a state
         that lags the reference, as with Euler and a second-order law, may see sigma turn back
         short of zero). Each crossing becomes a ``singular-crossing`` event with the branch
@@ -106,6 +107,11 @@ def track(
         Joint speed (rad/s or m/s) the fallback damping is sized for:
         ``lambda = K |rho| / (2 fallback_speed)`` bounds the null-direction speed
         ``sigma |u . r| / (sigma^2 + lambda^2) <= |u . r| / (2 lambda)``.
+    passage_remedy : {"damp", "reduce"}
+        What to do at an inadmissible crossing: ``"damp"`` falls back to damped least squares
+        sized by ``fallback_speed``; ``"reduce"`` reduces the task by its component along the
+        left null vector near the crossing (the robot treated as redundant, the second paper's
+        remedy) and restores the full task after it (:mod:`trajik.singular.passage`).
     error_tolerance : float
         A ``task-error`` event marks the stretches where ``||e||`` exceeds this (task units, m
         and rad): the reference may leave the workspace, or the scheme cannot keep up.
@@ -151,47 +157,31 @@ def track(
     if passage:  # the analysis needs a checked start; otherwise the run's first sample tells
         start_err, events = start_events(*start)
     info: dict[str, Any] = {"trajik_version": __version__, "chain": chain.name}
-    extra_events: list[Event] = []
-    report = None
+    how = report = None
     if passage:
-        if not np.isfinite(fallback_speed) or fallback_speed <= 0:
-            raise InvalidScheme("run.fallback_speed", "must be a positive speed",
-                                got=fallback_speed)
         # imported here: the analysis predicts the crossings with a track of its own
         from trajik.singular.analysis import analyze
+        from trajik.singular.passage import plan
 
         report = analyze(chain, reference, task, q0=q_start, dt=max(dt, 0.005),
                          t_start=float(t[0]), t_end=float(t[-1]),
                          tolerance=admissibility_tolerance)
-        info["singularities"] = report.as_dict()
-        bad = [c for c in report.crossings if not c.admissible]
-        if bad:
-            gain = _first_order_gain(scheme)
-            worst = max(abs(c.rho_p if c.kind == "kernel-tangent" else c.rho_v) for c in bad)
-            damping = max(gain * worst / (2.0 * fallback_speed), 1e-3)
-            scheme = dataclasses.replace(scheme, inverse="dls-adaptive", damping=damping,
-                                         threshold=max(scheme.threshold, 2.0 * damping))
-            window = 0.0
-            info["fallback"] = {"inverse": "dls-adaptive", "damping": damping}
-            extra_events = [Event(
-                "inadmissible-crossing",
-                f"{c}; fell back to damped least squares (damping {damping:.3g}): bounded "
-                "joints, inexact task near the crossing", c.t, c.t,
-                int(np.argmin(np.abs(t - c.t))), int(np.argmin(np.abs(t - c.t))),
-                abs(c.rho_p if c.kind == "kernel-tangent" else c.rho_v)) for c in bad]
+        how = plan(report, scheme, t, window, passage_remedy, fallback_speed)
+        scheme, window = how.scheme, how.window
+        info.update(how.info)
     info.update(task=task.describe(), scheme=scheme.describe(), integrator=integrator, dt=dt,
                 start_error=start_err, passage_window=window)
-    # the band is held open around each crossing the analysis predicted and will be passed
-    predicted = None
-    if window > 0 and report is not None:
-        predicted = np.array([c.t for c in report.crossings if c.admissible and c.converged])
     traj = integrate(chain, task, scheme, t, ref, q_start, qd_start, integrator, window,
-                     error_tolerance, events + extra_events, info, crossings=predicted)
+                     error_tolerance, events + (how.events if how else []), info,
+                     crossings=how.crossings if how and window > 0 else None,
+                     reduce=bool(how and how.reduce))
     if start_err is None:
         start_err, start_ev = start_events(*start, first=(traj.e[0], float(traj.sigma[0])))
         traj = _amended(traj, start_ev, start_error=start_err)
-    if window > 0 and report is not None:
-        traj = _amended(traj, _missed_crossings(traj, report.crossings, dt, integrator, scheme))
+    if how is not None and report is not None:
+        from trajik.singular.passage import finish
+
+        traj = finish(traj, how, report, dt, integrator, scheme)
     return traj
 
 
@@ -203,45 +193,3 @@ def _amended(traj: JointTrajectory, events: list[Event], **info: Any) -> JointTr
     merged = sorted(traj.events + tuple(events), key=lambda ev: (ev.index_start, ev.index_end))
     return dataclasses.replace(traj, events=tuple(merged), info={**traj.info, **info},
                                status=status_of(merged, traj.status == "diverged"))
-
-
-# How far from the analysed crossing time the run's own crossing may be (s, or steps of dt):
-# the analysis predicts it on a coarser grid.
-_CROSSING_SLACK_S = 0.02
-_CROSSING_SLACK_STEPS = 10
-
-
-def _missed_crossings(traj: JointTrajectory, crossings: Any, dt: float, integrator: str,
-                      scheme: Scheme) -> list[Event]:
-    """A warning for each admissible crossing the run did not pass through.
-
-    Near a fold the run can turn back (the velocity-reversing branch, also an exact solution
-    of the task) when its state lags the reference, e.g. with forward Euler and a second-order
-    law: the task is tracked, but not along the branch the passage is meant to follow.
-    """
-    slack = max(_CROSSING_SLACK_S, _CROSSING_SLACK_STEPS * dt)
-    passed = traj.events_of("singular-crossing")
-    out = []
-    for c in crossings:
-        if not (c.admissible and c.converged) or not traj.t[0] + slack <= c.t <= traj.t[-1] - slack:
-            continue
-        if any(ev.t_start - slack <= c.t <= ev.t_end + slack for ev in passed):
-            continue
-        k = int(np.argmin(np.abs(traj.t - c.t)))
-        hint = ("use integrator='rk4' or a smaller dt" if integrator == "euler" and
-                scheme.is_second_order else "use a smaller dt or a wider passage_window")
-        out.append(Event(
-            "missed-crossing",
-            f"the analysis predicts a {c.kind} crossing at t = {c.t:.4g} s, but the run did "
-            f"not pass it (smallest sigma there {float(traj.sigma[k]):.3g}): it turned back "
-            f"onto the other branch; {hint}", c.t, c.t, k, k, float(traj.sigma[k])))
-    return out
-
-
-def _first_order_gain(scheme: Scheme) -> float:
-    if scheme.law == "resolved-acceleration" or scheme.law == "second-order":
-        return float(np.max(np.asarray(scheme.Kp, dtype=float) /
-                            np.asarray(scheme.Kd, dtype=float)))
-    if scheme.law == "resolved-rate":
-        return 1.0
-    return float(np.max(np.asarray(scheme.K, dtype=float)))

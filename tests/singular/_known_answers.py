@@ -120,9 +120,13 @@ def _clear(chain, task, path, t0, t_end, joint):
     if int(np.sum(np.sign(det[:-1]) * np.sign(det[1:]) < 0)) != 1:
         return False
     sigma = np.linalg.svd(J, compute_uv=False)[:, -1]
-    far = np.abs(t - t0) > 0.08
-    scale = np.linalg.svd(J, compute_uv=False)[:, 0].min()
-    if sigma[far].min() < 0.02 * scale:
+    # no near-contact with another singular point: the analysis examines minima below 1e-2
+    minima = np.flatnonzero((sigma[1:-1] <= sigma[:-2]) & (sigma[1:-1] <= sigma[2:])) + 1
+    others = minima[np.abs(t[minima] - t0) > 0.01]
+    if others.size and sigma[others].min() < 0.015:
+        return False
+    # and it is a crossing, not a path hugging the singular set: clear of it on both sides
+    if sigma[t < t0].max() < 0.015 or sigma[t > t0].max() < 0.015:
         return False
     if chain.dof == 6:  # ZYX Euler angles: keep the pitch away from +-90 deg
         pitch = np.arcsin(np.clip(-chain.fk(q)[:, 2, 0], -1, 1))

@@ -150,3 +150,72 @@ def test_plain_resolved_rate_fails_at_the_crossing_and_says_so(t_start):
     (ev,) = traj.events_of("diverged")
     assert ev.t_start == pytest.approx(3.0, abs=1e-3)
     assert traj.t[-1] < 3.0 and np.all(np.isfinite(traj.q))
+
+
+class Shifted:
+    """A reference moved by a constant vector (its velocity unchanged)."""
+
+    def __init__(self, ref, offset):
+        self.ref, self.offset = ref, np.asarray(offset, float)
+        self.t_start, self.t_end = ref.t_start, ref.t_end
+
+    def sample(self, t):
+        s = self.ref.sample(t)
+        return Samples(s.t, s.x + self.offset, s.xd, s.xdd, None)
+
+
+def _stretched_2r():
+    # q2* crosses 0 (the arm stretched: the image's boundary is the circle of radius 1.7 m)
+    chain = presets.planar2r()
+    task = Task.position_only("xy")
+    ref = JointPathReference(chain, task, polynomial_path([[0.3, 0.15], [0.2, -0.5],
+                                                            [0.4, 0.2]]), 1.0)
+    t0 = float(so.brentq(lambda t: ref.joints([t])[0][0, 1], 0.1, 0.9))
+    return chain, task, ref, t0
+
+
+@pytest.mark.parametrize("delta", [1e-3, 1e-4, 1e-5])
+def test_a_fold_reference_outside_the_image_is_caught(delta):
+    chain, task, ref, t0 = _stretched_2r()
+    x0 = ref.sample(np.array([t0])).x[0]
+    out = Shifted(ref, delta * x0 / np.linalg.norm(x0))  # radially outward: out of reach
+    report = analyze(chain, out, task, q0=_reach(chain, task, out), dt=0.005)
+    (c,) = report.crossings
+    assert c.kind == "fold" and not c.admissible and c.converged
+    assert abs(c.rho_p) == pytest.approx(delta, rel=0.05)  # the distance seen through u
+    assert c.margin > 10  # not a close call
+    # it enters the singular image before the tangency: rho_v is the speed it leaves at
+    assert c.t < t0 and abs(c.rho_v) > c.resolution_v
+    assert "leaves the image" in c.note and "times" in c.note
+
+
+def test_a_fold_reference_just_inside_the_image_turns_back():
+    chain, task, ref, t0 = _stretched_2r()
+    x0 = ref.sample(np.array([t0])).x[0]
+    inside = Shifted(ref, -1e-4 * x0 / np.linalg.norm(x0))
+    report = analyze(chain, inside, task, q0=_reach(chain, task, inside), dt=0.005)
+    (c,) = report.crossings
+    assert c.admissible and not c.converged and "turns back" in c.note
+    assert c.t == pytest.approx(t0, abs=1e-6)  # the tangency
+
+
+def _reach(chain, task, ref):
+    from trajik.schemes import solve_ik
+
+    return solve_ik(chain, task, ref.sample(np.array([0.0])).x[0], np.array([0.3, 0.15])).q
+
+
+@pytest.mark.parametrize("shift", [1e-3, 3e-3])
+def test_small_shifts_of_the_ellipse_are_still_inadmissible(shift):
+    ref = Ellipse27(shift)
+    report = analyze(CHAIN, ref, CHART, q0=_start(ref), dt=0.005)
+    (c,) = report.crossings
+    assert c.kind == "kernel-tangent" and not c.admissible
+    assert c.margin > 100
+    assert f"{c.margin:.3g} times" in c.note
+
+
+def test_the_admissible_ellipse_is_far_from_the_verdicts_edge():
+    ref = Ellipse27()
+    (c,) = analyze(CHAIN, ref, CHART, q0=_start(ref), dt=0.005).crossings
+    assert c.admissible and c.margin < 1e-3 and c.t_uncertainty < 1e-9

@@ -123,13 +123,56 @@ def test_a_crossing_the_run_did_not_pass_is_reported():
     # the run near it is a warning that names the fix
     from types import SimpleNamespace
 
-    from trajik.tracking import _missed_crossings
+    from trajik.singular.passage import missed_crossings
 
     scheme = Scheme("resolved-acceleration", Kp=100.0, Kd=20.0)
     traj, _ = _solve("PUMA elbow fold", scheme, 0.001, 0.0, integrator="euler", passage=True)
     turned_back = dataclasses.replace(traj, events=())
     crossing = SimpleNamespace(t=0.5, kind="fold", admissible=True, converged=True)
-    (missed,) = _missed_crossings(turned_back, [crossing], 0.001, "euler", scheme)
+    (missed,) = missed_crossings(turned_back, [crossing], 0.001, "euler", scheme)
     assert missed.kind == "missed-crossing" and missed.t_start == pytest.approx(0.5, abs=1e-3)
     assert "integrator='rk4'" in missed.message
-    assert not _missed_crossings(traj, [crossing], 0.001, "euler", scheme)
+    assert not missed_crossings(traj, [crossing], 0.001, "euler", scheme)
+
+
+def _shifted_ellipse(remedy):
+    from trajik.demos.irb6 import Example27
+    from trajik.schemes import solve_ik
+    from trajik.singular import irb6
+
+    chain, chart = presets.irb6_on_track(), presets.irb6_chart()
+    ref = Example27(shift_y1=0.01)
+    t = np.array([0.0])
+    q0 = solve_ik(chain, chart, ref.sample(t).x[0],
+                  irb6.solve_normal_form(t, *irb6.example27_reference(t)).q[0]).q
+    return track(chain, ref, Scheme("inverse", K=50.0), q0=q0, dt=0.001, task=chart,
+                 integrator="rk4", passage=True, passage_remedy=remedy)
+
+
+def test_the_reduced_task_drops_u_near_an_inadmissible_crossing_and_restores_it():
+    traj = _shifted_ellipse("reduce")
+    (ev,) = traj.events_of("inadmissible-crossing")
+    assert "reduced by its component along u" in ev.message and "restored" in ev.message
+    assert ev.t_start < 3.0 < ev.t_end
+    assert not traj.events_of("singular-crossing") and traj.status == "events"
+    a, b = traj.info["fallback"]["windows"][0]
+    u = np.asarray(traj.info["singularities"]["crossings"][0]["u"])
+    err = traj.error_norm
+    # the full task is tracked exactly outside the window, up to the recovery after it
+    assert err[traj.t < a].max() < 1e-6
+    assert err[-1] < 1e-9
+    # the error inside is the dropped component along u, and it never exceeds what the
+    # shifted reference misses the image by, by more than the drift of u over the window
+    inside = (traj.t >= a) & (traj.t <= b)
+    along_u = np.abs(traj.e[inside] @ u)
+    assert along_u.max() == pytest.approx(err[inside].max(), rel=0.2)
+    assert 0.005 < err.max() < 0.05
+    assert np.abs(traj.qd).max() < 5.0  # bounded: forced, the elbow winds at kilo-rad/s
+
+
+def test_an_unknown_remedy_is_named():
+    from trajik.exceptions import InvalidScheme
+
+    with pytest.raises(InvalidScheme, match="run.passage_remedy"):
+        _solve("2R fold", Scheme("inverse", K=50.0), 0.001, 0.0, passage=True,
+               passage_remedy="bounce")

@@ -158,6 +158,7 @@ class Passage(NamedTuple):
     info: NDArray[np.float64]  # (4,)
     Jdt: NDArray[np.float64]  # (6, nj)
     Jd: NDArray[np.float64]  # (6, dof)
+    reduce: NDArray[np.int64]  # (1,) 1: the band drops the null direction (the reduced task)
 
 
 @njit(cache=True, fastmath={"contract"}, forceinline=True)
@@ -421,7 +422,8 @@ class _Integrate:
                  law, inv, K, Kp, Kd, Kv, lam_max, eps, null_gain, q_rest, vmax,
                  integrator, t, xref, vref, aref, q0, qd0, passage_m, K_band, crossings,
                  lim_lo, lim_hi, lim_C, err_tol,
-                 Q, QD, QDD, X, E, ED, SIG, MAN, FLAGS, SIGNED, ALPHA, SLACK, STOP):
+                 Q, QD, QDD, X, E, ED, SIG, MAN, FLAGS, SIGNED, ALPHA, SLACK, STOP,
+                 reduce=False):
         """Integrate the scheme over the time grid ``t`` (N,).
 
         The reference arrays have one row per sample (Euler) or per half step (RK4: rows ``2k``
@@ -434,7 +436,9 @@ class _Integrate:
         integrated with the singular-passage velocity of :mod:`trajik._kernels.passage` (gain
         ``K_band``); a second-order scheme then has its velocity state overwritten with it. So
         is a sample within ``passage_m`` steps of one of the times ``crossings`` (s; the
-        crossings an analysis predicted, empty for none).
+        crossings an analysis predicted, empty for none). With ``reduce`` the band drops the
+        null direction instead (the reduced task of an inadmissible crossing: the component
+        of ``r`` along the left null vector is not tracked there).
         ``SIGNED`` receives the signed smallest singular value, ``ALPHA`` (N, 2) the chosen and
         the other root in the band (both written only with the passage on: pass empty arrays
         otherwise).
@@ -467,7 +471,7 @@ class _Integrate:
         passage = Passage(u_prev=np.zeros(dof), v_prev=np.zeros(dof),
                           have_prev=np.zeros(1, dtype=np.int64),
                           qd_last=np.array(qd0, dtype=np.float64), info=e(4), Jdt=e((6, nj)),
-                          Jd=e((6, dof)))
+                          Jd=e((6, dof)), reduce=np.full(1, int(reduce), dtype=np.int64))
         c = kernel_ready
         return _run((c(chain_fixed), c(chain_axis), c(chain_kind), c(coupling), c(offset)),
                     is_identity(coupling), c(pos_rows), orient, c(iseq), rev, c(A), c(b),
@@ -571,7 +575,8 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
                 passage_velocity(fixed, axis, kind, coupling, offset,
                                  pos_rows, orient, iseq, rev, A, b, K_band, sq,
                                  xref[rr], vref[rr], aref[rr], ps.u_prev, ps.v_prev,
-                                 ps.have_prev, ps.qd_last, w.out, ps.info, w.theta, w.thetad,
+                                 ps.have_prev, ps.reduce, ps.qd_last, w.out, ps.info, w.theta,
+                                 w.thetad,
                                  w.z, w.o, w.R, w.p, w.Jt6, w.J, ps.Jdt, ps.Jd, w.drift, sx, se,
                                  w.Jt, w.dr)
                 if stage == 0:
@@ -678,8 +683,9 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
             passage_velocity(fixed, axis, kind, coupling, offset,
                              pos_rows, orient, iseq, rev, A, b, K_band, q,
                              xref[rr], vref[rr], aref[rr], ps.u_prev, ps.v_prev, ps.have_prev,
-                             ps.qd_last, qd, ps.info, w.theta, w.thetad, w.z, w.o, w.R, w.p,
-                             w.Jt6, w.J, ps.Jdt, ps.Jd, w.drift, st.x, st.e, w.Jt, w.dr)
+                             ps.reduce, ps.qd_last, qd, ps.info, w.theta, w.thetad, w.z, w.o,
+                             w.R, w.p, w.Jt6, w.J, ps.Jdt, ps.Jd, w.drift, st.x, st.e, w.Jt,
+                             w.dr)
         # An RK4 stage that lands on a singularity can throw q within one step while the
         # sampled velocities stay moderate: the position increment tells (NaN included).
         jump = 0.0

@@ -65,16 +65,52 @@ def solve_null_quadratic(A, B, c, alpha_prev):
     return r1, r2, flags
 
 
+# Relative round-off of u . r (the regular null component's numerator).
+_ROUND_OFF = 1e-14
+
+
+@njit(cache=True, fastmath={"contract"})
+def blend_null_component(alpha_sing, ur, ue, sigma, dsigma, qd_p, r):
+    """The null component ``alpha``: the singular-set root blended with ``u . r / sigma``.
+
+    The root of the solvability quadratic is exact on the singular set only: at a distance
+    ``sigma`` it misses the term ``sigma v . qdd`` of the differentiated task equation, an error
+    ``~ |sigma| W / (2 |dsigma|)`` (``dsigma = A alpha + B``, the rate of sigma per unit null
+    speed; ``W ~ |qd|^2`` per unit length, the size of ``v . qdd``). The regular component
+    ``u . r / sigma`` is exact for the law but divides the feedback ``K u . e`` and the
+    round-off of ``u . r`` by ``sigma``. Each is weighted by the inverse of its error squared,
+    so the band keeps the root where sigma vanishes and the regular solution where it can.
+    """
+    if sigma == 0.0:
+        return alpha_sing
+    speed2 = alpha_sing * alpha_sing
+    for j in range(qd_p.shape[0]):
+        speed2 += qd_p[j] * qd_p[j]
+    rn = 0.0
+    for i in range(r.shape[0]):
+        rn += r[i] * r[i]
+    err_sing = abs(sigma) * speed2 / (2.0 * abs(dsigma) + 1e-300)
+    err_reg = (abs(ue) + _ROUND_OFF * np.sqrt(rn)) / abs(sigma)
+    if not err_sing > 0.0:
+        return alpha_sing
+    w_sing = 1.0 / (err_sing * err_sing)
+    w_reg = 1.0 / (err_reg * err_reg + 1e-300)
+    return (w_sing * alpha_sing + w_reg * ur / sigma) / (w_sing + w_reg)
+
+
 @njit(cache=True, fastmath={"contract"})
 def passage_velocity(chain_fixed, chain_axis, chain_kind, coupling, offset,
                      pos_rows, orient, iseq, rev, A, b, K, q, xref, vref, aref,
-                     u_prev, v_prev, have_prev, qd_prev, out, info,
+                     u_prev, v_prev, have_prev, reduce, qd_prev, out, info,
                      W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd, W_drift,
                      x, e, Jt, dr):
     """Joint velocity ``out = qd_p + alpha v`` inside a singular band.
 
     ``u_prev, v_prev`` (n,) and ``have_prev[0]`` carry the singular pair between calls for sign
     continuity; ``qd_prev`` is the previous joint velocity (its null component picks the root).
+    With ``reduce[0]`` set the null component is zero: ``out = qd_p`` is the pseudo-inverse
+    solution of the reduced task ``P J qd = P r`` that drops the row along ``u`` (``P`` a row
+    basis of its complement; for the current ``u``, ``(P J)^+ P r = qd_p``).
     ``info`` receives ``(alpha, other root, signed sigma, flags)``.
     """
     n = q.shape[0]
@@ -131,9 +167,18 @@ def passage_velocity(chain_fixed, chain_axis, chain_kind, coupling, offset,
     c = args_c - uxdd
     alpha_prev = np.dot(v, qd_prev)
     alpha, other, flags = solve_null_quadratic(qa, qb, c, alpha_prev)
-    if not np.isfinite(alpha):
+    if reduce[0]:
+        alpha, other, flags = 0.0, np.nan, 0
+    elif not np.isfinite(alpha):
         alpha = alpha_prev
         flags |= NO_REAL_ROOT
+    else:
+        ur = 0.0
+        ue = 0.0
+        for i in range(m):
+            ur += u[i] * r[i]
+            ue += u[i] * K[i] * e[i]
+        alpha = blend_null_component(alpha, ur, ue, sigma, qa * alpha + qb, qd_p, r)
     for j in range(n):
         out[j] = qd_p[j] + alpha * v[j]
         u_prev[j] = u[j]

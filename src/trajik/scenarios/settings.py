@@ -13,6 +13,7 @@ from trajik.models import Chain
 from trajik.scenarios._doc import Table, as_number, library_errors, suggest, type_name
 from trajik.scenarios.robot import q_in_si
 from trajik.schemes.scheme import INVERSES, LAWS, Scheme
+from trajik.singular.passage import REMEDIES
 
 __all__ = ["DEFAULT_FIGURES", "FIGURES", "FORMATS", "METHODS", "OutputSettings", "RunSettings",
            "build_output", "build_run", "build_scheme"]
@@ -21,9 +22,9 @@ SCHEME_KEYS = ("law", "inverse", "K", "Kp", "Kd", "Kv", "damping", "threshold", 
                "q_rest", "degrees")
 RUN_KEYS = ("dt", "integrator", "t_start", "t_end", "q0", "q_guess", "qd0", "degrees",
             "method", "start_tolerance", "allow_start_error", "passage_window",
-            "admissibility_tolerance", "fallback_speed")
+            "admissibility_tolerance", "fallback_speed", "passage_remedy")
 #: Keys of the generic singular passage (``method = "generic"``).
-PASSAGE_KEYS = ("passage_window", "admissibility_tolerance", "fallback_speed")
+PASSAGE_KEYS = ("passage_window", "admissibility_tolerance", "fallback_speed", "passage_remedy")
 OUTPUT_KEYS = ("directory", "formats", "figures", "report", "degrees")
 METHODS = ("clik", "normal-form", "generic")
 FORMATS = ("csv", "npz", "json")
@@ -124,7 +125,7 @@ class RunSettings:
     start_tolerance: float
     allow_start_error: bool
     degrees: bool
-    passage: dict[str, float]
+    passage: dict[str, Any]
     admissibility_tolerance: float | None = None
 
 
@@ -150,13 +151,14 @@ def build_run(table: Table, chain: Chain) -> RunSettings:
                                 got=table.get("q_guess"))
         q0 = q_in_si(q0_raw, table.key("q0"), chain, degrees)
     qd0 = q_in_si(table.get("qd0"), table.key("qd0"), chain, degrees) if "qd0" in table else None
-    passage: dict[str, float] = {}
+    passage: dict[str, Any] = {}
     for key in PASSAGE_KEYS:
         if key in table:
             if method != "generic":
                 raise ScenarioError(table.key(key), "only meaningful with method = 'generic'",
                                     got=table.get(key), expected="run.method = \"generic\"")
-            passage[key] = table.number(key, positive=True)
+            passage[key] = (table.string(key, choices=REMEDIES) if key == "passage_remedy"
+                            else table.number(key, positive=True))
     return RunSettings(
         dt=dt, integrator=integrator, t_start=table.optional_number("t_start"),
         t_end=table.optional_number("t_end"), q0=q0, q_guess=q_guess, qd0=qd0, method=method,

@@ -379,6 +379,8 @@ def _examine(problem: _Problem, t: NDArray[np.float64], Q: NDArray[np.float64], 
     corank = int(np.sum(S < 1e-8 * max(S[0], 1e-300)))
     curvature, t_unc = (_contact_curvature(tangency, z, tangency(z)) if system is tangency
                         else (0.0, float("nan")))
+    if kernel_tangent:  # the foot points form no curve there (v is tangent to the set)
+        curvature = 0.0
     res_p, res_v = _resolution(problem, q_c, t_c, u, curvature, h)
     if tolerance is not None:
         res_p = res_v = tolerance
