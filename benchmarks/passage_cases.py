@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "singular"))
-import _known_answers as ka  # noqa: E402
+import _known_answers as ka
 
-from trajik.schemes import Scheme  # noqa: E402
-from trajik.singular.analysis import analyze  # noqa: E402
-from trajik.tracking import track  # noqa: E402
+from trajik.schemes import Scheme
+from trajik.singular.analysis import analyze
+from trajik.tracking import track
 
 seeds = int(sys.argv[1]) if len(sys.argv) > 1 else 13
 rows: dict[tuple[str, str], list[tuple[float, ...]]] = {}

@@ -1,4 +1,4 @@
-"""The IRb-6 ellipse shifted by 1 cm (inadmissible): damped least squares against the reduced task."""
+"""The IRb-6 ellipse shifted by 1 cm (inadmissible): damped least squares vs the reduced task."""
 
 import sys
 

@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from trajik._kernels import clik as _clik
+from trajik._kernels import passage as _passage
 from trajik.exceptions import InvalidReference, InvalidScheme, SingularityError, StartMismatch
 from trajik.kinematics.tasks import Task, TaskReference
 from trajik.models import Chain
@@ -245,7 +246,8 @@ def integrate(chain: Chain, task: Task, scheme: Scheme, t: NDArray[np.float64],
                         _NO_CROSSINGS if crossings is None else np.asarray(crossings, float),
                         lim_lo, lim_hi, lim_C, error_tolerance,
                         Q, QD, QDD, X, E, ED, SIG, MAN, FLAGS, SIGNED, ALPHA, SLACK, STOP,
-                        reduce=reduce)
+                        mode=_passage.REDUCED if reduce else (
+                            _passage.PASSAGE if scheme.is_second_order else _passage.BLENDED))
     loop_s = time.perf_counter() - tic
     _loop_loaded = True
     status = "ok"

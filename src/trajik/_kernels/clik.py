@@ -158,7 +158,7 @@ class Passage(NamedTuple):
     info: NDArray[np.float64]  # (4,)
     Jdt: NDArray[np.float64]  # (6, nj)
     Jd: NDArray[np.float64]  # (6, dof)
-    reduce: NDArray[np.int64]  # (1,) 1: the band drops the null direction (the reduced task)
+    mode: NDArray[np.int64]  # (1,) the band's mode (passage.PASSAGE, REDUCED or BLENDED)
 
 
 @njit(cache=True, fastmath={"contract"}, forceinline=True)
@@ -423,7 +423,7 @@ class _Integrate:
                  integrator, t, xref, vref, aref, q0, qd0, passage_m, K_band, crossings,
                  lim_lo, lim_hi, lim_C, err_tol,
                  Q, QD, QDD, X, E, ED, SIG, MAN, FLAGS, SIGNED, ALPHA, SLACK, STOP,
-                 reduce=False):
+                 mode=0):
         """Integrate the scheme over the time grid ``t`` (N,).
 
         The reference arrays have one row per sample (Euler) or per half step (RK4: rows ``2k``
@@ -436,9 +436,10 @@ class _Integrate:
         integrated with the singular-passage velocity of :mod:`trajik._kernels.passage` (gain
         ``K_band``); a second-order scheme then has its velocity state overwritten with it. So
         is a sample within ``passage_m`` steps of one of the times ``crossings`` (s; the
-        crossings an analysis predicted, empty for none). With ``reduce`` the band drops the
-        null direction instead (the reduced task of an inadmissible crossing: the component
-        of ``r`` along the left null vector is not tracked there).
+        crossings an analysis predicted, empty for none). ``mode`` is the band's mode
+        (:data:`trajik._kernels.passage.PASSAGE`, ``BLENDED`` or ``REDUCED``: the reduced task
+        of an inadmissible crossing, whose component along the left null vector is not
+        tracked there).
         ``SIGNED`` receives the signed smallest singular value, ``ALPHA`` (N, 2) the chosen and
         the other root in the band (both written only with the passage on: pass empty arrays
         otherwise).
@@ -471,7 +472,7 @@ class _Integrate:
         passage = Passage(u_prev=np.zeros(dof), v_prev=np.zeros(dof),
                           have_prev=np.zeros(1, dtype=np.int64),
                           qd_last=np.array(qd0, dtype=np.float64), info=e(4), Jdt=e((6, nj)),
-                          Jd=e((6, dof)), reduce=np.full(1, int(reduce), dtype=np.int64))
+                          Jd=e((6, dof)), mode=np.full(1, int(mode), dtype=np.int64))
         c = kernel_ready
         return _run((c(chain_fixed), c(chain_axis), c(chain_kind), c(coupling), c(offset)),
                     is_identity(coupling), c(pos_rows), orient, c(iseq), rev, c(A), c(b),
@@ -575,7 +576,7 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
                 passage_velocity(fixed, axis, kind, coupling, offset,
                                  pos_rows, orient, iseq, rev, A, b, K_band, sq,
                                  xref[rr], vref[rr], aref[rr], ps.u_prev, ps.v_prev,
-                                 ps.have_prev, ps.reduce, ps.qd_last, w.out, ps.info, w.theta,
+                                 ps.have_prev, ps.mode, ps.qd_last, w.out, ps.info, w.theta,
                                  w.thetad,
                                  w.z, w.o, w.R, w.p, w.Jt6, w.J, ps.Jdt, ps.Jd, w.drift, sx, se,
                                  w.Jt, w.dr)
@@ -683,7 +684,7 @@ def _run(chain, identity, pos_rows, orient, iseq, rev, A, b,
             passage_velocity(fixed, axis, kind, coupling, offset,
                              pos_rows, orient, iseq, rev, A, b, K_band, q,
                              xref[rr], vref[rr], aref[rr], ps.u_prev, ps.v_prev, ps.have_prev,
-                             ps.reduce, ps.qd_last, qd, ps.info, w.theta, w.thetad, w.z, w.o,
+                             ps.mode, ps.qd_last, qd, ps.info, w.theta, w.thetad, w.z, w.o,
                              w.R, w.p, w.Jt6, w.J, ps.Jdt, ps.Jd, w.drift, st.x, st.e, w.Jt,
                              w.dr)
         # An RK4 stage that lands on a singularity can throw q within one step while the

@@ -18,6 +18,7 @@ from numba import njit
 from trajik._kernels.chain import evaluate_into
 from trajik._kernels.tasks import task_dims, task_eval
 
+PASSAGE, REDUCED, BLENDED = 0, 1, 2  # the band's modes (see passage_velocity)
 NO_REAL_ROOT = 1  # the quadratic had no real root: the vertex -B/A was taken
 OTHER_ROOT_FINITE = 2  # a fold: the other root (the "bounce" branch) is finite
 
@@ -101,16 +102,19 @@ def blend_null_component(alpha_sing, ur, ue, sigma, dsigma, qd_p, r):
 @njit(cache=True, fastmath={"contract"})
 def passage_velocity(chain_fixed, chain_axis, chain_kind, coupling, offset,
                      pos_rows, orient, iseq, rev, A, b, K, q, xref, vref, aref,
-                     u_prev, v_prev, have_prev, reduce, qd_prev, out, info,
+                     u_prev, v_prev, have_prev, mode, qd_prev, out, info,
                      W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd, W_drift,
                      x, e, Jt, dr):
     """Joint velocity ``out = qd_p + alpha v`` inside a singular band.
 
     ``u_prev, v_prev`` (n,) and ``have_prev[0]`` carry the singular pair between calls for sign
     continuity; ``qd_prev`` is the previous joint velocity (its null component picks the root).
-    With ``reduce[0]`` set the null component is zero: ``out = qd_p`` is the pseudo-inverse
-    solution of the reduced task ``P J qd = P r`` that drops the row along ``u`` (``P`` a row
-    basis of its complement; for the current ``u``, ``(P J)^+ P r = qd_p``).
+    ``mode[0]`` is the mode: :data:`PASSAGE` takes the quadratic's root; :data:`BLENDED`
+    blends it with the regular component (:func:`blend_null_component`; for first-order laws,
+    whose state follows ``J qd = r`` outside the band); :data:`REDUCED` makes the null
+    component zero: ``out = qd_p`` is the pseudo-inverse solution of the reduced task
+    ``P J qd = P r`` that drops the row along ``u`` (``P`` a row basis of its complement; for
+    the current ``u``, ``(P J)^+ P r = qd_p``).
     ``info`` receives ``(alpha, other root, signed sigma, flags)``.
     """
     n = q.shape[0]
@@ -167,12 +171,12 @@ def passage_velocity(chain_fixed, chain_axis, chain_kind, coupling, offset,
     c = args_c - uxdd
     alpha_prev = np.dot(v, qd_prev)
     alpha, other, flags = solve_null_quadratic(qa, qb, c, alpha_prev)
-    if reduce[0]:
+    if mode[0] == REDUCED:
         alpha, other, flags = 0.0, np.nan, 0
     elif not np.isfinite(alpha):
         alpha = alpha_prev
         flags |= NO_REAL_ROOT
-    else:
+    elif mode[0] == BLENDED:
         ur = 0.0
         ue = 0.0
         for i in range(m):

@@ -264,8 +264,16 @@ def analyze(
             picked[-1] = k
     problem = _Problem(chain, task, reference)
     h = (t1 - t0) / steps
-    crossings = tuple(_examine(problem, predicted.t, predicted.q, k, h, tolerance)
-                      for k in picked)
+    found = [_examine(problem, predicted.t, predicted.q, k, h, tolerance) for k in picked]
+    # The bounded predictor may turn back at a fold (the velocity-reversing branch) with sigma
+    # hovering above the threshold: where it enters the near-singular region is a hint too,
+    # kept when its solve converges on a crossing not found already.
+    entries = np.flatnonzero((sigma[:-1] >= sigma_threshold) & (sigma[1:] < sigma_threshold)) + 1
+    for k in entries:
+        c = _examine(problem, predicted.t, predicted.q, int(k), h, tolerance)
+        if c.converged and all(abs(c.t - o.t) > 1e-6 for o in found):
+            found.append(c)
+    crossings = tuple(sorted(found, key=lambda c: c.t))
     return SingularityReport(crossings, predicted.t, np.asarray(sigma, dtype=np.float64),
                              np.asarray(det, dtype=np.float64))
 
@@ -386,12 +394,18 @@ def _examine(problem: _Problem, t: NDArray[np.float64], Q: NDArray[np.float64], 
         res_p = res_v = tolerance
     rho_p = float(u @ e)
     rho_v = float(u @ xd)
-    common = {"kind": "kernel-tangent" if kernel_tangent else "fold", "corank": max(corank, 1),
-              "resolution_p": res_p, "resolution_v": res_v, "t_uncertainty": t_unc}
+    kind = "kernel-tangent" if kernel_tangent else "fold"
+
+    def verdict(t_c: float, q_c: NDArray[np.float64], u: NDArray[np.float64],
+                v: NDArray[np.float64], rho_v: float, admissible: bool, converged: bool,
+                note: str) -> Crossing:
+        return Crossing(t_c, q_c, kind, u, v, max(corank, 1), rho_p, rho_v, admissible,
+                        converged, note, res_p, res_v, t_unc)
+
     if not ok:
-        return Crossing(t_guess, q_guess, u=u, v=v, rho_p=rho_p, rho_v=rho_v, admissible=False,
+        return verdict(t_guess, q_guess, u, v, rho_v, admissible=False,
                         converged=False, note="the crossing solve did not converge; treated as "
-                        "inadmissible", **common)
+                        "inadmissible")
     ratio = f"|rho_p| = {abs(rho_p):.3g} against a resolvable {res_p:.3g}"
     if kernel_tangent:
         admissible = abs(rho_p) <= res_p
@@ -400,20 +414,20 @@ def _examine(problem: _Problem, t: NDArray[np.float64], Q: NDArray[np.float64], 
                 f"the reference misses the singular set's image by {abs(rho_p):.3g} ({ratio}, "
                 f"{abs(rho_p) / res_p:.3g} times): no bounded joint solution passes; the passage "
                 "will not be forced")
-        return Crossing(t_c, q_c, u=u, v=v, rho_p=rho_p, rho_v=rho_v, admissible=admissible,
-                        converged=True, note=note, **common)
+        return verdict(t_c, q_c, u, v, rho_v, admissible=admissible,
+                        converged=True, note=note)
     # A fold's image lies on the side of u . H(v, v): d = u . e there is the reference's
     # distance inside it (> 0), outside it (< 0), or a contact (within the resolution).
     side = float(np.sign(u @ problem.drift(q_c, v))) or 1.0
     inside = side * rho_p
     if abs(rho_p) <= res_p:
-        return Crossing(t_c, q_c, u=u, v=v, rho_p=rho_p, rho_v=rho_v, admissible=True,
+        return verdict(t_c, q_c, u, v, rho_v, admissible=True,
                         converged=True, note=f"fold contact with tangential reference velocity "
-                        f"({ratio}, t0 to {t_unc:.1g} s)", **common)
+                        f"({ratio}, t0 to {t_unc:.1g} s)")
     if inside > 0:
-        return Crossing(t_c, q_c, u=u, v=v, rho_p=rho_p, rho_v=rho_v, admissible=True,
+        return verdict(t_c, q_c, u, v, rho_v, admissible=True,
                         converged=False, note=f"no contact: the reference turns back "
-                        f"{inside:.3g} inside the image ({ratio}; no crossing)", **common)
+                        f"{inside:.3g} inside the image ({ratio}; no crossing)")
     # The reference leaves the image: it meets the fold's image transversally at two simple
     # roots of the contact system, tau = -+ sqrt(2 |d0| / d''); the entry is the crossing.
     lead = np.sqrt(2.0 * abs(rho_p) / max(abs(curvature), 1e-12))
@@ -427,5 +441,5 @@ def _examine(problem: _Problem, t: NDArray[np.float64], Q: NDArray[np.float64], 
     note = (f"the reference leaves the image at the fold by {abs(rho_p):.3g} ({ratio}, "
             f"{abs(rho_p) / res_p:.3g} times; rho_v = {rho_v:.3g} at the entry, resolvable "
             f"{res_v:.3g})")
-    return Crossing(t_c, q_c, u=u, v=v, rho_p=rho_p, rho_v=rho_v, admissible=False,
-                    converged=True, note=note, **common)
+    return verdict(t_c, q_c, u, v, rho_v, admissible=False,
+                    converged=True, note=note)
