@@ -32,7 +32,7 @@ import numpy as np
 import trajik
 from trajik import presets
 from trajik._kernels import chain as _k
-from trajik.models._validate import as_array
+from trajik.validation import array
 
 try:
     import pinocchio as pin
@@ -48,7 +48,7 @@ ROBOTS = {"puma560_arm": "PUMA arm (3 joints)", "puma560": "PUMA 560 (6 joints)"
 OPS = ("fk", "jacobian", "jdot_qdot")
 IMPLS = ("trajik", "trajik kernel", "trajik batch/sample", "pinocchio", "rtb", "rtb ETS")
 BATCH = 1000
-# SPEC section 2, standard DH.
+# docs/theory.md §2, standard DH.
 PUMA_A = (0.0, 0.4318, 0.0203, 0.0, 0.0, 0.0)
 PUMA_D = (0.0, 0.0, 0.15005, 0.4318, 0.0, 0.0)
 PUMA_ALPHA = tuple(np.deg2rad((90.0, 0.0, -90.0, 90.0, -90.0, 0.0)))
@@ -209,7 +209,7 @@ def add_wrapper(timer: Timer) -> None:
         "np.ndim(q)": lambda: np.ndim(q),
         "np.asarray(q, float64)": lambda: np.asarray(q, dtype=np.float64),
         "np.all(np.isfinite(q))": lambda: np.all(np.isfinite(arr)),
-        "as_array(q, 'q', (6,))": lambda: as_array(q, "q", (6,)),
+        "validation.array(q, 'q', shape=(6,))": lambda: array(q, "q", shape=(6,)),
         "np.ascontiguousarray(q)[None, :]": lambda: np.ascontiguousarray(arr)[None, :],
         "Chain._q(q)": lambda: chain._q(q),
         "chain.packed (cached)": lambda: chain.packed,

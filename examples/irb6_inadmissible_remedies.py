@@ -4,7 +4,7 @@ import sys
 
 import numpy as np
 
-from trajik import Scheme, presets, solve_ik, track
+from trajik import PassageSettings, Scheme, presets, solve_ik, track
 from trajik.demos.irb6 import Example27
 from trajik.singular import irb6
 
@@ -16,7 +16,7 @@ def solve(remedy: str, shift: float = 0.01, dt: float = 1e-3):
     q_nf = irb6.solve_normal_form(t, *irb6.example27_reference(t)).q[0]
     q0 = solve_ik(chain, chart, ref.sample(t).x[0], q_nf).q
     return track(chain, ref, Scheme("inverse", K=50.0), q0=q0, dt=dt, task=chart,
-                 integrator="rk4", passage=True, passage_remedy=remedy)
+                 integrator="rk4", passage=PassageSettings(remedy=remedy))
 
 
 def summary(remedy: str, shift: float = 0.01) -> dict[str, float]:

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import importlib
-import inspect
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -21,18 +19,20 @@ from trajik.scenarios.reference import build_reference
 from trajik.scenarios.robot import build_chain
 from trajik.scenarios.settings import (
     MAX_SAMPLES,
-    METHODS,
     OutputSettings,
+    RetimeSettings,
     RunSettings,
     build_output,
+    build_retime,
     build_run,
     build_scheme,
 )
 from trajik.scenarios.task import build_task
 from trajik.schemes import Scheme, solve_ik
+from trajik.singular.inversion import normal_form_trajectory
 from trajik.tracking import time_grid, track
 
-__all__ = ["Scenario", "load_scenario", "method_available", "parse_scenario", "solve"]
+__all__ = ["Scenario", "load_scenario", "parse_scenario", "solve"]
 
 _TOP_KEYS = ("name", "description", *SECTIONS)
 _DEG = np.pi / 180.0
@@ -64,6 +64,8 @@ class Scenario:
         How ``q0`` was solved, when ``run.q0 = "ik"``.
     text : str
         The TOML text as written, when read from a file.
+    retime : RetimeSettings or None
+        ``[retime]``: the solved trajectory is re-timed within these joint limits.
     """
 
     name: str
@@ -81,6 +83,7 @@ class Scenario:
     start_error: float
     ik_note: str = field(default="")
     text: str = field(default="", repr=False)
+    retime: RetimeSettings | None = None
 
     @property
     def q0(self) -> NDArray[np.float64]:
@@ -173,6 +176,7 @@ def parse_scenario(document: Mapping[str, Any], *, source: Path | None = None,
         x_start = task.adapt(reference.sample([t0])).x[0]
     scheme = build_scheme(Table.child(top, "scheme"), chain, task.m, run.degrees)
     output = build_output(Table.child(top, "output"))
+    retime = build_retime(Table.child(top, "retime"), chain)
     note = ""
     if run.q0 is None:
         run, note = _solve_start(run, chain, task, x_start)
@@ -189,16 +193,12 @@ def parse_scenario(document: Mapping[str, Any], *, source: Path | None = None,
             got=[round(float(v), 6) for v in shown],
             expected='a configuration on the reference start, run.q0 = "ik" to solve for one, '
             "or run.allow_start_error = true")
-    if run.method == "normal-form" and method_available(run.method):
+    if run.method == "normal-form":
         _check_normal_form(chain, task)
-    if not method_available(run.method):
-        raise ScenarioError("run.method", "is not available in this version of trajik",
-                            got=run.method, expected=" or ".join(
-                                repr(m) for m in METHODS if method_available(m)))
     return Scenario(name=title, description=description, document=dict(document),
                     source=source, chain=chain, task=task, reference=reference, scheme=scheme,
                     run=run, output=output, t_start=t0, t_end=t1, start_error=start_error,
-                    ik_note=note)
+                    ik_note=note, retime=retime)
 
 
 def _horizon(run: RunSettings, reference: Any) -> tuple[float, float]:
@@ -230,16 +230,6 @@ def _solve_start(run: RunSettings, chain: Chain, task: Task,
     return replace(run, q0=sol.q), note
 
 
-def _normal_form_solver() -> Callable[..., JointTrajectory] | None:
-    """:func:`trajik.singular.inversion.normal_form_trajectory`, when installed."""
-    try:
-        module = importlib.import_module("trajik.singular.inversion")
-    except ImportError:  # pragma: no cover - the module ships with trajik
-        return None
-    solver = getattr(module, "normal_form_trajectory", None)
-    return solver if callable(solver) else None
-
-
 def _check_normal_form(chain: Chain, task: Task) -> None:
     """The normal form solves the IRb-6 in its chart (3): refuse anything else."""
     from trajik import presets
@@ -257,26 +247,13 @@ def _check_normal_form(chain: Chain, task: Task) -> None:
                             got=task.name, expected="task.type = 'chart', task.chart = 'irb6'")
 
 
-def method_available(method: str) -> bool:
-    """True when the solver for ``run.method`` exists in this version of trajik.
-
-    ``"clik"`` is :func:`~trajik.tracking.track`; ``"generic"`` is ``track(..., passage=True)``
-    (the generic singular passage); ``"normal-form"`` is
-    :func:`trajik.singular.inversion.normal_form_trajectory` (the IRb-6's explicit normal form).
-    """
-    if method == "clik":
-        return True
-    if method == "generic":
-        return "passage" in inspect.signature(track).parameters
-    return method == "normal-form" and _normal_form_solver() is not None
-
-
 def solve(scenario: Scenario) -> JointTrajectory:
-    """Solve the scenario with its ``run.method``.
+    """Solve the scenario with its ``run.method``, then re-time it when it has ``[retime]``.
 
     ``"clik"`` and ``"generic"`` call :func:`trajik.tracking.track` (``passage=True`` for the
     generic singular passage); ``"normal-form"`` the IRb-6 normal-form solver on the grid
-    ``t_start + k dt`` (it needs no scheme and no integrator: it is exact).
+    ``t_start + k dt`` (it needs no scheme and no integrator: it is exact). ``[retime]``
+    passes the result through :func:`trajik.timing.retime` (the ``timing`` extra).
 
     Returns
     -------
@@ -287,21 +264,30 @@ def solve(scenario: Scenario) -> JointTrajectory:
     ScenarioError
         For errors the solver reports about the input (named by TOML key).
     """
+    traj = _solved(scenario)
+    settings = scenario.retime
+    if settings is None:
+        return traj
+    from trajik.timing import retime
+
+    with library_errors("retime", "retime"):
+        return retime(traj, scenario.chain, scenario.reference, task=scenario.task,
+                      velocity=settings.velocity if isinstance(settings.velocity, str)
+                      else np.array(settings.velocity),
+                      acceleration=settings.acceleration
+                      if isinstance(settings.acceleration, str)
+                      else np.array(settings.acceleration), dt=settings.dt)
+
+
+def _solved(scenario: Scenario) -> JointTrajectory:
     run = scenario.run
     common: dict[str, Any] = dict(q0=scenario.q0, dt=run.dt, task=scenario.task,
                                   t_start=scenario.t_start, t_end=scenario.t_end)
     with library_errors("run", "run"):
         if run.method == "normal-form":
-            solver = _normal_form_solver()
-            if solver is None:
-                raise ScenarioError("run.method", "is not available in this version of trajik",
-                                    got=run.method, expected="'clik' or 'generic'")
             t = time_grid(scenario.t_start, scenario.t_end, run.dt)
-            return solver(scenario.reference, t, chain=scenario.chain)
-        extra: dict[str, Any] = dict(run.passage)
-        if run.method == "generic":
-            extra["passage"] = True
+            return normal_form_trajectory(scenario.reference, t, chain=scenario.chain)
+        passage = run.passage_settings if run.method == "generic" else False
         return track(scenario.chain, scenario.reference, scenario.scheme, qd0=run.qd0,
                      integrator=run.integrator,  # type: ignore[arg-type]
-                     start_tolerance=run.start_tolerance,
-                     allow_start_error=run.allow_start_error, **common, **extra)
+                     tolerances=run.tolerances, passage=passage, **common)

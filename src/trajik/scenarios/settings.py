@@ -8,26 +8,32 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from trajik import validation
 from trajik.exceptions import InvalidScheme, ScenarioError
+from trajik.integration import Tolerances
 from trajik.models import Chain
-from trajik.scenarios._doc import Table, as_number, library_errors, suggest, type_name
+from trajik.scenarios._doc import Table, library_errors, suggest
 from trajik.scenarios.robot import q_in_si
 from trajik.schemes.scheme import INVERSES, LAWS, Scheme
-from trajik.singular.passage import REMEDIES
+from trajik.singular.passage import REMEDIES, PassageSettings
 
-__all__ = ["DEFAULT_FIGURES", "FIGURES", "FORMATS", "METHODS", "OutputSettings", "RunSettings",
-           "build_output", "build_run", "build_scheme"]
+__all__ = ["DEFAULT_FIGURES", "DEFAULT_FORMATS", "FIGURES", "FORMATS", "METHODS",
+           "OutputSettings", "RetimeSettings", "RunSettings", "build_output", "build_retime",
+           "build_run", "build_scheme"]
 
 SCHEME_KEYS = ("law", "inverse", "K", "Kp", "Kd", "Kv", "damping", "threshold", "null_gain",
                "q_rest", "degrees")
 RUN_KEYS = ("dt", "integrator", "t_start", "t_end", "q0", "q_guess", "qd0", "degrees",
-            "method", "start_tolerance", "allow_start_error", "passage_window",
+            "method", "start_tolerance", "allow_start_error", "error_tolerance", "passage_window",
             "admissibility_tolerance", "fallback_speed", "passage_remedy")
 #: Keys of the generic singular passage (``method = "generic"``).
 PASSAGE_KEYS = ("passage_window", "admissibility_tolerance", "fallback_speed", "passage_remedy")
 OUTPUT_KEYS = ("directory", "formats", "figures", "report", "degrees")
 METHODS = ("clik", "normal-form", "generic")
-FORMATS = ("csv", "npz", "json")
+FORMATS = ("csv", "npz", "json", "ros2")
+#: Formats written when ``output.formats`` is not given.
+DEFAULT_FORMATS = ("csv", "npz", "json")
+RETIME_KEYS = ("velocity", "acceleration", "dt")
 #: Figures a run can draw: :mod:`trajik.results.plots` (errors, joints, sigma) and
 #: :func:`trajik.results.postures.plot_postures`.
 FIGURES = ("errors", "joints", "sigma", "postures")
@@ -59,7 +65,8 @@ def build_scheme(table: Table, chain: Chain, m: int, degrees: bool) -> Scheme:
         kwargs["inverse"] = table.string("inverse", choices=tuple(INVERSES))
     for key, n in (("K", m), ("Kp", m), ("Kd", m), ("Kv", chain.dof)):
         if key in table:
-            kwargs[key] = _gain(table, key, n, allow_zero=key == "Kv")
+            kwargs[key] = validation.gain(table.get(key), n, table.key(key),
+                                          allow_zero=key == "Kv", error=ScenarioError)
     for key in ("damping", "threshold", "null_gain"):
         if key in table:
             kwargs[key] = table.number(key, nonnegative=True)
@@ -88,25 +95,6 @@ def _law(table: Table) -> str:
     return law
 
 
-def _gain(table: Table, key: str, n: int, allow_zero: bool) -> Any:
-    value = table.get(key)
-    field = table.key(key)
-    sign = "non-negative" if allow_zero else "positive"
-    expected = f"a number > {'=' if allow_zero else ''}0 or a list of {n} (a diagonal gain)"
-    values = value if isinstance(value, list) else [value]
-    if isinstance(value, list) and len(value) != n:
-        raise ScenarioError(field, "has the wrong length", got=len(value), expected=expected)
-    for i, v in enumerate(values):
-        where = f"{field}[{i}]" if isinstance(value, list) else field
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            raise ScenarioError(where, f"must be a number or a list of numbers, not "
-                                f"{type_name(v)}", got=v, expected=expected)
-        number = as_number(v, where)
-        if number < 0 or (number == 0 and not allow_zero):
-            raise ScenarioError(where, f"gains must be {sign}", got=v, expected=expected)
-    return [float(v) for v in value] if isinstance(value, list) else float(value)
-
-
 @dataclass(frozen=True)
 class RunSettings:
     """How the loop runs: ``dt`` (s), integrator, horizon, start state, method (SI units).
@@ -127,6 +115,21 @@ class RunSettings:
     degrees: bool
     passage: dict[str, Any]
     admissibility_tolerance: float | None = None
+    error_tolerance: float = 1e-2
+
+    @property
+    def tolerances(self) -> Tolerances:
+        """The run's :class:`~trajik.Tolerances`: start, task error, start error allowed."""
+        return Tolerances(start=self.start_tolerance, task_error=self.error_tolerance,
+                          allow_start_error=self.allow_start_error)
+
+    @property
+    def passage_settings(self) -> PassageSettings:
+        """The generic passage's :class:`~trajik.PassageSettings` from the run's keys."""
+        return PassageSettings(window=self.passage.get("passage_window"),
+                               admissibility_tolerance=self.admissibility_tolerance,
+                               fallback_speed=self.passage.get("fallback_speed", 1.0),
+                               remedy=self.passage.get("passage_remedy", "damp"))
 
 
 def build_run(table: Table, chain: Chain) -> RunSettings:
@@ -164,7 +167,8 @@ def build_run(table: Table, chain: Chain) -> RunSettings:
         t_end=table.optional_number("t_end"), q0=q0, q_guess=q_guess, qd0=qd0, method=method,
         start_tolerance=table.number("start_tolerance", 1e-6, positive=True),
         allow_start_error=table.boolean("allow_start_error", False), degrees=degrees,
-        passage=passage, admissibility_tolerance=passage.get("admissibility_tolerance"))
+        passage=passage, admissibility_tolerance=passage.get("admissibility_tolerance"),
+        error_tolerance=table.number("error_tolerance", 1e-2, positive=True))
 
 
 @dataclass(frozen=True)
@@ -189,8 +193,58 @@ def build_output(table: Table) -> OutputSettings:
         raise ScenarioError(table.key("directory"), "must not be empty", got=directory)
     return OutputSettings(
         directory=directory,
-        formats=tuple(table.strings("formats", list(FORMATS), choices=FORMATS, unique=True)),
+        formats=tuple(table.strings("formats", list(DEFAULT_FORMATS), choices=FORMATS,
+                                    unique=True)),
         figures=tuple(table.strings("figures", list(DEFAULT_FIGURES), choices=FIGURES,
                                    unique=True)),
         report=table.boolean("report", True),
         degrees=table.boolean("degrees", False))
+
+
+@dataclass(frozen=True)
+class RetimeSettings:
+    """Joint limits to re-time the solved trajectory within (:func:`trajik.timing.retime`).
+
+    ``velocity`` and ``acceleration`` are ``"robot"`` (the chain's own limits) or one positive
+    value per coordinate (SI: rad/s, m/s; rad/s², m/s²); ``dt`` the result's sampling time
+    (None: the run's).
+    """
+
+    velocity: str | tuple[float, ...]
+    acceleration: str | tuple[float, ...]
+    dt: float | None = None
+
+
+def build_retime(table: Table, chain: Chain) -> RetimeSettings | None:
+    """Read a ``[retime]`` table (None when the scenario has none)."""
+    if not table.data:
+        return None
+    table.allow(RETIME_KEYS, "the re-timing")
+    limits: dict[str, str | tuple[float, ...]] = {}
+    for key in ("velocity", "acceleration"):
+        value = table.get(key, "robot")
+        field = table.key(key)
+        expected = f'"robot", a number > 0 or {chain.dof} numbers > 0 (SI units)'
+        if isinstance(value, str):
+            if value != "robot":
+                raise ScenarioError(field, "unknown limit", got=value, expected=expected)
+            if getattr(chain.limits, key, None) is None:
+                raise ScenarioError(field, f"the robot has no {key} limits", got=value,
+                                    expected=f"{chain.dof} numbers > 0 (SI units)")
+            limits[key] = value
+            continue
+        values = value if isinstance(value, list) else [value] * chain.dof
+        if len(values) != chain.dof:
+            raise ScenarioError(field, "has the wrong length", got=len(values),
+                                expected=expected)
+        numbers = []
+        for i, v in enumerate(values):
+            where = f"{field}[{i}]" if isinstance(value, list) else field
+            number = validation.real(v, where, error=ScenarioError)
+            if number <= 0:
+                raise ScenarioError(where, "limits must be positive", got=v,
+                                    expected=expected)
+            numbers.append(number)
+        limits[key] = tuple(numbers)
+    return RetimeSettings(velocity=limits["velocity"], acceleration=limits["acceleration"],
+                          dt=table.optional_number("dt", positive=True))
