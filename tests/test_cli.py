@@ -84,9 +84,11 @@ def test_usage_error_is_exit_2(capsys):
 def test_robots_lists_every_preset(capsys):
     assert main(["robots"]) == 0
     out = capsys.readouterr().out
-    for name in ("puma560", "puma560_arm", "irb6", "planar2r"):
+    for name in ("puma560", "puma560_arm", "irb6", "planar2r", "panda", "ur5e", "iiwa14"):
         assert f"{name}:" in out
     assert "q3-q4" in out
+    # Franka's joint 1: 2.175 rad/s and 15 rad/s^2, shown in degrees
+    assert "panda_joint1 revolute  [-166.003, 166.003] deg, 124.6 deg/s, 859.4 deg/s^2" in out
 
 
 # -- demo -----------------------------------------------------------------------------------------
@@ -262,7 +264,7 @@ def test_bad_scenarios_are_each_reported_and_the_others_run(tmp_path, capsys):
     captured = capsys.readouterr()
     errors = [line for line in captured.err.splitlines() if line.startswith("trajik: /")]
     assert errors == [f"trajik: {bad1}: scheme.Kp: gains must be positive (got 0; expected a "
-                      "number > 0 or a list of 3 (a diagonal gain))",
+                      "number > 0 or 3 values)",
                       f"trajik: {bad2}: run.dt: must be positive (got -1; expected a number > 0)",
                       f"trajik: {missing}: scenario: file not found (got '{missing}'; expected a "
                       "path to a .toml scenario)"]
