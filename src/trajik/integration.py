@@ -61,11 +61,16 @@ class Band(NamedTuple):
     crossings : ndarray, shape (n,)
         Times (s) of crossings an analysis predicted: the band covers each, whatever the run's
         own sigma does.
+    mode : int
+        :data:`trajik._kernels.passage.PASSAGE` (the singular root), ``BLENDED`` (blended with
+        the regular null component, first-order laws) or ``REDUCED`` (the component along the
+        left null vector dropped: the reduced task of an inadmissible crossing).
     """
 
     steps: float
     gain: NDArray[np.float64]
     crossings: NDArray[np.float64]
+    mode: int = 0
 
 
 @dataclass(frozen=True)
@@ -326,7 +331,7 @@ def integrate(chain: Chain, scheme: Scheme, sampled: Sampled, q_start: NDArray[n
     FLAGS = np.zeros(N, dtype=np.int64)
     packed_band = (BandArrays(0.0, np.zeros(task.m), _NO_CROSSINGS) if band is None else
                    BandArrays(float(band.steps), np.asarray(band.gain, dtype=np.float64),
-                              np.asarray(band.crossings, dtype=np.float64)))
+                              np.asarray(band.crossings, dtype=np.float64), int(band.mode)))
     global _loop_loaded
     warm = _loop_loaded  # False: this call compiles the loop or loads it from the cache
     tic = time.perf_counter()

@@ -134,7 +134,8 @@ class Tracker:
                                       have_prev=np.zeros(1, dtype=np.int64),
                                       qd_last=self._qd.copy(), info=np.empty(4),
                                       Jdt=np.empty((6, self._scratch[0].Jt6.shape[1])),
-                                      Jd=np.empty((6, dof)))
+                                      Jd=np.empty((6, dof)),
+                                      mode=np.zeros(1, dtype=np.int64))
         self._scratch[0].sv[:] = 0.0  # the smallest singular vector starts afresh
         self._scratch[0].svp[:] = 0.0
         self._n = 0

@@ -167,6 +167,7 @@ def track(
     info: dict[str, Any] = {"start_error": start_err}
     if passage_plan is not None:
         events += [*passage_plan.events, *passage_plan.amend(traj, sampled.dt, integrator)]
+        traj = dataclasses.replace(traj, events=passage_plan.shown(traj.events, sampled.dt))
         info.update(passage_plan.info)
     return _amended(traj, events, info)
 

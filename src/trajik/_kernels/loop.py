@@ -65,6 +65,7 @@ class Passage(NamedTuple):
     info: NDArray[np.float64]  # (4,)
     Jdt: NDArray[np.float64]  # (6, nj)
     Jd: NDArray[np.float64]  # (6, dof)
+    mode: NDArray[np.int64]  # (1,) the band's mode (passage.PASSAGE, REDUCED or BLENDED)
 
 
 
@@ -126,7 +127,7 @@ def integrate(chain, task, scheme, rk4, t, ref, q0, qd0, band, limits, err_tol, 
     passage = Passage(u_prev=np.zeros(dof), v_prev=np.zeros(dof),
                       have_prev=np.zeros(1, dtype=np.int64),
                       qd_last=np.array(qd0, dtype=np.float64), info=e(4), Jdt=e((6, nj)),
-                      Jd=e((6, dof)))
+                      Jd=e((6, dof)), mode=np.full(1, int(band.mode), dtype=np.int64))
     c = kernel_ready
     red = scheme.redundancy
     work = work_buffers(nj, dof, m, red.rows.shape[0] + red.A.shape[0])
@@ -240,9 +241,9 @@ def _run(chain, identity, task, scheme, rk4, t, first, stop, ref, q, qd, band_ar
                 passage_velocity(fixed, axis, kind, coupling, offset,
                                  pos_rows, orient, iseq, rev, A, b, K_band, sq,
                                  xref[rr], vref[rr], aref[rr], ps.u_prev, ps.v_prev,
-                                 ps.have_prev, ps.qd_last, w.out, ps.info, w.theta, w.thetad,
-                                 w.z, w.o, w.R, w.p, w.Jt6, w.J, ps.Jdt, ps.Jd, w.drift, sx, se,
-                                 w.Jt, w.dr)
+                                 ps.have_prev, ps.mode, ps.qd_last, w.out, ps.info, w.theta,
+                                 w.thetad, w.z, w.o, w.R, w.p, w.Jt6, w.J, ps.Jdt, ps.Jd,
+                                 w.drift, sx, se, w.Jt, w.dr)
                 if stage == 0:
                     fl = (fl & ~FLAG_SINGULAR) | FLAG_BAND
                     if int(ps.info[3]) & NO_REAL_ROOT:
@@ -353,8 +354,9 @@ def _run(chain, identity, task, scheme, rk4, t, first, stop, ref, q, qd, band_ar
             passage_velocity(fixed, axis, kind, coupling, offset,
                              pos_rows, orient, iseq, rev, A, b, K_band, q,
                              xref[rr], vref[rr], aref[rr], ps.u_prev, ps.v_prev, ps.have_prev,
-                             ps.qd_last, qd, ps.info, w.theta, w.thetad, w.z, w.o, w.R, w.p,
-                             w.Jt6, w.J, ps.Jdt, ps.Jd, w.drift, st.x, st.e, w.Jt, w.dr)
+                             ps.mode, ps.qd_last, qd, ps.info, w.theta, w.thetad, w.z, w.o,
+                             w.R, w.p, w.Jt6, w.J, ps.Jdt, ps.Jd, w.drift, st.x, st.e, w.Jt,
+                             w.dr)
         # An RK4 stage that lands on a singularity can throw q within one step while the
         # sampled velocities stay moderate: the position increment tells (NaN included).
         jump = 0.0

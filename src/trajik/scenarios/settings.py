@@ -16,7 +16,7 @@ from trajik.models import Chain
 from trajik.scenarios._doc import Table, library_errors, suggest, type_name
 from trajik.scenarios.robot import q_in_si
 from trajik.schemes.scheme import INVERSES, LAWS, Scheme
-from trajik.singular.passage import PassageSettings
+from trajik.singular.passage import REMEDIES, PassageSettings
 
 __all__ = ["DEFAULT_FIGURES", "DEFAULT_FORMATS", "FIGURES", "FORMATS", "METHODS",
            "OutputSettings", "RetimeSettings", "RunSettings", "build_output", "build_retime",
@@ -30,9 +30,9 @@ OBJECTIVE_KEYS = {"posture": ("gain", "q_rest", "degrees"), "joint-limit-avoidan
                   "manipulability": ("gain",)}
 RUN_KEYS = ("dt", "integrator", "t_start", "t_end", "q0", "q_guess", "qd0", "degrees",
             "method", "start_tolerance", "allow_start_error", "error_tolerance", "passage_window",
-            "admissibility_tolerance", "fallback_speed")
+            "admissibility_tolerance", "fallback_speed", "passage_remedy")
 #: Keys of the generic singular passage (``method = "generic"``).
-PASSAGE_KEYS = ("passage_window", "admissibility_tolerance", "fallback_speed")
+PASSAGE_KEYS = ("passage_window", "admissibility_tolerance", "fallback_speed", "passage_remedy")
 OUTPUT_KEYS = ("directory", "formats", "figures", "report", "degrees")
 METHODS = ("clik", "normal-form", "generic")
 FORMATS = ("csv", "npz", "json", "ros2")
@@ -156,8 +156,8 @@ class RunSettings:
     start_tolerance: float
     allow_start_error: bool
     degrees: bool
-    passage: dict[str, float]
-    admissibility_tolerance: float = 1e-6
+    passage: dict[str, Any]
+    admissibility_tolerance: float | None = None
     error_tolerance: float = 1e-2
 
     @property
@@ -171,7 +171,8 @@ class RunSettings:
         """The generic passage's :class:`~trajik.PassageSettings` from the run's keys."""
         return PassageSettings(window=self.passage.get("passage_window"),
                                admissibility_tolerance=self.admissibility_tolerance,
-                               fallback_speed=self.passage.get("fallback_speed", 1.0))
+                               fallback_speed=self.passage.get("fallback_speed", 1.0),
+                               remedy=self.passage.get("passage_remedy", "damp"))
 
 
 def build_run(table: Table, chain: Chain) -> RunSettings:
@@ -196,19 +197,20 @@ def build_run(table: Table, chain: Chain) -> RunSettings:
                                 got=table.get("q_guess"))
         q0 = q_in_si(q0_raw, table.key("q0"), chain, degrees)
     qd0 = q_in_si(table.get("qd0"), table.key("qd0"), chain, degrees) if "qd0" in table else None
-    passage: dict[str, float] = {}
+    passage: dict[str, Any] = {}
     for key in PASSAGE_KEYS:
         if key in table:
             if method != "generic":
                 raise ScenarioError(table.key(key), "only meaningful with method = 'generic'",
                                     got=table.get(key), expected="run.method = \"generic\"")
-            passage[key] = table.number(key, positive=True)
+            passage[key] = (table.string(key, choices=REMEDIES) if key == "passage_remedy"
+                            else table.number(key, positive=True))
     return RunSettings(
         dt=dt, integrator=integrator, t_start=table.optional_number("t_start"),
         t_end=table.optional_number("t_end"), q0=q0, q_guess=q_guess, qd0=qd0, method=method,
         start_tolerance=table.number("start_tolerance", 1e-6, positive=True),
         allow_start_error=table.boolean("allow_start_error", False), degrees=degrees,
-        passage=passage, admissibility_tolerance=passage.get("admissibility_tolerance", 1e-6),
+        passage=passage, admissibility_tolerance=passage.get("admissibility_tolerance"),
         error_tolerance=table.number("error_tolerance", 1e-2, positive=True))
 
 

@@ -4,9 +4,17 @@ Before the run, :func:`plan` analyses the reference's crossings
 (:func:`trajik.singular.analysis.analyze`): the admissible ones are driven through with the
 passage velocity inside a band around each (:mod:`trajik._kernels.passage`, in the compiled
 loop); an inadmissible one is never forced — the run falls back to adaptive damped least
-squares with a damping sized for the violation, and says so. After the run,
-:meth:`PassagePlan.amend` warns of every predicted crossing the run did not pass. The method is
-described in ``docs/theory.md`` (the generic passage).
+squares with a damping sized for the violation (``remedy="damp"``), or, with
+``remedy="reduce"``, the second paper's remedy: near the crossing the task is reduced by one
+dimension, its component along the left null vector ``u`` is dropped and the robot is treated
+as redundant (the pseudo-inverse of the reduced task ``P J qd = P r``, ``P`` a row basis of
+``u``'s complement; in the band of :mod:`trajik._kernels.passage`); the full task is restored
+after it and the error along ``u`` decays with the scheme's gain. The reduced window is where
+the predicted smallest singular value is below ``K |rho| / (2 fallback_speed)``, so that
+restoring the task asks for about twice ``fallback_speed`` at most along the null direction.
+After the run, :meth:`PassagePlan.amend` warns of every predicted crossing the run did not
+pass and says where the task was reduced, how large the error grew and how fast the full task
+was recovered. The method is described in ``docs/theory.md`` (the generic passage).
 """
 
 from __future__ import annotations
@@ -19,6 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from trajik import validation
+from trajik._kernels import passage as _kp
 from trajik.exceptions import InvalidScheme
 from trajik.integration import Band, Sampled
 from trajik.models import Chain
@@ -28,7 +37,13 @@ from trajik.schemes.laws import LAWS
 from trajik.schemes.scheme import Scheme
 from trajik.singular.analysis import Crossing, SingularityReport, analyze
 
-__all__ = ["PassagePlan", "PassageSettings", "plan"]
+__all__ = ["REMEDIES", "PassagePlan", "PassageSettings", "plan"]
+
+
+#: Remedies of an inadmissible crossing (:class:`PassageSettings`).
+REMEDIES = ("damp", "reduce")
+# The task counts as recovered once ||e|| is below this after a reduced window (task units).
+RECOVERED = 1e-6
 
 
 @dataclass(frozen=True)
@@ -43,13 +58,18 @@ class PassageSettings:
         Half-width of the passage band in steps, ``eps = window · dt · |dsigma/dt|``; 1 for RK4
         and 8 for Euler by default (an Euler band narrower than a step can pick the wrong
         branch).
-    admissibility_tolerance : float
-        Largest residual ``|rho_p|`` (task units) or ``|rho_v|`` (per second) deemed
-        admissible.
+    admissibility_tolerance : float, optional
+        Largest residual ``|rho_p|`` (task units) deemed admissible; by default each
+        crossing's own resolution (what the reference's acceleration along ``u`` and the
+        analysis step resolve, :class:`~trajik.singular.analysis.Crossing`).
     fallback_speed : float
-        Joint speed (rad/s or m/s) the fallback damping at an inadmissible crossing is sized
-        for: ``lambda = K |rho| / (2 fallback_speed)`` bounds the null-direction speed
-        ``sigma |u . r| / (sigma^2 + lambda^2) <= |u . r| / (2 lambda)``.
+        Joint speed (rad/s or m/s) the remedy at an inadmissible crossing is sized for:
+        ``lambda = K |rho| / (2 fallback_speed)`` bounds the null-direction speed
+        ``sigma |u . r| / (sigma^2 + lambda^2) <= |u . r| / (2 lambda)``; the reduced task's
+        window is where the predicted sigma is below ``lambda``.
+    remedy : {"damp", "reduce"}
+        At an inadmissible crossing: damped least squares, or the reduced task (see the
+        module's docstring).
 
     Examples
     --------
@@ -58,16 +78,20 @@ class PassageSettings:
     """
 
     window: float | None = None
-    admissibility_tolerance: float = 1e-6
+    admissibility_tolerance: float | None = None
     fallback_speed: float = 1.0
+    remedy: str = "damp"
 
     def __post_init__(self) -> None:
-        if self.window is not None:
-            object.__setattr__(self, "window", validation.real(
-                self.window, "passage.window", positive=True, error=InvalidScheme))
-        for name in ("admissibility_tolerance", "fallback_speed"):
-            object.__setattr__(self, name, validation.real(
-                getattr(self, name), f"passage.{name}", positive=True, error=InvalidScheme))
+        for name in ("window", "admissibility_tolerance"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, validation.real(
+                    getattr(self, name), f"passage.{name}", positive=True, error=InvalidScheme))
+        object.__setattr__(self, "fallback_speed", validation.real(
+            self.fallback_speed, "passage.fallback_speed", positive=True, error=InvalidScheme))
+        if self.remedy not in REMEDIES:
+            raise InvalidScheme("passage.remedy", "unknown remedy for inadmissible crossings",
+                                got=self.remedy, expected="'damp' or 'reduce'")
 
     @classmethod
     def of(cls, passage: bool | PassageSettings) -> PassageSettings | None:
@@ -94,12 +118,25 @@ class PassagePlan:
     report: SingularityReport
     events: tuple[Event, ...] = ()
     info: dict[str, Any] = field(default_factory=dict)
+    windows: tuple[tuple[float, float, Crossing], ...] = ()  # reduced-task windows (s)
 
     def amend(self, traj: JointTrajectory, dt: float, integrator: str) -> list[Event]:
-        """A ``missed-crossing`` warning for each predicted crossing ``traj`` did not pass."""
+        """The events only the run tells.
+
+        A ``missed-crossing`` warning for each predicted crossing ``traj`` did not pass; for
+        each reduced window, an ``inadmissible-crossing`` event that says how large the error
+        grew and how fast the full task was recovered.
+        """
         if self.band is None:
             return []
+        if self.windows:
+            return [_reduced_event(traj, a, b, c) for a, b, c in self.windows]
         return _missed_crossings(traj, self.report.crossings, dt, integrator, self.scheme)
+
+    def shown(self, events: tuple[Event, ...], dt: float) -> tuple[Event, ...]:
+        """``events`` without the band's passes inside a reduced window (the reduction)."""
+        return tuple(ev for ev in events if not (ev.kind == "singular-crossing" and any(
+            a - dt <= ev.t_start and ev.t_end <= b + dt for a, b, _ in self.windows)))
 
 
 def check_supported(scheme: Scheme, m: int, dof: int) -> None:
@@ -132,13 +169,17 @@ def plan(chain: Chain, reference: Any, scheme: Scheme, sampled: Sampled,
                      tolerance=settings.admissibility_tolerance)
     info: dict[str, Any] = {"singularities": report.as_dict()}
     bad = [c for c in report.crossings if not c.admissible]
+    # the blend assumes a state on J qd = r outside the band: first-order laws
+    mode = _kp.PASSAGE if scheme.is_second_order else _kp.BLENDED
     if not bad:
         predicted = np.array([c.t for c in report.crossings if c.converged], dtype=np.float64)
-        return PassagePlan(scheme, Band(steps, _band_gain(scheme, task.m), predicted), report,
-                           info=info)
+        return PassagePlan(scheme, Band(steps, _band_gain(scheme, task.m), predicted, mode),
+                           report, info=info)
     gain = float(np.max(scheme.error_gain(task.m))) if scheme.law_spec.gains else 1.0
     worst = max(abs(_residual(c)) for c in bad)
     damping = max(gain * worst / (2.0 * settings.fallback_speed), 1e-3)
+    if settings.remedy == "reduce":
+        return _reduce(scheme, task.m, t, report, bad, gain, settings.fallback_speed, info)
     fallback = dataclasses.replace(scheme, inverse="dls-adaptive", damping=damping,
                                    threshold=max(scheme.threshold, 2.0 * damping))
     info["fallback"] = {"inverse": "dls-adaptive", "damping": damping}
@@ -148,6 +189,51 @@ def plan(chain: Chain, reference: Any, scheme: Scheme, sampled: Sampled,
         "inexact task near the crossing", c.t, c.t, _nearest(t, c.t), _nearest(t, c.t),
         abs(_residual(c))) for c in bad)
     return PassagePlan(fallback, None, report, events, info)
+
+
+def _reduce(scheme: Scheme, m: int, t: NDArray[np.float64], report: SingularityReport,
+            bad: list[Crossing], gain: float, speed: float, info: dict[str, Any]) -> PassagePlan:
+    """The reduced task over a window around each inadmissible crossing (module docstring)."""
+    if any(c.admissible and c.converged for c in report.crossings):
+        raise InvalidScheme("passage.remedy", "the reduced task cannot yet share a run with an "
+                            "admissible crossing", got="'reduce'",
+                            expected="'damp', or a span with the inadmissible crossings only")
+    dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
+    windows = tuple((*_below(report.t, report.sigma, c.t, gain * abs(_residual(c)) / (2 * speed),
+                             dt), c) for c in bad)
+    # the band is held open over each window: one "crossing" per step of it
+    times = np.concatenate([np.arange(a, b + 0.5 * dt, dt) for a, b, _ in windows])
+    info["fallback"] = {"remedy": "reduce", "windows": [[a, b] for a, b, _ in windows]}
+    return PassagePlan(scheme, Band(1.0, _band_gain(scheme, m), times, _kp.REDUCED), report,
+                       info=info, windows=windows)
+
+
+def _below(t: NDArray[np.float64], sigma: NDArray[np.float64], tc: float, level: float,
+           dt: float) -> tuple[float, float]:
+    """The stretch of ``t`` around ``tc`` where ``sigma < level`` (at least one step each way)."""
+    k = _nearest(t, tc)
+    a = b = k
+    while a > 0 and sigma[a - 1] < level:
+        a -= 1
+    while b < len(t) - 1 and sigma[b + 1] < level:
+        b += 1
+    return min(float(t[a]), tc - dt), max(float(t[b]), tc + dt)
+
+
+def _reduced_event(traj: JointTrajectory, a: float, b: float, c: Crossing) -> Event:
+    err = traj.error_norm
+    ka, kb = _nearest(traj.t, a), _nearest(traj.t, b)
+    along_u = np.abs(traj.e @ c.u)
+    k_max = int(np.argmax(along_u))
+    later = np.flatnonzero(err[kb:] < RECOVERED)
+    recovered = (f"||e|| below {RECOVERED:g} {float(traj.t[kb + later[0]] - traj.t[kb]):.3g} s "
+                 "after the window" if later.size else "||e|| not yet recovered at the end")
+    return Event(
+        "inadmissible-crossing",
+        f"{c}; the task was reduced by its component along u from t = {a:.4g} to {b:.4g} s "
+        f"(the robot treated as redundant there), then restored: the error along u grew to "
+        f"{along_u[k_max]:.3g} at t = {float(traj.t[k_max]):.4g} s, max joint speed "
+        f"{float(np.abs(traj.qd).max()):.3g}; {recovered}", a, b, ka, kb, float(along_u[k_max]))
 
 
 def _band_gain(scheme: Scheme, m: int) -> NDArray[np.float64]:
