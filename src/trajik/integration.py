@@ -242,6 +242,10 @@ def sample_reference(reference: Any, task: Task | None, dt: float, t_start: floa
     held = getattr(reference, "sample_adapted", None)
     # a hold adapts its moving span only, then holds the task's rows (fewer, smaller copies)
     ref = held(t_ref, task.adapt) if held else task.adapt(reference.sample(t_ref))
+    if held is None:  # a reference of the user's own: one row per time asked, exactly
+        for name, arr in zip(("x", "xd", "xdd"), ref, strict=True):
+            validation.array(arr, f"reference.sample(t).{name}", shape=(len(t_ref), None),
+                             finite=False, error=InvalidReference)
     _check_reference(ref)
     return Sampled(t, float(dt), task, ref, integrator)
 
