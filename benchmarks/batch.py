@@ -7,7 +7,7 @@ Run from the repository root (see benchmarks/README.md)::
 Two batches, each solved end to end by ``trajik run`` in a fresh process (what a user waits
 for: start-up, the pool or cluster, every run's files, the batch summary):
 
-* ``scenarios`` — ``--variants`` (24) variants of seed 001's PUMA line (examples/scenarios/
+* ``scenarios`` — ``--variants`` (24) variants of the CLIK paper's PUMA line (examples/scenarios/
   puma_line.toml: 0.5 s line held until 1 s, 2 ms, 501 samples), each with its own length,
   direction and gains, as 24 scenario files;
 * ``recordings`` — as many recorded CSV files (a rest-to-rest move of the wrist centre, each
@@ -156,7 +156,7 @@ def summarise(out: Path) -> tuple[int, float, float, float]:
 
 
 def loop_us_per_step() -> float:
-    """The compiled loop's own per-step time in one warm in-process run of seed 001's line."""
+    """The compiled loop's own per-step time in one warm in-process run of the CLIK paper's line."""
     from trajik.scenarios import parse_scenario, parse_toml, solve
 
     scenario = parse_scenario(parse_toml(PUMA_LINE))
