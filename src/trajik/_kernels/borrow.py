@@ -11,8 +11,8 @@ altogether.
 The rule that keeps this safe: borrow only arrays that a caller owns for as long as the view is
 used — in practice the array *arguments* of the kernel that borrows them (its caller holds them
 until it returns) — and never return a borrowed view or store it anywhere that outlives the call.
-:func:`borrowed` also takes a tuple (or named tuple) of arrays and borrows each, and passes
-``None`` through. Under ``NUMBA_DISABLE_JIT=1`` it is the identity.
+:func:`borrowed` also takes a tuple (or named tuple) of arrays and scalars and borrows each
+array, and passes ``None`` through. Under ``NUMBA_DISABLE_JIT=1`` it is the identity.
 
 :func:`kernel_ready`, for the Python side, makes an argument the one array type the kernels are
 compiled for.
@@ -69,8 +69,9 @@ def _borrow_tuple(typingctx, tup):
     def codegen(context, builder, sig, args):
         out = args[0]
         for i, ty in enumerate(sig.args[0]):
-            item = builder.extract_value(args[0], i)
-            out = builder.insert_value(out, _borrow_value(context, builder, ty, item), i)
+            if isinstance(ty, types.Array):  # (scalar members pass as they are)
+                item = builder.extract_value(args[0], i)
+                out = builder.insert_value(out, _borrow_value(context, builder, ty, item), i)
         return out
 
     return tup(tup), codegen
@@ -80,7 +81,8 @@ def _borrow_tuple(typingctx, tup):
 def _borrowed_impl(a):  # the typing function takes borrowed's (unannotated) signature
     if isinstance(a, types.Array):
         return lambda a: _borrow_array(a)
-    if isinstance(a, types.BaseTuple) and all(isinstance(t, types.Array) for t in a):
+    if isinstance(a, types.BaseTuple) and all(
+            isinstance(t, (types.Array, types.Boolean, types.Integer, types.Float)) for t in a):
         return lambda a: _borrow_tuple(a)
     if isinstance(a, types.NoneType):
         return lambda a: a

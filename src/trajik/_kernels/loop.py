@@ -169,6 +169,9 @@ def _run(chain, identity, task, scheme, rk4, t, first, stop, ref, q, qd, band_ar
     pos_rows, orient, iseq, rev, A, b = task
     pos_rows, iseq, A, b = borrowed(pos_rows), borrowed(iseq), borrowed(A), borrowed(b)
     law, inv, second, transpose, K, Kp, Kd, Kv, lam_max, eps, vmax, red = scheme
+    # (its arrays too: the law unpacks the scheme at every evaluation, and an owned array
+    # there costs two atomic reference counts each time)
+    red = borrowed(red)
     K, Kp, Kd, Kv = borrowed(K), borrowed(Kp), borrowed(Kd), borrowed(Kv)
     vmax, t = borrowed(vmax), borrowed(t)
     xref, vref, aref = borrowed(ref)
