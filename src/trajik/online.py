@@ -248,7 +248,7 @@ class Tracker:
         # a (4, 4) transform for a pose or position task, a (3,) position for a position task
         xref = self._ref[0]
         rows, nx = xref.shape
-        x = _real(x_d, "x_d")
+        x = validation.array(x_d, "x_d")
         orientation = self.task.orientation
         if x.shape == (*lead, 4, 4) and orientation in ("matrix", "none"):
             p = x[..., :3, 3].reshape(rows, 3)[:, self._position_rows]
@@ -331,14 +331,3 @@ def _copy(dst: NDArray[np.float64], value: ArrayLike, name: str) -> None:
     except (TypeError, ValueError):
         raise InvalidInput(name, "must be real numbers", got=repr(value)[:60],
                            expected="an array of floats") from None
-
-
-def _real(value: ArrayLike, name: str) -> NDArray[np.float64]:
-    arr = np.asarray(value)
-    if arr.dtype.kind not in "iuf":
-        raise InvalidInput(name, "must be real numbers", got=arr.dtype.name,
-                           expected="an array of floats")
-    arr = arr.astype(np.float64, copy=False)
-    if not np.isfinite(arr).all():
-        raise InvalidInput(name, "is not finite", got=arr.tolist())
-    return arr
