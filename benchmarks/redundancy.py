@@ -6,11 +6,12 @@ Run from the repository root (``pip install ".[bench]"`` for pink; see benchmark
 
 The case: the Franka Emika Panda preset (``panda_link0`` to ``panda_hand_tcp``), q0 = (0, -0.3, 0,
 -2.2, 0, 2.0, 0.785) rad, a 0.576 m straight line along (-0.96, 0, -0.28) in 2 s (sinusoidal
-velocity), first-order CLIK (6) with K = 100, forward Euler at 2 ms, position task (3 of 7
-joints' worth: redundant). For every setting: the largest limit violation over the run (rad),
-the largest task error (m), the smallest task scale, and the events. Then a pose version of the
-same move (the tool's start orientation held): it cannot be tracked inside the limits, and the
-table says what is lost. Finally the per-step cost of the compiled loop with SNS against pink
+velocity), first-order CLIK (6) with K = 100, forward Euler at 2 ms (RK4 where said), position
+task (3 of 7 joints' worth: redundant). For every setting: the largest limit violation over the
+run (rad), the largest task error (m), the smallest task scale, the objective the scheme added
+on its own, and the events. Then a pose version of the same move (the tool's start orientation
+held): it cannot be tracked inside the limits, and the table says what is lost. Finally the
+per-step cost of the compiled loop with SNS (``enforce_limits`` as a user writes it) against pink
 (``pink.solve_ik`` with ``ConfigurationLimit`` and ``VelocityLimit``, solver daqp, a
 ``FrameTask`` on the TCP position) on the same move, interleaved rounds, median of
 ``--repeats``.
@@ -24,17 +25,28 @@ import time
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 
 from trajik import Scheme, presets, track
 from trajik.kinematics import Task
-from trajik.objectives import JointLimitAvoidance, Manipulability, Posture
+from trajik.objectives import CustomGradient, JointLimitAvoidance, Manipulability, Posture
 from trajik.references import ConstantOrientation, Line, PathReference, PoseFromParts, Sinusoidal
 
 Q0 = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])
 DIRECTION = np.array([-0.96, 0.0, -0.28]) / np.linalg.norm([-0.96, 0.0, -0.28])
 LENGTH, DURATION, DT, K = 0.576, 2.0, 0.002, 100.0
 URDF = Path(__file__).resolve().parents[1] / "src/trajik/data/robots/panda/panda.urdf"
+
+
+@numba.njit
+def _liegeois(q: Any, out: Any) -> None:
+    # JointLimitAvoidance's gradient as a user would write it (the Panda preset's bounds)
+    lo = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
+    hi = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
+    for i in range(q.shape[0]):
+        span = hi[i] - lo[i]
+        out[i] = -(q[i] - 0.5 * (lo[i] + hi[i])) / (7.0 * span * span)
 
 
 def _case() -> tuple[Any, Line]:
@@ -48,6 +60,7 @@ def _row(label: str, traj: Any, pose: bool = False) -> dict[str, Any]:
     row = {"setting": label, "violation_rad": max(0.0, -float(traj.limit_slack.min())),
            "position_error_m": float(pos),
            "min_scale": None if traj.task_scale is None else float(traj.task_scale.min()),
+           "added": "; ".join(traj.info["scheme"].get("added_objectives", ())) or "-",
            "events": "; ".join(str(ev) for ev in traj.events if ev.kind != "velocity-limit")
            or "none"}
     if pose:
@@ -60,7 +73,7 @@ def settings_table() -> list[dict[str, Any]]:
     arm, line = _case()
     ref = PathReference(line, Sinusoidal(), duration=DURATION)
     mid = 0.5 * (arm.limits.lower + arm.limits.upper)
-    cases = [
+    cases: list[tuple[str, Scheme, str]] = [(label, s, "euler") for label, s in [
         ("pinv (min-norm)", Scheme("inverse", K=K, inverse="pinv")),
         ("JointLimitAvoidance(50)", Scheme("inverse", K=K, inverse="pinv",
                                            objectives=[JointLimitAvoidance(50.0)])),
@@ -70,16 +83,35 @@ def settings_table() -> list[dict[str, Any]]:
                                      objectives=[Manipulability(5.0)])),
         ("Posture(mid-range, 2)", Scheme("inverse", K=K, inverse="pinv",
                                          objectives=[Posture(mid, 2.0)])),
-        ("enforce_limits", Scheme("inverse", K=K, inverse="pinv", enforce_limits=True)),
+        ("CustomGradient(Liegeois, 500), compiled", Scheme(
+            "inverse", K=K, inverse="pinv", objectives=[CustomGradient(_liegeois, 500.0)])),
+        ("enforce_limits (as given: the scheme adds its limit avoidance)",
+         Scheme("inverse", K=K, inverse="pinv", enforce_limits=True)),
+        ("enforce_limits, objectives=[] (SNS alone)",
+         Scheme("inverse", K=K, inverse="pinv", enforce_limits=True, objectives=[])),
         ("enforce_limits + JointLimitAvoidance(500)",
          Scheme("inverse", K=K, inverse="pinv", enforce_limits=True,
                 objectives=[JointLimitAvoidance(500.0)])),
+        ("enforce_limits + CustomGradient(Liegeois, 500)",
+         Scheme("inverse", K=K, inverse="pinv", enforce_limits=True,
+                objectives=[CustomGradient(_liegeois, 500.0)])),
         ("enforce_limits, resolved-acceleration (11)",
+         Scheme("eq11", inverse="pinv", enforce_limits=True)),
+        ("enforce_limits, resolved-acceleration (11) + JointLimitAvoidance(500)",
          Scheme("eq11", inverse="pinv", enforce_limits=True,
                 objectives=[JointLimitAvoidance(500.0)])),
+    ]]
+    cases += [
+        ("enforce_limits, RK4", Scheme("inverse", K=K, inverse="pinv", enforce_limits=True),
+         "rk4"),
+        ("enforce_limits, objectives=[] (SNS alone), RK4",
+         Scheme("inverse", K=K, inverse="pinv", enforce_limits=True, objectives=[]), "rk4"),
+        ("enforce_limits, resolved-acceleration (11), RK4 (qdd held)",
+         Scheme("eq11", inverse="pinv", enforce_limits=True), "rk4"),
     ]
-    return [_row(label, track(arm, ref, s, q0=Q0, dt=DT, task=Task.position_only()))
-            for label, s in cases]
+    return [_row(label, track(arm, ref, s, q0=Q0, dt=DT, task=Task.position_only(),
+                              integrator=integrator))
+            for label, s, integrator in cases]
 
 
 def pose_table() -> list[dict[str, Any]]:
@@ -141,8 +173,7 @@ def timing(repeats: int) -> dict[str, Any]:
     """Per-step cost of trajik's loop with SNS and of pink, interleaved."""
     arm, line = _case()
     ref = PathReference(line, Sinusoidal(), duration=DURATION)
-    scheme = Scheme("inverse", K=K, inverse="pinv", enforce_limits=True,
-                    objectives=[JointLimitAvoidance(500.0)])
+    scheme = Scheme("inverse", K=K, inverse="pinv", enforce_limits=True)
     plain = Scheme("inverse", K=K, inverse="pinv")
 
     def ours(s: Scheme) -> float:

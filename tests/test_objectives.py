@@ -1,5 +1,6 @@
 """Null-space objectives: gradients against central finite differences, packing, bad input."""
 
+import numba
 import numpy as np
 import pytest
 
@@ -18,6 +19,16 @@ from trajik.objectives import (
 )
 
 H = 1e-6
+
+
+@numba.njit
+def _minus_two_q(q, out):
+    for i in range(q.shape[0]):
+        out[i] = -2.0 * q[i]
+
+
+def _negative(q, out):  # (a plain Python function: refused)
+    out[:] = -q
 TASKS = {"position": Task(), "pose": Task.pose(), "xy": Task(position="xy")}
 
 
@@ -89,6 +100,26 @@ def test_joint_limit_avoidance_is_the_gradient_of_liegeois_criterion(robot, rng)
                                    _central(criterion, q), atol=1e-9)
 
 
+@pytest.mark.parametrize("zone", [0.1, 0.25])
+def test_joint_limit_avoidance_near_the_bounds_is_the_gradient_of_its_criterion(zone, rng):
+    chain = presets.panda()
+    lo, hi = chain.limits.lower, chain.limits.upper
+    span = hi - lo
+
+    def criterion(q):
+        # the depth into the band within zone * span of either bound, zero in the middle
+        d = np.minimum(q - (lo + zone * span), 0.0) + np.maximum(q - (hi - zone * span), 0.0)
+        return -np.sum((d / span) ** 2) / (2 * chain.dof)
+
+    near = lo + rng.uniform(0.0, 0.5 * zone, size=7) * span  # every joint inside its band
+    middle = 0.5 * (lo + hi) + rng.uniform(-0.4, 0.4, size=7) * (0.5 - zone) * span
+    for q in (near, hi - (near - lo), middle, *random_q(chain, rng, 3)):
+        g = JointLimitAvoidance(3.0, zone).gradient(chain, q)
+        np.testing.assert_allclose(g, _central(criterion, q), atol=1e-8)
+    assert np.all(JointLimitAvoidance(1.0, zone).gradient(chain, middle) == 0.0)
+    assert np.all(JointLimitAvoidance(1.0, zone).gradient(chain, near) > 0.0)
+
+
 def test_joint_limit_avoidance_ignores_unbounded_coordinates():
     limited = JointLimits([-1.0, -np.inf, 0.0], [1.0, np.inf, 4.0], ("a", "b", "c"))
     chain = dh_chain(a=(1.0, 1.0, 1.0), d=(0, 0, 0), alpha=(0, 0, 0), names=("a", "b", "c"),
@@ -102,7 +133,7 @@ def test_posture_and_custom_gradients():
     chain = presets.panda()
     q = np.linspace(-0.5, 0.5, 7)
     np.testing.assert_allclose(Posture(np.ones(7), 2.0).gradient(chain, q), 1.0 - q)
-    np.testing.assert_allclose(CustomGradient(lambda x: -2 * x).gradient(chain, q), -2 * q)
+    np.testing.assert_allclose(CustomGradient(_minus_two_q).gradient(chain, q), -2 * q)
 
 
 def test_packed_objectives_reproduce_the_weighted_sum_through_the_kernel(rng):
@@ -119,17 +150,27 @@ def test_packed_objectives_reproduce_the_weighted_sum_through_the_kernel(rng):
         np.testing.assert_allclose(out, want, atol=1e-14)
 
 
-def test_custom_gradients_are_kept_aside_for_the_caller():
-    fn = np.negative
-    P = pack_objectives([CustomGradient(fn, 0.5)], presets.panda(), Task())
-    assert P.kinds.tolist() == [3] and P.custom == ((0.5, fn),)
+def test_a_custom_gradient_travels_as_one_first_class_function_type():
+    # every compiled grad(q, out) has the one Numba type: the loop compiles once for all
+    P = pack_objectives([CustomGradient(_minus_two_q, 0.5)], presets.panda(), Task())
+    assert P.kinds.tolist() == [3] and P.params.tolist() == [0.5]
+
+    @numba.njit
+    def other(q, out):
+        out[:] = q
+
+    assert numba.typeof(P.custom) == numba.typeof(CustomGradient(other).compiled)
+    assert isinstance(numba.typeof(P.custom), numba.types.FunctionType)
+    with pytest.raises(InvalidScheme, match="2 CustomGradient objectives: the loop takes one"):
+        pack_objectives([CustomGradient(other), CustomGradient(_minus_two_q)], presets.panda(),
+                        Task())
 
 
 # -- bad input ---------------------------------------------------------------------------------
 @pytest.mark.parametrize("gain", [-1.0, np.nan, np.inf, "fast", True])
 @pytest.mark.parametrize("make", [lambda g: Manipulability(g), lambda g: JointLimitAvoidance(g),
                                   lambda g: Posture(np.zeros(7), g),
-                                  lambda g: CustomGradient(np.negative, g)])
+                                  lambda g: CustomGradient(_minus_two_q, g)])
 def test_bad_gains_are_named(make, gain):
     with pytest.raises(InvalidScheme, match=r"objectives\.\w+\.gain"):
         make(gain)
@@ -148,11 +189,33 @@ def test_a_rest_posture_of_the_wrong_length_is_named():
         Posture([0.0, np.nan])
 
 
-def test_a_custom_gradient_must_be_callable_and_return_dof_numbers():
+def test_a_custom_gradient_must_be_compiled_and_write_finite_numbers():
     with pytest.raises(InvalidScheme, match=r"CustomGradient\.fn: must be callable"):
         CustomGradient("grad")
-    with pytest.raises(InvalidScheme, match=r"CustomGradient\.fn\(q\)"):
-        CustomGradient(lambda q: q[:3]).gradient(presets.panda(), np.zeros(7))
+    with pytest.raises(InvalidScheme, match=r"CustomGradient\.fn: is a plain Python callable"
+                       r".*decorate it with @numba\.njit.*def grad\(q, out\)"):
+        CustomGradient(_negative)
+
+    @numba.njit
+    def two_args_wrong(q):
+        return -q
+
+    with pytest.raises(InvalidScheme, match=r"CustomGradient\.fn: does not compile as "
+                       r"grad\(q, out\)"):
+        CustomGradient(two_args_wrong)
+
+    @numba.njit
+    def nan(q, out):
+        out[:] = np.nan
+
+    with pytest.raises(InvalidScheme, match=r"CustomGradient\.fn\(q, out\)"):
+        CustomGradient(nan).gradient(presets.panda(), np.zeros(7))
+
+
+@pytest.mark.parametrize("zone", [0.0, -0.1, 0.6, np.nan])
+def test_a_joint_limit_zone_outside_its_range_is_named(zone):
+    with pytest.raises(InvalidScheme, match=r"objectives\.JointLimitAvoidance\.zone"):
+        JointLimitAvoidance(1.0, zone)
 
 
 def test_joint_limit_avoidance_needs_limits_and_entries_must_be_objectives():

@@ -6,15 +6,20 @@ moves (Hypothesis), the exponential decay of damped self-motion, and the primary
 error under a conflicting secondary.
 """
 
+import dataclasses
+
+import numba
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from trajik import Tolerances, presets, track
+from trajik import Tolerances, Tracker, presets, track
 from trajik._kernels import sns
 from trajik.exceptions import InvalidInput, InvalidScheme, OutsideLimits
+from trajik.integration import sample_reference
 from trajik.kinematics import Task
+from trajik.models import JointLimits, LinearLimit
 from trajik.objectives import CustomGradient, JointLimitAvoidance, Manipulability, Posture
 from trajik.references import (
     ConstantOrientation,
@@ -134,15 +139,92 @@ def test_limits_hold_on_the_issue_panda_line_and_the_events_say_what_was_lost():
     plain = track(arm, ref, Scheme("inverse", inverse="pinv"), q0=PANDA_Q0, dt=0.002,
                   task=Task.position_only())
     assert plain.limit_slack.min() < -0.1  # the issue: panda_joint4 folds past its bound
-    traj = track(arm, ref, Scheme("inverse", inverse="pinv", enforce_limits=True),
+    # SNS alone (objectives=[]) is local: it stops joint 4 at its bound and loses the task
+    traj = track(arm, ref, Scheme("inverse", inverse="pinv", enforce_limits=True,
+                                  objectives=[]),
                  q0=PANDA_Q0, dt=0.002, task=Task.position_only())
     assert traj.limit_slack.min() >= 0.0
     assert not traj.events_of("limit")
     assert traj.task_scale is not None and traj.task_scale.shape == traj.t.shape
+    assert traj.task_scale.min() < 1.0
     scaled = traj.events_of("task-scaled")
-    if traj.task_scale.min() < 1.0:
-        assert scaled and "panda_joint4" in scaled[0].message
-        assert scaled[0].value == pytest.approx(traj.task_scale.min())
+    assert scaled and "panda_joint4" in scaled[0].message
+    assert scaled[0].value == pytest.approx(traj.task_scale.min())
+    assert traj.info["scheme"]["added_objectives"] == []
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_enforce_limits_alone_tracks_the_issue_panda_line_inside_the_limits(integrator):
+    # the issue's targets: no sample outside, task error <= 1e-4 m at 2 ms (the scheme adds
+    # its limit avoidance, and says so)
+    arm, ref = _panda_line()
+    traj = track(arm, ref, Scheme("inverse", K=100.0, inverse="pinv", enforce_limits=True),
+                 q0=PANDA_Q0, dt=0.002, task=Task.position_only(), integrator=integrator)
+    _assert_inside(traj, arm, 0.002)
+    assert traj.error_norm.max() <= 1e-4
+    assert traj.task_scale.min() == 1.0 and not traj.events_of("task-scaled")
+    (added,) = traj.info["scheme"]["added_objectives"]
+    assert added.startswith("JointLimitAvoidance(gain=")
+
+
+def test_the_added_limit_avoidance_follows_its_rule_and_yields_to_given_objectives():
+    arm, task = presets.panda(), Task.position_only()
+    lim = arm.limits
+    g = Scheme("inverse", K=100.0, inverse="pinv", enforce_limits=True
+               ).default_limit_avoidance(arm, task)
+    assert g is not None
+    assert g.gain == pytest.approx(7 * np.min(lim.upper - lim.lower) ** 2 * 100.0 / 5.0)
+    g2 = Scheme("eq11", Kd=20.0, inverse="pinv", enforce_limits=True
+                ).default_limit_avoidance(arm, task)
+    assert g2 is not None
+    assert g2.gain == pytest.approx(7 * np.min(lim.upper - lim.lower) ** 2 * 20.0 ** 2 / 4.0)
+    for s in (Scheme("inverse", inverse="pinv", enforce_limits=True, objectives=[]),
+              Scheme("inverse", inverse="pinv", enforce_limits=True,
+                     objectives=[Manipulability(1.0)]),
+              Scheme("inverse", inverse="pinv"),
+              Scheme("inverse", inverse="pinv", enforce_limits=True, null_gain=1.0)):
+        assert s.default_limit_avoidance(arm, task) is None
+    # no null space: nothing added (and no error: the user gave no objective)
+    assert Scheme("inverse", enforce_limits=True).default_limit_avoidance(
+        presets.puma560_arm(), task) is None
+
+
+@numba.njit
+def _liegeois(q, out):
+    # JointLimitAvoidance's gradient written by a user, the Panda's bounds as constants
+    lo = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
+    hi = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
+    for i in range(q.shape[0]):
+        span = hi[i] - lo[i]
+        out[i] = -(q[i] - 0.5 * (lo[i] + hi[i])) / (7.0 * span * span)
+
+
+def test_a_compiled_custom_gradient_runs_in_the_loop_like_the_objective_it_reproduces():
+    arm, ref = _panda_line()
+    lo, hi = arm.limits.lower, arm.limits.upper
+
+    def criterion(q):
+        return -np.sum(((q - (lo + hi) / 2) / (hi - lo)) ** 2) / 14.0
+
+    custom = CustomGradient(_liegeois, 500.0)
+    q = PANDA_Q0 + 0.1
+    fd = np.array([(criterion(q + 1e-6 * e) - criterion(q - 1e-6 * e)) / 2e-6
+                   for e in np.eye(7)])
+    np.testing.assert_allclose(custom.gradient(arm, q), fd, atol=1e-9)
+    runs = {}
+    for label, obj in (("custom", custom), ("built-in", JointLimitAvoidance(500.0))):
+        runs[label] = track(arm, ref, Scheme("inverse", inverse="pinv", enforce_limits=True,
+                                             objectives=[obj]),
+                            q0=PANDA_Q0, dt=0.002, task=Task.position_only())
+    np.testing.assert_allclose(runs["custom"].q, runs["built-in"].q, atol=1e-9)
+    assert runs["custom"].error_norm.max() < 1e-4
+    # and without limits: the task untouched, the null space spent on the user's objective
+    free = track(arm, ref, Scheme("inverse", inverse="pinv", objectives=[custom]),
+                 q0=PANDA_Q0, dt=0.002, task=Task.position_only())
+    plain = track(arm, ref, Scheme("inverse", inverse="pinv"), q0=PANDA_Q0, dt=0.002,
+                  task=Task.position_only())
+    assert free.error_norm.max() < 1e-4
+    assert free.limit_slack.min() > plain.limit_slack.min() + 0.1
 
 
 def _assert_inside(traj, arm, dt):
@@ -154,10 +236,23 @@ def _assert_inside(traj, arm, dt):
     assert np.all(np.abs(acc) <= amax * (1 + 1e-6) + 1e-6)
 
 
-@settings(max_examples=8, deadline=None, derandomize=True,
+def _assert_inside_rk4_held(traj, arm, dt):
+    # a second-order law under RK4 holds qdd over each step: the sampled accelerations
+    lim = arm.limits
+    vmax, amax = lim.rate_bounds()
+    assert traj.limit_slack.min() >= 0.0
+    assert np.all(np.abs(traj.qd) <= vmax * (1 + 1e-9))
+    assert np.all(np.abs(traj.qdd) <= amax * (1 + 1e-9))
+    # q moved as the held acceleration says, exactly
+    pred = traj.q[:-1] + dt * traj.qd[:-1] + 0.5 * dt * dt * traj.qdd[:-1]
+    np.testing.assert_allclose(traj.q[1:], pred, atol=1e-12)
+
+
+@settings(max_examples=12, deadline=None, derandomize=True,
           suppress_health_check=list(HealthCheck))
-@given(seed=st.integers(0, 2**16), second=st.booleans())
-def test_limits_hold_at_every_sample_of_random_redundant_moves(seed, second):
+@given(seed=st.integers(0, 2**16), second=st.booleans(), rk4=st.booleans(),
+       default=st.booleans())
+def test_limits_hold_at_every_sample_of_random_redundant_moves(seed, second, rk4, default):
     rng = np.random.default_rng(seed)
     arm = presets.panda()
     lim = arm.limits
@@ -166,12 +261,67 @@ def test_limits_hold_at_every_sample_of_random_redundant_moves(seed, second):
     direction /= np.linalg.norm(direction)
     arm, ref = _panda_line(rng.uniform(0.1, 0.5), 0.6, direction, q0)
     law = "resolved-acceleration" if second else "inverse"
-    objectives = [JointLimitAvoidance(float(rng.uniform(0.0, 20.0)))]
+    # (None: the limit avoidance enforce_limits adds)
+    objectives = None if default else [JointLimitAvoidance(float(rng.uniform(0.0, 20.0)))]
     traj = track(arm, ref, Scheme(law, inverse="pinv", objectives=objectives,
                                   enforce_limits=True), q0=q0, dt=0.002,
-                 task=Task.position_only())
+                 task=Task.position_only(), integrator="rk4" if rk4 else "euler")
     assert traj.status != "diverged"
-    _assert_inside(traj, arm, 0.002)
+    if rk4 and second:
+        _assert_inside_rk4_held(traj, arm, 0.002)
+    else:
+        _assert_inside(traj, arm, 0.002)
+
+
+def _coupled_panda():
+    arm = presets.panda()
+    lim = arm.limits
+    c = np.zeros(7)
+    c[1], c[3] = 1.0, 1.0  # shoulder + elbow
+    coupled = JointLimits(lim.lower, lim.upper, lim.names,
+                          (LinearLimit("shoulder+elbow", c, -4.0, 0.0),),
+                          velocity=lim.velocity, acceleration=lim.acceleration)
+    return dataclasses.replace(arm, limits=coupled)
+
+
+def test_enforce_limits_refuses_coupled_linear_limits_and_says_what_it_keeps():
+    arm = _coupled_panda()
+    _, ref = _panda_line(length=0.1)
+    with pytest.raises(InvalidScheme, match=r"scheme\.enforce_limits: SNS keeps per-joint "
+                       r"bounds.*shoulder\+elbow"):
+        track(arm, ref, Scheme("inverse", inverse="pinv", enforce_limits=True), q0=PANDA_Q0,
+              dt=0.002, task=Task.position_only())
+    # without enforcement the coupled row is reported, as before
+    traj = track(arm, ref, Scheme("inverse", inverse="pinv"), q0=PANDA_Q0, dt=0.002,
+                 task=Task.position_only())
+    assert traj.limit_slack.shape[1] == 8
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+@pytest.mark.parametrize("law", ["inverse", "resolved-acceleration"])
+def test_the_online_tracker_enforces_limits_bitwise_as_track(integrator, law):
+    arm, ref = _panda_line()
+    scheme = Scheme(law, inverse="pinv", enforce_limits=True)
+    offline = track(arm, ref, scheme, q0=PANDA_Q0, dt=0.002, task=Task.position_only(),
+                    integrator=integrator)
+    sampled = sample_reference(ref, Task.position_only(), 0.002, None, None, integrator)
+    tracker = Tracker(arm, scheme, q0=PANDA_Q0, dt=0.002, task=Task.position_only(),
+                      integrator=integrator)
+    step = 2 if integrator == "rk4" else 1
+    last = sampled.ref.x.shape[0] - 1
+    q = []
+    for k in range(len(offline.t)):
+        idx = [min(step * k + i, last) for i in range(3 if step == 2 else 1)]
+        rows = [a[idx] if step == 2 else a[idx[0]]
+                for a in (sampled.ref.x, sampled.ref.xd, sampled.ref.xdd)]
+        q.append(tracker.step(*rows)[0])
+    np.testing.assert_array_equal(np.array(q), offline.q)
+    online = tracker.trajectory()
+    np.testing.assert_array_equal(online.task_scale, offline.task_scale)
+    assert online.limit_slack.min() >= 0.0
+    with pytest.raises(OutsideLimits, match="panda_joint4.*solve_ik"):
+        Tracker(arm, scheme, q0=np.r_[PANDA_Q0[:3], 0.1, PANDA_Q0[4:]], dt=0.002,
+                task=Task.position_only())
 
 
 def test_second_order_self_motion_decays_with_its_damping():
@@ -233,15 +383,12 @@ def test_bad_redundancy_settings_are_named():
             presets.puma560_arm(), Task.position_only())
     with pytest.raises(InvalidScheme, match="gain"):
         Scheme("inverse", inverse="pinv", objectives=[JointLimitAvoidance(-1.0)])
-    with pytest.raises(InvalidScheme, match="CustomGradient"):
-        Scheme("inverse", inverse="pinv", objectives=[CustomGradient(lambda q: -q)])
+    with pytest.raises(InvalidScheme, match="CustomGradient.fn: is a plain Python callable"):
+        Scheme("inverse", inverse="pinv", objectives=[CustomGradient(lambda q, out: None)])
     with pytest.raises(InvalidScheme, match="transpose"):
         Scheme("transpose", objectives=[JointLimitAvoidance(1.0)])
     with pytest.raises(InvalidScheme, match="null_damping"):
         Scheme("eq11", inverse="pinv", null_damping=-1.0)
-    with pytest.raises(InvalidScheme, match="integrator"):
-        track(arm, ref, Scheme("inverse", inverse="pinv", enforce_limits=True), q0=PANDA_Q0,
-              dt=0.002, task=Task.position_only(), integrator="rk4")
 
 
 def test_a_start_outside_the_limits_or_unable_to_brake_is_named():

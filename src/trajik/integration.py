@@ -329,7 +329,8 @@ def integrate(chain: Chain, scheme: Scheme, sampled: Sampled, q_start: NDArray[n
     assert chain.limits is not None
     red = scheme.redundancy(chain, task)
     if red.enforce:
-        check_limited_start(chain, sampled, q_start, qd_start, scheme.is_second_order)
+        check_limited_start(chain, sampled.integrator, sampled.dt, q_start, qd_start,
+                            scheme.is_second_order)
     N = len(t)
     out = output_buffers(chain, task, N, passage=band is not None, limits=red.enforce)
     FLAGS = np.zeros(N, dtype=np.int64)
@@ -412,7 +413,7 @@ def build_result(chain: Chain, scheme: Scheme, task: Task, integrator: str, dt: 
     events.sort(key=lambda ev: (ev.index_start, ev.index_end))
     info: dict[str, Any] = {
         "trajik_version": __version__, "chain": chain.name, "task": task.describe(),
-        "scheme": scheme.describe(), "integrator": integrator, "dt": dt,
+        "scheme": scheme.describe(chain, task), "integrator": integrator, "dt": dt,
         "passage_window": 0.0 if band is None else float(band.steps)}
     if timings is not None:
         info["timings"] = timings
@@ -426,14 +427,15 @@ def build_result(chain: Chain, scheme: Scheme, task: Task, integrator: str, dt: 
     )
 
 
-def check_limited_start(chain: Chain, sampled: Sampled, q_start: NDArray[np.float64],
-                        qd_start: NDArray[np.float64], second_order: bool) -> None:
+def check_limited_start(chain: Chain, integrator: str, dt: float,
+                        q_start: NDArray[np.float64], qd_start: NDArray[np.float64],
+                        second_order: bool) -> None:
     """Check that a run with hard limits can start: inside them, and able to brake in time.
+
+    ``integrator`` and ``dt`` (s) are the run's: the first step's position depends on them.
 
     Raises
     ------
-    InvalidScheme
-        Naming ``integrator`` when it is not forward Euler (the limits hold sample by sample).
     OutsideLimits
         Naming ``q0``, each joint outside and by how much, and pointing to ``trajik.solve_ik``.
     InvalidInput
@@ -441,15 +443,14 @@ def check_limited_start(chain: Chain, sampled: Sampled, q_start: NDArray[np.floa
         bound that its acceleration limit cannot stop it in time (the first step is
         infeasible).
     """
-    if sampled.integrator != "euler":
-        raise InvalidScheme("integrator", "enforce_limits holds the limits sample by sample: "
-                            "it needs forward Euler", got=sampled.integrator,
-                            expected="'euler' (with a smaller dt for accuracy)")
     lim = chain.limits
     assert lim is not None
     lim.check_inside(q_start, "q0")
     vmax, amax = lim.rate_bounds()
-    h = sampled.dt
+    h = dt
+    # a second-order law under RK4 holds its acceleration over the step (q moves at once);
+    # under Euler the first step's q is q0 + h qd0 whatever it commands
+    held = second_order and integrator == "rk4"
     for j, name in enumerate(lim.names):
         v = float(qd_start[j])
         if abs(v) > vmax[j]:
@@ -459,10 +460,11 @@ def check_limited_start(chain: Chain, sampled: Sampled, q_start: NDArray[np.floa
         if not np.isfinite(amax[j]) or v == 0.0:
             continue
         # the distance to the bound ahead after the first step, and the braking it needs
-        q1 = q_start[j] + (h * v if second_order else 0.0)
+        q1 = q_start[j] + (h * v if second_order and not held else 0.0)
         room = (lim.upper[j] - q1) if v > 0 else (q1 - lim.lower[j])
         speed = abs(v) - (0.0 if second_order else amax[j] * h)
-        if speed > 0 and (speed + 0.5 * amax[j] * h) ** 2 > 2.0 * amax[j] * max(room, 0.0):
+        slack = 0.0 if held else 0.5 * amax[j] * h
+        if speed > 0 and (speed + slack) ** 2 > 2.0 * amax[j] * max(room, 0.0):
             raise InvalidInput("qd0", f"{name} cannot stop before its limit: {abs(v):.6g} at "
                                f"{max(room, 0.0):.6g} from the bound needs more than its "
                                f"acceleration limit {amax[j]:g}", got=qd_start.tolist(),

@@ -15,7 +15,8 @@ gradient projection). Each objective is a small frozen dataclass, validated at c
 * :class:`Manipulability` — ``H = w = sqrt(det(J_task J_task^T))`` (Yoshikawa): away from
   singular configurations; its exact gradient comes from the Jacobian's derivatives
   (:mod:`trajik._kernels.objectives`);
-* :class:`CustomGradient` — a user's own ``grad H(q)``.
+* :class:`CustomGradient` — a user's own ``grad H(q)``, a Numba-compiled ``grad(q, out)``
+  called from the compiled loop (no Python per sample).
 
 :func:`pack_objectives` checks a list of them against a chain and a task (a task with no null
 space is refused) and packs them into the flat arrays the compiled loop takes.
@@ -32,16 +33,18 @@ Examples
 >>> packed = pack_objectives([JointLimitAvoidance(0.5), Manipulability(0.1)], arm,
 ...                          Task())
 >>> packed.kinds.tolist(), packed.params.shape
-([1, 2], (16,))
+([1, 2], (17,))
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar, NamedTuple, Protocol
 
+import numba
 import numpy as np
+from numba.core.types import WrapperAddressProtocol
 from numpy.typing import ArrayLike, NDArray
 
 from trajik import validation
@@ -80,14 +83,14 @@ class PackedObjectives(NamedTuple):
 
     ``kinds`` (K,), ``params`` (P,) (each objective's gain, then its parameters), the task's
     geometric Jacobian ``rows`` and constant rows ``A`` (r, dof) for the manipulability, and
-    the Python gradients the kernel cannot evaluate (``custom``: (gain, function) pairs).
+    ``custom``: None, or the :class:`CustomGradient`'s function as the loop calls it.
     """
 
     kinds: NDArray[np.int64]
     params: NDArray[np.float64]
     rows: NDArray[np.int64]
     A: NDArray[np.float64]
-    custom: tuple[tuple[float, Callable[[NDArray[np.float64]], Any]], ...]
+    custom: Any = None
 
 
 def _gain(value: Any, owner: str) -> float:
@@ -161,27 +164,42 @@ class JointLimitAvoidance:
     over the ``n`` coordinates with finite bounds (the others contribute nothing); ``H`` is
     dimensionless, its gradient in 1/rad (1/m).
 
+    With ``zone < 0.5`` it acts only near the bounds: ``q_i - \bar q_i`` becomes the depth
+    ``d_i`` of ``q_i`` into the band within ``zone (q_{i,max} - q_{i,min})`` of either bound
+    (zero elsewhere), so that motion in the middle of the ranges is left alone.
+
     Parameters
     ----------
     gain : float
         ``g >= 0`` (rad²/s): the null-space velocity is ``g grad H`` before projection.
+    zone : float
+        In (0, 0.5]: the fraction of each range, from either bound, where the term acts
+        (0.5: the whole range, Liégeois' criterion).
     """
 
     gain: float = 1.0
+    zone: float = 0.5
     kind: ClassVar[int] = _ko.JOINT_LIMITS
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gain", _gain(self.gain, "JointLimitAvoidance"))
+        zone = validation.real(self.zone, "objectives.JointLimitAvoidance.zone", positive=True,
+                               error=InvalidScheme)
+        if zone > 0.5:
+            raise InvalidScheme("objectives.JointLimitAvoidance.zone", "is a fraction of the "
+                                "range from either bound: at most 0.5 (the whole range)",
+                                got=zone, expected="in (0, 0.5]")
+        object.__setattr__(self, "zone", zone)
 
     def parameters(self, chain: Chain) -> NDArray[np.float64]:
-        """``lower, upper`` (2 dof,) of the chain's position limits."""
+        """``lower, upper`` (2 dof,) of the chain's position limits, then ``zone``."""
         lim = chain.limits
         assert lim is not None
         if not np.any(np.isfinite(lim.lower) & np.isfinite(lim.upper)):
             raise InvalidScheme("objectives.JointLimitAvoidance", f"chain {chain.name!r} has "
                                 "no coordinate with finite position limits: nothing to avoid",
                                 expected="a chain with limits, or drop this objective")
-        return np.concatenate([lim.lower, lim.upper])
+        return np.concatenate([lim.lower, lim.upper, [self.zone]])
 
     def gradient(self, chain: Chain, q: ArrayLike, task: Task | None = None
                  ) -> NDArray[np.float64]:
@@ -223,39 +241,100 @@ class Manipulability:
         return _run_kernel(self, chain, _q(chain, q), task)[1]
 
 
+class _Compiled(WrapperAddressProtocol):
+    # A compiled grad(q, out) as a first-class function: Numba types every such object as the
+    # one FunctionType of CUSTOM_SIGNATURE, so the loop compiles (and caches) once for all.
+    def __init__(self, fn: Any) -> None:
+        self.fn = fn
+
+    def __wrapper_address__(self) -> int:
+        from numba.experimental.function_type import _get_wrapper_address
+
+        return int(_get_wrapper_address(self.fn, _ko.CUSTOM_SIGNATURE))
+
+    def signature(self) -> Any:
+        return _ko.CUSTOM_SIGNATURE
+
+
+_HOW = ("a Numba-compiled function grad(q, out) writing grad H(q) into out: '@numba.njit' "
+        "on 'def grad(q, out): out[:] = -q'")
+
+
+def _compiled(fn: Any) -> Any:
+    # the loop's handle on a user's gradient (the function itself when Numba is disabled)
+    if numba.config.DISABLE_JIT:  # type: ignore[attr-defined]
+        if not callable(fn):
+            raise InvalidScheme("objectives.CustomGradient.fn", "must be callable", got=fn,
+                                expected=_HOW)
+        return fn
+    if not isinstance(fn, numba.core.registry.CPUDispatcher):
+        plain = callable(fn)
+        raise InvalidScheme("objectives.CustomGradient.fn",
+                            "is a plain Python callable: the compiled loop cannot call it per "
+                            "sample; decorate it with @numba.njit" if plain else
+                            "must be callable", got=fn, expected=_HOW)
+    try:
+        fn.compile(_ko.CUSTOM_SIGNATURE.args)
+    except Exception as exc:  # a typing error of the user's code, whatever its class
+        raise InvalidScheme("objectives.CustomGradient.fn", "does not compile as "
+                            f"grad(q, out) for float64 arrays: {str(exc).splitlines()[0]}",
+                            got=fn, expected=_HOW) from None
+    return _Compiled(fn)
+
+
 @dataclass(frozen=True)
 class CustomGradient:
-    """A user's own objective gradient ``fn(q) -> grad H`` (dof,).
+    """A user's own objective gradient, compiled: ``grad(q, out)`` writes ``grad H(q)``.
 
-    Evaluated in Python, so not inside the compiled loop: its caller adds it.
+    The loop calls it at every evaluation as a first-class function (a C call, no Python): it
+    must be compiled by Numba, ``@numba.njit`` (with or without the signature
+    ``void(float64[::1], float64[::1])``), take the coordinates ``q`` (dof,) and write the
+    ascent direction into ``out`` (dof,), without keeping either. One per scheme.
 
     Parameters
     ----------
-    fn : callable
-        ``fn(q)`` with ``q`` (dof,) returning the ascent direction, shape (dof,).
+    fn : numba.njit function
+        ``fn(q, out)``; a plain Python callable is refused (decorate it with ``@numba.njit``).
     gain : float
-        ``g >= 0``: the null-space velocity is ``g fn(q)``.
+        ``g >= 0``: the null-space velocity is ``g grad H(q)``.
+
+    Examples
+    --------
+    >>> import numba
+    >>> import numpy as np
+    >>> from trajik import presets
+    >>> @numba.njit
+    ... def towards_zero(q, out):
+    ...     for i in range(q.shape[0]):
+    ...         out[i] = -q[i]
+    >>> CustomGradient(towards_zero, 0.5).gradient(presets.panda(), np.full(7, 0.1)).tolist()
+    [-0.1, -0.1, -0.1, -0.1, -0.1, -0.1, -0.1]
     """
 
-    fn: Callable[[NDArray[np.float64]], Any]
+    fn: Any
     gain: float = 1.0
     kind: ClassVar[int] = _ko.CUSTOM
 
     def __post_init__(self) -> None:
-        if not callable(self.fn):
-            raise InvalidScheme("objectives.CustomGradient.fn", "must be callable", got=self.fn,
-                                expected="a function q -> gradient (dof,)")
+        object.__setattr__(self, "_loop_fn", _compiled(self.fn))
         object.__setattr__(self, "gain", _gain(self.gain, "CustomGradient"))
 
+    @property
+    def compiled(self) -> Any:
+        """The function as the compiled loop calls it (a first-class function)."""
+        return self.__dict__["_loop_fn"]
+
     def parameters(self, chain: Chain) -> NDArray[np.float64]:
-        """None beyond the gain (the function is kept aside)."""
+        """None beyond the gain (the function travels beside the parameters)."""
         return np.zeros(0)
 
     def gradient(self, chain: Chain, q: ArrayLike, task: Task | None = None
                  ) -> NDArray[np.float64]:
-        """``fn(q)``, checked: shape (dof,), finite."""
-        qq = _q(chain, q)
-        return validation.array(self.fn(qq.copy()), "objectives.CustomGradient.fn(q)",
+        """``grad H(q)`` (dof,) from ``fn``, checked finite; ``task`` is not used."""
+        qq = np.ascontiguousarray(_q(chain, q), dtype=np.float64).copy()
+        out = np.zeros(chain.dof)
+        self.fn(qq, out)
+        return validation.array(out, "objectives.CustomGradient.fn(q, out)",
                                 shape=(chain.dof,), copy=True, error=InvalidScheme)
 
 
@@ -303,7 +382,11 @@ def pack_objectives(objectives: Sequence[Objective], chain: Chain, task: Task
     parts = [np.concatenate([[obj.gain], obj.parameters(chain)]) for obj in items]
     params = np.concatenate(parts) if parts else np.zeros(0)
     rows, A = _task_rows(task, chain.dof)
-    custom = tuple((obj.gain, obj.fn) for obj in items if isinstance(obj, CustomGradient))
-    return PackedObjectives(kinds, params, rows, A, custom)
+    custom = [obj for obj in items if isinstance(obj, CustomGradient)]
+    if len(custom) > 1:
+        raise InvalidScheme("objectives", f"{len(custom)} CustomGradient objectives: the loop "
+                            "takes one", got=[type(o).__name__ for o in items],
+                            expected="one CustomGradient whose function sums the gradients")
+    return PackedObjectives(kinds, params, rows, A, custom[0].compiled if custom else None)
 
 

@@ -24,6 +24,7 @@ from trajik.integration import (
     INTEGRATORS,
     Tolerances,
     build_result,
+    check_limited_start,
     output_buffers,
     run_settings,
 )
@@ -100,10 +101,7 @@ class Tracker:
         task_arrays = self.task.packed(dof)
         self._position_rows = np.asarray(task_arrays.pos_rows, dtype=np.int64)
         red = scheme.redundancy(chain, self.task)
-        if red.enforce:
-            raise InvalidScheme("scheme.enforce_limits", "the online tracker does not enforce "
-                                "hard limits yet", got=True,
-                                expected="enforce_limits=False here, or trajik.track")
+        self._enforce = red.enforce
         packed = scheme.packed(m, dof, chain.limits.velocity, red)
         packed = packed._replace(redundancy=red._replace(**{
             k: kernel_ready(v) for k, v in red._asdict().items() if isinstance(v, np.ndarray)}))
@@ -136,8 +134,14 @@ class Tracker:
                                       Jdt=np.empty((6, self._scratch[0].Jt6.shape[1])),
                                       Jd=np.empty((6, dof)),
                                       mode=np.zeros(1, dtype=np.int64))
-        self._scratch[0].sv[:] = 0.0  # the smallest singular vector starts afresh
-        self._scratch[0].svp[:] = 0.0
+        if self._enforce:
+            check_limited_start(self.chain, self.integrator, self.dt, self._q, self._qd,
+                                self.scheme.is_second_order)
+        work = self._scratch[0]
+        work.sv[:] = 0.0  # the smallest singular vector starts afresh
+        work.svp[:] = 0.0
+        work.prev[:] = self._qd  # (hard limits) the velocity "commanded" before the start
+        work.h[0] = self.dt
         self._n = 0
         self._allocate(_FIRST_CAPACITY)
 
@@ -145,7 +149,7 @@ class Tracker:
         # the history, one row beyond the capacity: the kernel writes a failing step's flags
         # and sigma at the sample it would have reached
         old: tuple[Outputs, NDArray[np.int64]] | None = getattr(self, "_history", None)
-        out = output_buffers(self.chain, self.task, capacity + 1)
+        out = output_buffers(self.chain, self.task, capacity + 1, limits=self._enforce)
         flags = np.zeros(capacity + 1, dtype=np.int64)
         t = self.dt * np.arange(capacity + 2, dtype=np.float64)
         if old is not None and self._n:
@@ -216,8 +220,11 @@ class Tracker:
                 *self._scratch, self._passage)
         if self._kernel is None:
             self._kernel = _entry_point(args)
+        prev = self._scratch[0].prev.copy() if self._enforce else None
         done = self._kernel(*args)
         if done != k + 1 or flags[k + 1] != 0:
+            if prev is not None:
+                self._scratch[0].prev[:] = prev
             self._fail(k, done)
         self._n = k + 1
         return out.Q[k].copy(), out.QD[k].copy(), out.QDD[k].copy()

@@ -11,8 +11,9 @@ altogether.
 The rule that keeps this safe: borrow only arrays that a caller owns for as long as the view is
 used — in practice the array *arguments* of the kernel that borrows them (its caller holds them
 until it returns) — and never return a borrowed view or store it anywhere that outlives the call.
-:func:`borrowed` also takes a tuple (or named tuple) of arrays and scalars and borrows each
-array, and passes ``None`` through. Under ``NUMBA_DISABLE_JIT=1`` it is the identity.
+:func:`borrowed` also takes a tuple (or named tuple) of arrays and scalars (or ``None`` and
+first-class functions) and borrows each array, and passes ``None`` through. Under
+``NUMBA_DISABLE_JIT=1`` it is the identity.
 
 :func:`kernel_ready`, for the Python side, makes an argument the one array type the kernels are
 compiled for.
@@ -82,7 +83,8 @@ def _borrowed_impl(a):  # the typing function takes borrowed's (unannotated) sig
     if isinstance(a, types.Array):
         return lambda a: _borrow_array(a)
     if isinstance(a, types.BaseTuple) and all(
-            isinstance(t, (types.Array, types.Boolean, types.Integer, types.Float)) for t in a):
+            isinstance(t, (types.Array, types.Boolean, types.Integer, types.Float,
+                           types.NoneType, types.FunctionType)) for t in a):
         return lambda a: _borrow_tuple(a)
     if isinstance(a, types.NoneType):
         return lambda a: a

@@ -104,6 +104,7 @@ class Work(NamedTuple):
     hi: NDArray[np.float64]  # (dof,)
     prev: NDArray[np.float64]  # (dof,) first order: the velocity commanded at the last sample
     h: NDArray[np.float64]  # (1,) the time step (s)
+    stage: NDArray[np.int64]  # (2,) the RK4 stage evaluated (0: at a sample), 1 for RK4
     scale: NDArray[np.float64]  # (1,) the task scale of the last evaluation
     saturated: NDArray[np.int64]  # (1,) its saturated joints, one bit each
     # the objectives' scratch (trajik._kernels.objectives.workspace, for mo task rows)
@@ -131,7 +132,8 @@ def work_buffers(nj: int, dof: int, m: int, mo: int = 0) -> Work:
                 rhs=e(m), out=e(dof), G=e((k, k)), LU=e((k, k)), piv=e(k, dtype=np.int64),
                 y=e(k), rdiag=e(k), sv=np.zeros(k), svp=np.zeros(k), nz=e(dof), Jz=e(m),
                 proj=e(dof), qdd=e(dof), sns=np.zeros((SCRATCH_ROWS, dof)), lo=e(dof),
-                hi=e(dof), prev=np.zeros(dof), h=np.zeros(1), scale=np.ones(1),
+                hi=e(dof), prev=np.zeros(dof), h=np.zeros(1),
+                stage=np.zeros(2, dtype=np.int64), scale=np.ones(1),
                 saturated=np.zeros(1, dtype=np.int64),
                 dJt=e((ni, 6, ni)), oJ=e((mo, dof)), odJ=e((dof, mo, dof)), oM=e((mo, mo)),
                 oP=e((mo, dof)), ob=e(mo), og=e(dof), opiv=e(mo, dtype=np.int64))

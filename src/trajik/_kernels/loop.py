@@ -195,6 +195,10 @@ def _run(chain, identity, task, scheme, rk4, t, first, stop, ref, q, qd, band_ar
     prev_signed = 0.0
     sig = man = detJ = signed = h = sig_s = 0.0
     band = order2 = False
+    # RK4 with hard limits: the stages of a step keep its sample's bounds (trajik._kernels.
+    # sns); a second-order law holds the sample's acceleration over the step
+    w.stage[1] = 1 if rk4 else 0
+    held = rk4 and second and red.enforce
     for n in range(first, stop):
         k = n - first  # the sample's rows in ref start at step * k
         r = min(step * k, last_row)
@@ -210,7 +214,8 @@ def _run(chain, identity, task, scheme, rk4, t, first, stop, ref, q, qd, band_ar
                     st.qd[j] = qd[j] + c * h * st.kv[stage - 1, j] if order2 else qd[j]
                 sq, sqd, sx, se, sed = st.q, st.qd, st.x, st.e, st.edot
             fl = 0
-            if stage == 0 or not band:
+            w.stage[0] = stage
+            if stage == 0 or not (band or held):
                 fl, sig_s, man_s, _, detJ_s = evaluate_law(
                     (fixed, axis, kind, coupling, offset), identity, task, scheme,
                     sq, sqd, xref[rr], vref[rr], aref[rr], w, sx, se, sed, not rk4)
@@ -351,6 +356,11 @@ def _run(chain, identity, task, scheme, rk4, t, first, stop, ref, q, qd, band_ar
                 q[j] += h / 6.0 * (kq[0, j] + 2.0 * kq[1, j] + 2.0 * kq[2, j] + kq[3, j])
                 if order2:
                     qd[j] += h / 6.0 * (kv[0, j] + 2.0 * kv[1, j] + 2.0 * kv[2, j] + kv[3, j])
+                elif red.enforce:
+                    # the step's velocity, whose acceleration the next bounds limit: the
+                    # sample's (q moves by h times it)
+                    w.prev[j] = (kq[0, j] + 2.0 * kq[1, j] + 2.0 * kq[2, j] + kq[3, j]) / 6.0
+                    QD[n, j] = w.prev[j]
         if second and band:
             # hybrid: overwrite the velocity state with the passage velocity at the new state
             rr = min(step * (k + 1), last_row)

@@ -6,9 +6,12 @@ each objective ``H_k``; the loop projects it with ``I - J^# J``). The objectives
 * ``kinds`` (K,) int64: one code per objective, :data:`POSTURE`, :data:`JOINT_LIMITS`,
   :data:`MANIPULABILITY` or :data:`CUSTOM`;
 * ``params`` (P,) float64: each objective's parameters in turn, ``gain`` first, then
-  ``q_rest`` (dof,) for a posture, ``lower, upper`` (dof,) each for joint-limit avoidance,
-  nothing more for manipulability and custom gradients (a custom gradient is Python: the kernel
-  cannot call it and skips it; its caller adds it).
+  ``q_rest`` (dof,) for a posture, ``lower, upper`` (dof,) each and the ``zone`` (the fraction
+  of each range, from either bound, where it acts; 0.5: everywhere) for joint-limit avoidance,
+  nothing more for manipulability and custom gradients;
+* ``custom``: None, or the one user's gradient as a first-class function ``grad(q, out)``
+  (:data:`CUSTOM_SIGNATURE`: it writes ``grad H(q)`` into ``out``, both (dof,) float64), called
+  through its address (no Python in the loop; one compiled loop for every such function).
 
 The task Jacobian of the manipulability ``w = sqrt(det(J_task J_task^T))`` is
 ``J_task = [J[rows]; A]``: rows of the geometric Jacobian (:mod:`trajik._kernels.chain`, linear
@@ -27,7 +30,7 @@ Moving prismatic joint ``i`` translates the distal part: only proximal revolute 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, types
 
 from trajik._kernels import chain as _kc
 from trajik._kernels import linalg as _la
@@ -36,6 +39,9 @@ POSTURE = 0
 JOINT_LIMITS = 1
 MANIPULABILITY = 2
 CUSTOM = 3
+
+# grad(q, out): q (dof,) the coordinates, out (dof,) receives grad H(q)
+CUSTOM_SIGNATURE = types.void(types.float64[::1], types.float64[::1])
 
 
 @njit(cache=True, fastmath={"contract"})
@@ -165,12 +171,27 @@ def manipulability_gradient_into(kind, z, o, p, Jt, coupling, rows, A, out, work
 
 
 @njit(cache=True, fastmath={"contract"})
-def objective_gradient_into(kind, z, o, p, Jt, coupling, q, rows, A, kinds, params, out, work):
-    """``out = sum_k gain_k grad H_k(q)`` (dof,) over the packed objectives but custom ones.
+def _custom_into(custom, q, gain, out, g):
+    # out += gain grad(q) from the user's compiled function (None: pruned at compile time)
+    if custom is not None:
+        for c in range(q.shape[0]):
+            g[c] = 0.0
+        custom(q, g)
+        for c in range(q.shape[0]):
+            out[c] += gain * g[c]
+
+
+@njit(cache=True, fastmath={"contract"})
+def objective_gradient_into(kind, z, o, p, Jt, coupling, q, rows, A, kinds, params, custom, out,
+                            work):
+    """``out = sum_k gain_k grad H_k(q)`` (dof,) over the packed objectives.
 
     Posture ``H = -|q - q_rest|^2 / 2``; joint-limit avoidance
-    ``H = -(1/2n) sum_i ((q_i - mid_i)/(upper_i - lower_i))^2`` over the ``n`` coordinates with
-    finite bounds; manipulability ``w`` (:func:`manipulability_gradient_into`). The frames
+    ``H = -(1/2n) sum_i (d_i/(upper_i - lower_i))^2`` over the ``n`` coordinates with finite
+    bounds, ``d_i`` the depth of ``q_i`` into the zone within ``zone (upper_i - lower_i)`` of
+    either bound (``zone = 0.5``: ``d_i = q_i - mid_i``, Liégeois' criterion);
+    manipulability ``w`` (:func:`manipulability_gradient_into`); a custom gradient from the
+    compiled function ``custom`` (:data:`CUSTOM_SIGNATURE`). The frames
     ``z, o, p`` and the joint-variable Jacobian ``Jt`` (6, nj) are those at ``q``: the loop's,
     from ``jacobian_into`` (which, for an identity coupling, writes ``Jt`` into its ``J``
     output and leaves its ``Jt`` scratch alone: pass that ``J`` then); ``work`` from
@@ -196,19 +217,29 @@ def objective_gradient_into(kind, z, o, p, Jt, coupling, q, rows, A, kinds, para
             for c in range(dof):
                 if np.isfinite(params[at + c]) and np.isfinite(params[at + dof + c]):
                     n += 1
+            zone = params[at + 2 * dof]
             for c in range(dof):
                 lo = params[at + c]
                 hi = params[at + dof + c]
                 if n > 0 and np.isfinite(lo) and np.isfinite(hi) and hi > lo:
                     span = hi - lo
-                    out[c] -= gain * (q[c] - 0.5 * (lo + hi)) / (n * span * span)
-            at += 2 * dof
+                    edge_lo = lo + zone * span
+                    edge_hi = hi - zone * span
+                    d = 0.0
+                    if q[c] < edge_lo:
+                        d = q[c] - edge_lo
+                    elif q[c] > edge_hi:
+                        d = q[c] - edge_hi
+                    out[c] -= gain * d / (n * span * span)
+            at += 2 * dof + 1
         elif code == MANIPULABILITY:
             w = manipulability_gradient_into(kind, z, o, p, Jt, coupling, rows, A, g, work)
             if w <= 0.0:
                 ok = False
             for c in range(dof):
                 out[c] += gain * g[c]
+        elif code == CUSTOM:
+            _custom_into(custom, q, gain, out, g)
     return ok
 
 
@@ -216,8 +247,8 @@ def objective_gradient_into(kind, z, o, p, Jt, coupling, q, rows, A, kinds, para
 def objective_gradient(fixed, axis, kind, coupling, offset, q, rows, A, kinds, params, out):
     """:func:`objective_gradient_into` from the packed chain at ``q``, allocating its scratch.
 
-    The entry point from Python (one sample); returns ``(ok, w)`` with ``w`` the task's
-    manipulability at ``q``.
+    The entry point from Python (one sample; custom gradients are not included); returns
+    ``(ok, w)`` with ``w`` the task's manipulability at ``q``.
     """
     nj, dof = coupling.shape
     work = workspace(nj, dof, rows.shape[0] + A.shape[0])
@@ -230,7 +261,7 @@ def objective_gradient(fixed, axis, kind, coupling, offset, q, rows, A, kinds, p
     _kc.joint_values(coupling, offset, q, theta)
     _kc.frames_into(fixed, axis, kind, theta, z, o, R, p)
     _kc.jacobian_theta_into(kind, z, o, p, Jt)
-    ok = objective_gradient_into(kind, z, o, p, Jt, coupling, q, rows, A, kinds, params, out,
-                                 work)
+    ok = objective_gradient_into(kind, z, o, p, Jt, coupling, q, rows, A, kinds, params, None,
+                                 out, work)
     w = manipulability_gradient_into(kind, z, o, p, Jt, coupling, rows, A, work[6], work)
     return ok, w

@@ -56,6 +56,9 @@ class RedundancyArrays(NamedTuple):
     amax: NDArray[np.float64]  # (dof,) acceleration limits (inf: none)
     vmax: NDArray[np.float64]  # (dof,) velocity limits (inf: none)
     n_primary: int  # task priority: the first n_primary rows are primary (0: no priority)
+    # None, or a user's compiled gradient grad(q, out) (trajik._kernels.objectives.CUSTOM_
+    # SIGNATURE, a first-class function: one compiled loop for every such function)
+    custom: object = None
 
 
 class SchemeArrays(NamedTuple):

@@ -185,7 +185,7 @@ def resolve_into(Jt, r0, m, dof, rhs, lam2, winv, un0, enforce, lo, hi, out, G, 
 
 
 @njit(cache=True, fastmath={"contract"})
-def joint_bounds_into(second, h, q, qd, prev, qmin, qmax, vmax, amax, lo, hi):
+def joint_bounds_into(second, held, h, q, qd, prev, qmin, qmax, vmax, amax, lo, hi):
     """Bounds ``[lo, hi]`` (dof,) of the next output that keep every limit at every sample.
 
     First order (``u = qd``, ``q+ = q + h u``; ``prev`` the last commanded velocity):
@@ -194,16 +194,31 @@ def joint_bounds_into(second, h, q, qd, prev, qmin, qmax, vmax, amax, lo, hi):
     ``d`` (the distance Euler needs to stop from ``u`` at ``a_max`` is at most
     ``(u + a_max h/2)^2 / (2 a_max)``). Second order (``u = qdd``; ``q+ = q + h qd`` is already
     fixed, ``qd+ = qd + h u``): the sample after next inside, ``|qd+| <= v_max``,
-    ``|u| <= a_max``, and ``qd+`` viable from ``q+``. These stay consistent from a viable state
-    (each step's bounds contain braking at ``a_max``); where round-off makes them cross, the
-    position's bounds win over the rates'.
+    ``|u| <= a_max``, and ``qd+`` viable from ``q+``. Second order with ``held`` (RK4: ``u``
+    held over the step, ``q+ = q + h qd + h^2 u / 2`` exactly): ``q+`` inside, the rates as
+    before, and ``qd+`` viable from ``q+ = q + h (qd + qd+)/2``, i.e.
+    ``qd+^2 + a_max h qd+ <= 2 a_max (q_max - q - h qd / 2)``. These stay consistent from a
+    viable state (each step's bounds contain braking at ``a_max``); where round-off makes them
+    cross, the position's bounds win over the rates'.
     """
     dof = q.shape[0]
     for j in range(dof):
         a = amax[j]
         up = qmax[j] - _MARGIN
         dn = qmin[j] + _MARGIN
-        if second:
+        if second and held:
+            v = qd[j]
+            p_hi = (up - q[j] - h * v) / (0.5 * h * h)
+            p_lo = (dn - q[j] - h * v) / (0.5 * h * h)
+            if np.isfinite(a):
+                ah = a * h
+                room_hi = max(ah * ah + 8.0 * a * (up - q[j] - 0.5 * h * v), 0.0)
+                room_lo = max(ah * ah + 8.0 * a * (q[j] - dn + 0.5 * h * v), 0.0)
+                p_hi = min(p_hi, (0.5 * (np.sqrt(room_hi) - ah) - v) / h)
+                p_lo = max(p_lo, (-0.5 * (np.sqrt(room_lo) - ah) - v) / h)
+            r_hi = min(a, (vmax[j] - v) / h)
+            r_lo = max(-a, (-vmax[j] - v) / h)
+        elif second:
             v = qd[j]
             q1 = q[j] + h * v
             p_hi = (up - q1 - h * v) / (h * h)
@@ -239,23 +254,29 @@ def redundancy_into(kind, coupling, z, o, p, Jt6, q, qd, second, transpose, Jt, 
     :class:`~trajik._kernels.packing.RedundancyArrays`, ``w`` the law's
     :class:`~trajik._kernels.laws.Work` (a transpose law's ``w.out = J^T r - Kv qd`` is
     already written: it is only kept in bounds). Writes ``w.scale[0]`` (the task scale, 1
-    when whole) and, first order with limits, ``w.prev`` (the velocity commanded). Returns
+    when whole) and, first order with limits, ``w.prev`` (the velocity commanded; the loop
+    writes an RK4 step's mean velocity there). The bounds are computed at a sample
+    (``w.stage[0] == 0``) and kept for the RK4 stages after it. Returns
     ``(ok, n_saturated, scale)``.
     """
-    (_, enforce, winv, kinds, params, rows, A, Kn, qmin, qmax, amax, vmax, n1) = red
+    (_, enforce, winv, kinds, params, rows, A, Kn, qmin, qmax, amax, vmax, n1, custom) = red
     S = w.sns
     un0 = S[6]
     if kinds.shape[0] > 0:
-        objective_gradient_into(kind, z, o, p, Jt6, coupling, q, rows, A, kinds, params, un0,
-                                (w.dJt, w.oJ, w.odJ, w.oM, w.oP, w.ob, w.og, w.opiv))
+        objective_gradient_into(kind, z, o, p, Jt6, coupling, q, rows, A, kinds, params, custom,
+                                un0, (w.dJt, w.oJ, w.odJ, w.oM, w.oP, w.ob, w.og, w.opiv))
     else:
         for j in range(dof):
             un0[j] = 0.0
     if second:
         for j in range(dof):
             un0[j] -= Kn * qd[j]
-    if enforce:
-        joint_bounds_into(second, w.h[0], q, qd, w.prev, qmin, qmax, vmax, amax, w.lo, w.hi)
+    if enforce and w.stage[0] == 0:
+        # (an RK4 stage keeps the bounds of its sample: every stage's output inside them, so
+        # is their weighted mean, the step's; a second-order stage is not evaluated, the
+        # sample's acceleration is held over the step)
+        joint_bounds_into(second, w.stage[1] != 0, w.h[0], q, qd, w.prev, qmin, qmax, vmax,
+                          amax, w.lo, w.hi)
     ok = True
     nsat = 0
     scale = 1.0

@@ -26,8 +26,8 @@ SCHEME_KEYS = ("law", "inverse", "K", "Kp", "Kd", "Kv", "damping", "threshold", 
                "q_rest", "degrees", "objectives", "null_damping", "weights", "enforce_limits",
                "primary_rows")
 #: ``type`` of an entry of ``scheme.objectives``, and the keys it takes besides ``type``.
-OBJECTIVE_KEYS = {"posture": ("gain", "q_rest", "degrees"), "joint-limit-avoidance": ("gain",),
-                  "manipulability": ("gain",)}
+OBJECTIVE_KEYS = {"posture": ("gain", "q_rest", "degrees"),
+                  "joint-limit-avoidance": ("gain", "zone"), "manipulability": ("gain",)}
 RUN_KEYS = ("dt", "integrator", "t_start", "t_end", "q0", "q_guess", "qd0", "degrees",
             "method", "start_tolerance", "allow_start_error", "error_tolerance", "passage_window",
             "admissibility_tolerance", "fallback_speed", "passage_remedy")
@@ -119,7 +119,8 @@ def _objectives(table: Table, chain: Chain, degrees: bool) -> list[Any]:
                                entry.boolean("degrees", degrees))
                 out.append(obj.Posture(rest, gain))
             elif kind == "joint-limit-avoidance":
-                out.append(obj.JointLimitAvoidance(gain))
+                out.append(obj.JointLimitAvoidance(gain, entry.number("zone", 0.5,
+                                                                      positive=True)))
             else:
                 out.append(obj.Manipulability(gain))
     return out

@@ -18,7 +18,7 @@ from trajik import validation
 from trajik._kernels import linalg as _la
 from trajik._kernels.packing import RedundancyArrays, SchemeArrays
 from trajik.exceptions import InvalidScheme
-from trajik.objectives import CustomGradient, Objective, Posture, pack_objectives
+from trajik.objectives import JointLimitAvoidance, Objective, Posture, pack_objectives
 from trajik.schemes.laws import LAWS, Law, law_named
 
 if TYPE_CHECKING:
@@ -31,6 +31,11 @@ __all__ = ["INVERSES", "LAWS", "Scheme"]
 INVERSES: dict[str, int] = {"exact": _la.EXACT, "pinv": _la.PINV, "dls": _la.DLS,
                             "dls-adaptive": _la.DLS_ADAPTIVE}
 
+
+# the band of each range, from either bound, where the limit avoidance enforce_limits adds
+# acts (benchmarks/redundancy.py: on the Panda line 0.3 tracks at every gain tried from the
+# rule's half to five times it; 0.2 needs the rule's gain, 0.1 loses the task)
+_DEFAULT_ZONE = 0.3
 
 # a diagonal gain, its errors of the scheme's class
 _gain = functools.partial(validation.gain, error=InvalidScheme)
@@ -65,11 +70,13 @@ class Scheme:
         ``Posture(q_rest, null_gain**2)`` with ``null_damping = 2 null_gain``); 0 disables.
     q_rest : array_like, shape (dof,), optional
         Rest posture of ``null_gain`` (zero when omitted).
-    objectives : sequence of objectives
+    objectives : sequence of objectives, optional
         Null-space objectives of :mod:`trajik.objectives` (``Posture``,
-        ``JointLimitAvoidance``, ``Manipulability``), summed: ``u_0 = sum_k g_k grad H_k``
-        enters the law as ``qd = J^# r + N u_0`` (second order ``qdd = J^# r + N (u_0 -
-        Kn qd)``) with ``N = I - J^# J``. Needs a redundant task and an inverse law.
+        ``JointLimitAvoidance``, ``Manipulability``, ``CustomGradient``), summed:
+        ``u_0 = sum_k g_k grad H_k`` enters the law as ``qd = J^# r + N u_0`` (second order
+        ``qdd = J^# r + N (u_0 - Kn qd)``) with ``N = I - J^# J``. Needs a redundant task and
+        an inverse law. None (the default): none, except with ``enforce_limits`` (below);
+        ``[]``: none at all.
     null_damping : float, optional
         ``Kn`` (1/s): second-order inverse laws on a redundant task damp the self-motion by
         ``-N Kn qd``, so that it stays bounded; the mean of ``Kd`` when omitted.
@@ -81,7 +88,15 @@ class Scheme:
         saturation in the null space (SNS, Flacco, De Luca and Khatib 2015): a joint that would
         leave its bounds is held at the bound and the task solved again with the others; the
         task is scaled down only when that is infeasible (``task-scaled`` events, the result's
-        ``task_scale``). Forward Euler only; transpose laws are kept in bounds by saturation.
+        ``task_scale``). Transpose laws are kept in bounds by saturation. With RK4 every
+        stage of a first-order law is kept in its sample's bounds (so is the step, their mean,
+        which is the sample's ``qd``); a second-order law holds its sample's acceleration over
+        the step (integrated exactly).
+        SNS is local: on a redundant task with ``objectives`` left None (and no ``null_gain``)
+        the scheme adds :meth:`default_limit_avoidance`, a ``JointLimitAvoidance`` that steers
+        the spare joints away from the bounds before SNS has to stop them (the run's
+        ``info["scheme"]["added_objectives"]`` says so); pass ``objectives=[]`` for SNS alone.
+        Per-joint bounds only: a chain with coupled linear limits is refused.
     primary_rows : int, optional
         Task priority (Chiaverini 1997, singularity-robust): the task's first ``primary_rows``
         coordinates are the primary task, the rest the secondary, solved in the primary's null
@@ -106,7 +121,7 @@ class Scheme:
     null_gain: float = 0.0
     q_rest: Any = None
     label: str = field(default="")
-    objectives: Sequence[Objective] = ()
+    objectives: Sequence[Objective] | None = None
     null_damping: float | None = None
     weights: Any = None
     enforce_limits: bool = False
@@ -146,17 +161,13 @@ class Scheme:
 
     def _check_redundancy(self, law: Law) -> None:
         # the redundancy settings on their own (packing checks them against chain and task)
-        if isinstance(self.objectives, (str, bytes)) or not isinstance(self.objectives,
-                                                                       Sequence):
-            raise InvalidScheme("scheme.objectives", "must be a list of objectives",
-                                got=self.objectives, expected="e.g. [JointLimitAvoidance(1.0)]")
-        object.__setattr__(self, "objectives", tuple(self.objectives))
-        for k, obj in enumerate(self.objectives):
-            if isinstance(obj, CustomGradient):
-                raise InvalidScheme(f"scheme.objectives[{k}]", "a CustomGradient is Python "
-                                    "code: the compiled loop cannot call it per sample",
-                                    expected="Posture, JointLimitAvoidance or Manipulability "
-                                    "(a custom gradient needs its own compiled kernel)")
+        if self.objectives is not None:
+            if isinstance(self.objectives, (str, bytes)) or not isinstance(self.objectives,
+                                                                           Sequence):
+                raise InvalidScheme("scheme.objectives", "must be a list of objectives",
+                                    got=self.objectives,
+                                    expected="e.g. [JointLimitAvoidance(1.0)]")
+            object.__setattr__(self, "objectives", tuple(self.objectives))
         if (self.objectives or self.null_gain > 0) and not law.inverts:
             raise InvalidScheme("scheme.objectives", f"the {law.name!r} law applies J^T: it "
                                 "has no null-space projector for objectives",
@@ -231,8 +242,9 @@ class Scheme:
 
     def all_objectives(self, dof: int) -> tuple[Objective, ...]:
         """``objectives`` with the ``null_gain`` shorthand as a :class:`Posture` (first)."""
+        given = tuple(self.objectives or ())
         if self.null_gain <= 0:
-            return tuple(self.objectives)
+            return given
         rest = np.zeros(dof) if self.q_rest is None else self.q_rest
         gain = self.null_gain ** 2 if self.is_second_order else self.null_gain
         try:
@@ -240,7 +252,47 @@ class Scheme:
         except InvalidScheme as exc:
             raise InvalidScheme("scheme.q_rest", "one finite value per coordinate",
                                 got=self.q_rest, expected=f"({dof},)") from exc
-        return (posture, *self.objectives)
+        return (posture, *given)
+
+    def default_limit_avoidance(self, chain: Chain, task: Task) -> JointLimitAvoidance | None:
+        """The objective ``enforce_limits`` adds when none is given, or None.
+
+        SNS (saturation in the null space) is local: it stops a joint at its bound, and the
+        joints left may then be unable to carry the task (on the Panda line of
+        ``benchmarks/redundancy.py`` the task is lost at 1.4 s). So on a redundant task with an
+        inverse law, ``objectives`` None and no ``null_gain``, the scheme adds
+        ``JointLimitAvoidance(g, zone=0.3)``: it acts only within 30 % of each range from its
+        bounds (the middle 40 % is left to the minimum-norm solution), with a gain that gives
+        the narrowest range (span ``s``) of the ``n`` limited coordinates a null-space time
+        constant five times the task error's (``K``, or ``Kp / Kd``): ``g = n s^2 K / 5``;
+        second-order laws a critically damped self-motion, ``g = n s^2 Kn^2 / 4``.
+        """
+        law = LAWS[self.law]
+        lim = chain.limits
+        if not (self.enforce_limits and self.objectives is None and self.null_gain <= 0
+                and law.inverts and task.m < chain.dof and lim is not None):
+            return None
+        finite = np.isfinite(lim.lower) & np.isfinite(lim.upper)
+        if not np.any(finite):
+            return None
+        n = int(np.count_nonzero(finite))
+        span2 = float(np.min(lim.upper[finite] - lim.lower[finite])) ** 2
+        if law.is_second_order:
+            rate2 = self.null_damping_for(task.m) ** 2 / 4.0
+        else:
+            rate2 = float(np.mean(self.error_gain(task.m))) / 5.0
+        if rate2 <= 0:
+            return None
+        return JointLimitAvoidance(n * span2 * rate2, zone=_DEFAULT_ZONE)
+
+    def null_damping_for(self, m: int) -> float:
+        """``Kn`` (1/s) of a second-order law on a task of ``m`` coordinates."""
+        law = LAWS[self.law]
+        if self.null_damping is not None:
+            return float(self.null_damping)
+        if self.null_gain > 0 and self.is_second_order:
+            return 2.0 * self.null_gain
+        return float(np.mean(_gain(self.Kd, m, "scheme.Kd"))) if "Kd" in law.gains else 0.0
 
     def redundancy(self, chain: Chain, task: Task) -> RedundancyArrays:
         """Objectives, weights, priority and limits checked against ``chain`` and ``task``.
@@ -249,11 +301,25 @@ class Scheme:
         ------
         InvalidScheme
             Objectives on a task with no null space, weights or ``primary_rows`` of the wrong
-            size, ``q_rest`` of the wrong length.
+            size, ``q_rest`` of the wrong length, ``enforce_limits`` on a chain with coupled
+            linear limits.
         """
         dof, m = chain.dof, task.m
         law = LAWS[self.law]
+        lim = chain.limits
+        assert lim is not None
+        if self.enforce_limits and lim.linear:
+            names = ", ".join(c.name for c in lim.linear)
+            raise InvalidScheme("scheme.enforce_limits", f"SNS keeps per-joint bounds; chain "
+                                f"{chain.name!r} has coupled linear limits ({names}) that it "
+                                "cannot keep", got=True,
+                                expected="enforce_limits=False (the coupled limits are then "
+                                "reported: limit events, limit_slack), or a chain with "
+                                "per-joint limits only")
         objs = self.all_objectives(dof)
+        added = self.default_limit_avoidance(chain, task)
+        if added is not None:
+            objs = (*objs, added)
         packed = pack_objectives(objs, chain, task)
         winv = np.ones(dof)
         if self.weights is not None:
@@ -265,20 +331,15 @@ class Scheme:
                                     "the primary must leave some for the secondary",
                                     got=self.primary_rows, expected=f"1..{m - 1}")
             n1 = int(self.primary_rows)
-        Kn = self.null_damping
-        if Kn is None:
-            Kn = float(np.mean(_gain(self.Kd, m, "scheme.Kd"))) if "Kd" in law.gains else 0.0
-        if self.null_gain > 0 and self.is_second_order and self.null_damping is None:
-            Kn = 2.0 * self.null_gain
+        Kn = self.null_damping_for(m)
         second_redundant = law.is_second_order and law.inverts and m < dof and Kn > 0
         on = bool(objs) or self.enforce_limits or self.weights is not None or n1 > 0 or \
             second_redundant
-        lim = chain.limits
-        assert lim is not None
         vmax, amax = lim.rate_bounds()
         return RedundancyArrays(on, bool(self.enforce_limits), winv, packed.kinds,
                                 packed.params, packed.rows, packed.A, float(Kn),
-                                np.array(lim.lower), np.array(lim.upper), amax, vmax, n1)
+                                np.array(lim.lower), np.array(lim.upper), amax, vmax, n1,
+                                packed.custom)
 
     def _pack(self, m: int, dof: int, vmax: NDArray[np.float64]) -> SchemeArrays:
         law = LAWS[self.law]
@@ -296,19 +357,30 @@ class Scheme:
         off = RedundancyArrays(False, False, np.ones(dof), np.zeros(0, dtype=np.int64),
                                np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros((0, dof)),
                                0.0, np.full(dof, -np.inf), np.full(dof, np.inf),
-                               np.full(dof, np.inf), vmax, 0)
+                               np.full(dof, np.inf), vmax, 0, None)
         return SchemeArrays(law.code, INVERSES[self.inverse], law.is_second_order,
                             not law.inverts, K, Kp, Kd, Kv, float(self.damping),
                             float(self.threshold), vmax, off)
 
-    def describe(self) -> dict[str, Any]:
-        """JSON-friendly description (gains as given)."""
+    def describe(self, chain: Chain | None = None, task: Task | None = None
+                 ) -> dict[str, Any]:
+        """JSON-friendly description (gains as given).
+
+        With ``chain`` and ``task``, ``added_objectives`` lists what the scheme adds on its
+        own (:meth:`default_limit_avoidance`), with gains.
+        """
         def plain(v: Any) -> Any:
             return np.asarray(v).tolist() if v is not None else None
-        return {"law": self.law, "equation": self.equation, "inverse": self.inverse,
-                "K": plain(self.K), "Kp": plain(self.Kp), "Kd": plain(self.Kd),
-                "Kv": plain(self.Kv), "damping": self.damping, "threshold": self.threshold,
-                "null_gain": self.null_gain, "q_rest": plain(self.q_rest),
-                "objectives": [type(o).__name__ for o in self.objectives],
-                "null_damping": self.null_damping, "weights": plain(self.weights),
-                "enforce_limits": bool(self.enforce_limits), "primary_rows": self.primary_rows}
+        out = {"law": self.law, "equation": self.equation, "inverse": self.inverse,
+               "K": plain(self.K), "Kp": plain(self.Kp), "Kd": plain(self.Kd),
+               "Kv": plain(self.Kv), "damping": self.damping, "threshold": self.threshold,
+               "null_gain": self.null_gain, "q_rest": plain(self.q_rest),
+               "objectives": [type(o).__name__ for o in self.objectives or ()],
+               "null_damping": self.null_damping, "weights": plain(self.weights),
+               "enforce_limits": bool(self.enforce_limits), "primary_rows": self.primary_rows}
+        if chain is not None and task is not None:
+            added = self.default_limit_avoidance(chain, task)
+            out["added_objectives"] = [] if added is None else [
+                f"JointLimitAvoidance(gain={added.gain:.4g}, zone={added.zone:g}) "
+                "(enforce_limits, objectives not given)"]
+        return out
