@@ -160,11 +160,43 @@ def test_enforce_limits_alone_tracks_the_issue_panda_line_inside_the_limits(inte
     arm, ref = _panda_line()
     traj = track(arm, ref, Scheme("inverse", K=100.0, inverse="pinv", enforce_limits=True),
                  q0=PANDA_Q0, dt=0.002, task=Task.position_only(), integrator=integrator)
-    _assert_inside(traj, arm, 0.002)
+    _assert_inside(traj, arm, 0.002, rk4=integrator == "rk4")
     assert traj.error_norm.max() <= 1e-4
     assert traj.task_scale.min() == 1.0 and not traj.events_of("task-scaled")
     (added,) = traj.info["scheme"]["added_objectives"]
     assert added.startswith("JointLimitAvoidance(gain=")
+
+
+@pytest.mark.parametrize("integrator", ["euler", "rk4"])
+def test_enforce_limits_alone_keeps_the_panda_line_whole_with_a_second_order_law(integrator):
+    # law (11) lags more than (6) (its own error 1.8e-4 m here without limits): the task is
+    # kept whole (scale 1) inside the limits, and the error stays that of the law
+    arm, ref = _panda_line()
+    traj = track(arm, ref, Scheme("eq11", inverse="pinv", enforce_limits=True), q0=PANDA_Q0,
+                 dt=0.002, task=Task.position_only(), integrator=integrator)
+    if integrator == "rk4":
+        _assert_inside_rk4_held(traj, arm, 0.002)
+    else:
+        _assert_inside(traj, arm, 0.002)
+    assert traj.task_scale.min() == 1.0
+    assert traj.error_norm.max() < 5e-4
+
+
+def test_enforce_limits_is_plain_pinv_along_a_move_in_the_middle_of_the_ranges():
+    # the added limit avoidance acts only near the bounds, and SNS only at them
+    arm = presets.panda()
+    lim = arm.limits
+    q0 = 0.5 * (lim.lower + lim.upper) + 0.05
+    _, ref = _panda_line(0.05, 1.0, DIRECTION, q0)
+    limited = track(arm, ref, Scheme("inverse", inverse="pinv", enforce_limits=True), q0=q0,
+                    dt=0.002, task=Task.position_only())
+    plain = track(arm, ref, Scheme("inverse", inverse="pinv"), q0=q0, dt=0.002,
+                  task=Task.position_only())
+    span = lim.upper - lim.lower
+    assert np.all(np.abs(plain.q - 0.5 * (lim.lower + lim.upper)) < 0.2 * span)
+    assert limited.info["scheme"]["added_objectives"]
+    np.testing.assert_allclose(limited.q, plain.q, atol=1e-12)
+    assert limited.task_scale.min() == 1.0 and not limited.events
 
 
 def test_the_added_limit_avoidance_follows_its_rule_and_yields_to_given_objectives():
@@ -177,7 +209,7 @@ def test_the_added_limit_avoidance_follows_its_rule_and_yields_to_given_objectiv
     g2 = Scheme("eq11", Kd=20.0, inverse="pinv", enforce_limits=True
                 ).default_limit_avoidance(arm, task)
     assert g2 is not None
-    assert g2.gain == pytest.approx(7 * np.min(lim.upper - lim.lower) ** 2 * 20.0 ** 2 / 4.0)
+    assert g2.gain == pytest.approx(7 * np.min(lim.upper - lim.lower) ** 2 * 20.0 ** 2)
     for s in (Scheme("inverse", inverse="pinv", enforce_limits=True, objectives=[]),
               Scheme("inverse", inverse="pinv", enforce_limits=True,
                      objectives=[Manipulability(1.0)]),
@@ -227,12 +259,15 @@ def test_a_compiled_custom_gradient_runs_in_the_loop_like_the_objective_it_repro
     assert free.limit_slack.min() > plain.limit_slack.min() + 0.1
 
 
-def _assert_inside(traj, arm, dt):
+def _assert_inside(traj, arm, dt, rk4=False):
     lim = arm.limits
     vmax, amax = lim.rate_bounds()
     assert traj.limit_slack.min() >= 0.0
     assert np.all(np.abs(traj.qd) <= vmax * (1 + 1e-9))
-    acc = np.diff(traj.qd, axis=0) / dt
+    # RK4: the stages' mean moves q, (q[n+1] - q[n]) / dt, and carries the limits
+    qd = np.diff(traj.q, axis=0) / dt if rk4 else traj.qd
+    assert np.all(np.abs(qd) <= vmax * (1 + 1e-6))
+    acc = np.diff(qd, axis=0) / dt
     assert np.all(np.abs(acc) <= amax * (1 + 1e-6) + 1e-6)
 
 
@@ -270,7 +305,7 @@ def test_limits_hold_at_every_sample_of_random_redundant_moves(seed, second, rk4
     if rk4 and second:
         _assert_inside_rk4_held(traj, arm, 0.002)
     else:
-        _assert_inside(traj, arm, 0.002)
+        _assert_inside(traj, arm, 0.002, rk4=rk4)
 
 
 def _coupled_panda():
@@ -317,6 +352,7 @@ def test_the_online_tracker_enforces_limits_bitwise_as_track(integrator, law):
         q.append(tracker.step(*rows)[0])
     np.testing.assert_array_equal(np.array(q), offline.q)
     online = tracker.trajectory()
+    np.testing.assert_array_equal(online.qd, offline.qd)
     np.testing.assert_array_equal(online.task_scale, offline.task_scale)
     assert online.limit_slack.min() >= 0.0
     with pytest.raises(OutsideLimits, match="panda_joint4.*solve_ik"):
@@ -400,10 +436,22 @@ def test_a_start_outside_the_limits_or_unable_to_brake_is_named():
               dt=0.002, task=Task.position_only())
     near = PANDA_Q0.copy()
     near[5] = arm.limits.upper[5] - 1e-3
-    with pytest.raises(InvalidInput, match="qd0.*panda_joint6 cannot stop"):
-        track(arm, ref, Scheme("eq11", inverse="pinv", enforce_limits=True), q0=near,
-              qd0=np.eye(7)[5] * 2.0, dt=0.002, task=Task.position_only(),
-              tolerances=_loose())
+    for integrator in ("euler", "rk4"):
+        with pytest.raises(InvalidInput, match="qd0.*panda_joint6 cannot stop"):
+            track(arm, ref, Scheme("eq11", inverse="pinv", enforce_limits=True), q0=near,
+                  qd0=np.eye(7)[5] * 2.0, dt=0.002, task=Task.position_only(),
+                  tolerances=_loose(), integrator=integrator)
+        with pytest.raises(InvalidInput, match="qd0.*panda_joint6 starts at 3"):
+            track(arm, ref, Scheme("eq11", inverse="pinv", enforce_limits=True),
+                  q0=PANDA_Q0, qd0=np.eye(7)[5] * 3.0, dt=0.002, task=Task.position_only(),
+                  tolerances=_loose(), integrator=integrator)
+    # a start that can brake is accepted: v^2 <= 2 a d at the joint's 20 rad/s^2
+    ok = PANDA_Q0.copy()
+    ok[5] = arm.limits.upper[5] - 0.2
+    traj = track(arm, ref, Scheme("eq11", inverse="pinv", enforce_limits=True), q0=ok,
+                 qd0=np.eye(7)[5] * 2.0, dt=0.002, task=Task.position_only(),
+                 tolerances=_loose(), integrator="rk4")
+    assert traj.limit_slack.min() >= 0.0 and np.isfinite(traj.q).all()
 
 
 def _loose():

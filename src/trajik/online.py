@@ -46,7 +46,9 @@ class Tracker:
     ----------
     chain : Chain
     scheme : Scheme, optional
-        The CLIK law; scheme (11) with ``Kp = 100``, ``Kd = 20`` when omitted.
+        The CLIK law; scheme (11) with ``Kp = 100``, ``Kd = 20`` when omitted. With
+        ``enforce_limits`` every step keeps the limits as :func:`trajik.track` does (``q0``
+        and ``qd0`` are checked as there: inside the limits, able to brake).
     q0 : array_like, shape (dof,)
         The configuration at the first step (rad, m).
     dt : float

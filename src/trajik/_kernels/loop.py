@@ -357,10 +357,10 @@ def _run(chain, identity, task, scheme, rk4, t, first, stop, ref, q, qd, band_ar
                 if order2:
                     qd[j] += h / 6.0 * (kv[0, j] + 2.0 * kv[1, j] + 2.0 * kv[2, j] + kv[3, j])
                 elif red.enforce:
-                    # the step's velocity, whose acceleration the next bounds limit: the
-                    # sample's (q moves by h times it)
+                    # the step's velocity (q moves by h times it), whose acceleration the next
+                    # bounds limit (QD keeps the law's velocity at the sample, as without
+                    # limits: the online tracker's last sample is then track's)
                     w.prev[j] = (kq[0, j] + 2.0 * kq[1, j] + 2.0 * kq[2, j] + kq[3, j]) / 6.0
-                    QD[n, j] = w.prev[j]
         if second and band:
             # hybrid: overwrite the velocity state with the passage velocity at the new state
             rr = min(step * (k + 1), last_row)

@@ -89,9 +89,10 @@ class Scheme:
         leave its bounds is held at the bound and the task solved again with the others; the
         task is scaled down only when that is infeasible (``task-scaled`` events, the result's
         ``task_scale``). Transpose laws are kept in bounds by saturation. With RK4 every
-        stage of a first-order law is kept in its sample's bounds (so is the step, their mean,
-        which is the sample's ``qd``); a second-order law holds its sample's acceleration over
-        the step (integrated exactly).
+        stage of a first-order law is kept in its sample's bounds (so is the step's velocity
+        ``(q[n+1] - q[n]) / dt``, their mean, which the acceleration limit then bounds; ``qd``
+        stays the law's velocity at the sample); a second-order law holds its sample's
+        acceleration over the step (integrated exactly).
         SNS is local: on a redundant task with ``objectives`` left None (and no ``null_gain``)
         the scheme adds :meth:`default_limit_avoidance`, a ``JointLimitAvoidance`` that steers
         the spare joints away from the bounds before SNS has to stop them (the run's
@@ -264,8 +265,11 @@ class Scheme:
         ``JointLimitAvoidance(g, zone=0.3)``: it acts only within 30 % of each range from its
         bounds (the middle 40 % is left to the minimum-norm solution), with a gain that gives
         the narrowest range (span ``s``) of the ``n`` limited coordinates a null-space time
-        constant five times the task error's (``K``, or ``Kp / Kd``): ``g = n s^2 K / 5``;
-        second-order laws a critically damped self-motion, ``g = n s^2 Kn^2 / 4``.
+        constant five times the task error's: ``g = n s^2 K / 5``; second-order laws a
+        self-motion spring ``Kn^2`` on that range (damping ratio 1/2 with the null-space
+        damping ``Kn``): ``g = n s^2 Kn^2``. (On the Panda line these track inside the limits:
+        law (6) from half this gain up, law (11) at Kd = 20, 40 and 100, where a quarter of
+        it loses the move.)
         """
         law = LAWS[self.law]
         lim = chain.limits
@@ -278,7 +282,7 @@ class Scheme:
         n = int(np.count_nonzero(finite))
         span2 = float(np.min(lim.upper[finite] - lim.lower[finite])) ** 2
         if law.is_second_order:
-            rate2 = self.null_damping_for(task.m) ** 2 / 4.0
+            rate2 = self.null_damping_for(task.m) ** 2
         else:
             rate2 = float(np.mean(self.error_gain(task.m))) / 5.0
         if rate2 <= 0:
