@@ -332,6 +332,33 @@ def test_enforce_limits_refuses_coupled_linear_limits_and_says_what_it_keeps():
     assert traj.limit_slack.shape[1] == 8
 
 
+@settings(max_examples=6, deadline=None, derandomize=True,
+          suppress_health_check=list(HealthCheck))
+@given(seed=st.integers(0, 2**16))
+def test_random_coupled_rows_are_refused_by_sns_and_their_slack_reported(seed):
+    # SNS keeps per-joint bounds only: any coupled row is refused by name; without
+    # enforcement its slack is min(c.q - lower, upper - c.q) at every sample
+    rng = np.random.default_rng(seed)
+    arm = presets.panda()
+    lim = arm.limits
+    c = rng.normal(size=7)
+    v0 = float(c @ PANDA_Q0)
+    row = LinearLimit("coupled", c, v0 - rng.uniform(0.05, 1.0), v0 + rng.uniform(0.05, 1.0))
+    coupled = dataclasses.replace(arm, limits=JointLimits(
+        lim.lower, lim.upper, lim.names, (row,), velocity=lim.velocity,
+        acceleration=lim.acceleration))
+    _, ref = _panda_line(0.1, 0.5)
+    with pytest.raises(InvalidScheme, match=r"scheme\.enforce_limits.*\(coupled\)"):
+        track(coupled, ref, Scheme("inverse", inverse="pinv", enforce_limits=True,
+                                   objectives=[]), q0=PANDA_Q0, dt=0.002,
+              task=Task.position_only())
+    traj = track(coupled, ref, Scheme("inverse", inverse="pinv"), q0=PANDA_Q0, dt=0.002,
+                 task=Task.position_only())
+    v = traj.q @ c
+    np.testing.assert_allclose(traj.limit_slack[:, 7], np.minimum(v - row.lower, row.upper - v),
+                               atol=1e-12)
+
+
 @pytest.mark.parametrize("integrator", ["euler", "rk4"])
 @pytest.mark.parametrize("law", ["inverse", "resolved-acceleration"])
 def test_the_online_tracker_enforces_limits_bitwise_as_track(integrator, law):

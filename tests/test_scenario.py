@@ -177,6 +177,21 @@ def test_objectives_tables_and_bad_ones_named():
         parse_scenario(doc(scheme={"objectives": {"type": "manipulability"}}))
 
 
+def test_a_joint_limit_avoidance_zone_and_an_empty_objectives_array():
+    s = parse_scenario(doc(scheme={"law": "inverse", "inverse": "pinv", "objectives": [
+        {"type": "joint-limit-avoidance", "gain": 5.0, "zone": 0.2}]}))
+    (jla,) = s.scheme.objectives
+    assert (jla.gain, jla.zone) == (5.0, 0.2)
+    with pytest.raises(ScenarioError, match=r"^scheme\.objectives\[0\]\.zone"):
+        parse_scenario(doc(scheme={"objectives": [{"type": "joint-limit-avoidance",
+                                                   "zone": -1}]}))
+    # (an empty array: no objective at all, not even the limit avoidance enforce_limits adds)
+    s = parse_scenario(doc(scheme={"law": "inverse", "inverse": "pinv", "objectives": [],
+                                   "enforce_limits": True}))
+    assert s.scheme.objectives == ()
+    assert parse_scenario(doc(scheme={"enforce_limits": True})).scheme.objectives is None
+
+
 def test_acceleration_limits_in_degrees_and_bad_ones_named():
     d = doc(robot={"degrees": True, "limits": {"acceleration": [90, 180, float("inf")]}})
     s = parse_scenario(d)
