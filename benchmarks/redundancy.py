@@ -114,6 +114,56 @@ def settings_table() -> list[dict[str, Any]]:
             for label, s, integrator in cases]
 
 
+def random_table(n_moves: int = 80, seed: int = 11) -> list[dict[str, Any]]:
+    """Random straight lines (0.2-0.5 m in 2 s) from random starts in the middle 60 % of the
+    Panda's ranges: how many each setting keeps inside the limits and tracks.
+
+    "tracked": no sample outside and the largest position error <= 1e-4 m (law (6)), or
+    <= max(5e-4 m, 3 times the error of law (11) without limits) for law (11).
+    """
+    arm = presets.panda()
+    lim = arm.limits
+    rng = np.random.default_rng(seed)
+    span = lim.upper - lim.lower
+    moves = []
+    for _ in range(n_moves):
+        q0 = rng.uniform(lim.lower + 0.2 * span, lim.upper - 0.2 * span)
+        d = rng.normal(size=3)
+        p0 = arm.fk(q0)[:3, 3]
+        line = Line(p0, p0 + rng.uniform(0.2, 0.5) * d / np.linalg.norm(d))
+        moves.append((q0, PathReference(line, Sinusoidal(), duration=DURATION)))
+
+    def errors(s: Scheme) -> tuple[np.ndarray, np.ndarray]:
+        err, inside = [], []
+        for q0, ref in moves:
+            traj = track(arm, ref, s, q0=q0, dt=DT, task=Task.position_only())
+            whole = len(traj.t) == round(DURATION / DT) + 1
+            err.append(float(traj.error_norm.max()) if whole else np.inf)
+            inside.append(bool(traj.limit_slack.min() >= 0.0))
+        return np.array(err), np.array(inside)
+
+    lag, _ = errors(Scheme("eq11", inverse="pinv"))
+    tol11 = np.maximum(3.0 * np.where(np.isfinite(lag), lag, 2e-4), 5e-4)
+    rows = []
+    for label, s, tol in (
+            ("pinv (min-norm), law (6)", Scheme("inverse", K=K, inverse="pinv"), 1e-4),
+            ("enforce_limits, objectives=[] (SNS alone), law (6)",
+             Scheme("inverse", K=K, inverse="pinv", enforce_limits=True, objectives=[]), 1e-4),
+            ("enforce_limits (with the added limit avoidance), law (6)",
+             Scheme("inverse", K=K, inverse="pinv", enforce_limits=True), 1e-4),
+            ("enforce_limits + JointLimitAvoidance(500) (whole range), law (6)",
+             Scheme("inverse", K=K, inverse="pinv", enforce_limits=True,
+                    objectives=[JointLimitAvoidance(500.0)]), 1e-4),
+            ("enforce_limits, objectives=[] (SNS alone), law (11)",
+             Scheme("eq11", inverse="pinv", enforce_limits=True, objectives=[]), tol11),
+            ("enforce_limits (with the added limit avoidance), law (11)",
+             Scheme("eq11", inverse="pinv", enforce_limits=True), tol11)):
+        err, inside = errors(s)
+        rows.append({"setting": label, "moves": n_moves, "inside": int(inside.sum()),
+                     "tracked_inside": int((inside & (err <= tol)).sum())})
+    return rows
+
+
 def pose_table() -> list[dict[str, Any]]:
     """The same move with the start orientation held: infeasible inside the limits."""
     arm, line = _case()
@@ -233,6 +283,8 @@ def main() -> None:
             f"Panda preset, q0 = {Q0.tolist()}, {LENGTH} m line along (-0.96, 0, -0.28) in "
             f"{DURATION} s, law (6) K = {K:g}, Euler at {DT * 1e3:g} ms.", "",
             "## Position task (3 coordinates, 7 joints)", "", _table(settings_table()), "",
+            "## 80 random lines (position task): inside the limits and tracked", "",
+            _table(random_table()), "",
             "## Pose task, start orientation held (infeasible inside the limits)", "",
             _table(pose_table()), "",
             "## Per-step cost (median of interleaved rounds)", ""]

@@ -205,7 +205,8 @@ def test_the_added_limit_avoidance_follows_its_rule_and_yields_to_given_objectiv
     g = Scheme("inverse", K=100.0, inverse="pinv", enforce_limits=True
                ).default_limit_avoidance(arm, task)
     assert g is not None
-    assert g.gain == pytest.approx(7 * np.min(lim.upper - lim.lower) ** 2 * 100.0 / 5.0)
+    assert g.gain == pytest.approx(7 * np.min(lim.upper - lim.lower) ** 2 * 100.0 * 0.4)
+    assert g.zone == 0.2
     g2 = Scheme("eq11", Kd=20.0, inverse="pinv", enforce_limits=True
                 ).default_limit_avoidance(arm, task)
     assert g2 is not None

@@ -33,9 +33,10 @@ INVERSES: dict[str, int] = {"exact": _la.EXACT, "pinv": _la.PINV, "dls": _la.DLS
 
 
 # the band of each range, from either bound, where the limit avoidance enforce_limits adds
-# acts (benchmarks/redundancy.py: on the Panda line 0.3 tracks at every gain tried from the
-# rule's half to five times it; 0.2 needs the rule's gain, 0.1 loses the task)
-_DEFAULT_ZONE = 0.3
+# acts (benchmarks/redundancy.py, 80 random Panda lines and the issue's: the whole range, 0.5,
+# loses up to a quarter of the moves SNS alone tracks; 0.2 loses none and tracks the issue's
+# line from half the rule's gain to the rule's; 0.1 loses the issue's line)
+_DEFAULT_ZONE = 0.2
 
 # a diagonal gain, its errors of the scheme's class
 _gain = functools.partial(validation.gain, error=InvalidScheme)
@@ -262,14 +263,15 @@ class Scheme:
         joints left may then be unable to carry the task (on the Panda line of
         ``benchmarks/redundancy.py`` the task is lost at 1.4 s). So on a redundant task with an
         inverse law, ``objectives`` None and no ``null_gain``, the scheme adds
-        ``JointLimitAvoidance(g, zone=0.3)``: it acts only within 30 % of each range from its
-        bounds (the middle 40 % is left to the minimum-norm solution), with a gain that gives
+        ``JointLimitAvoidance(g, zone=0.2)``: it acts only within 20 % of each range from its
+        bounds (the middle 60 % is left to the minimum-norm solution), with a gain that gives
         the narrowest range (span ``s``) of the ``n`` limited coordinates a null-space time
-        constant five times the task error's: ``g = n s^2 K / 5``; second-order laws a
+        constant 2.5 times the task error's: ``g = 2 n s^2 K / 5``; second-order laws a
         self-motion spring ``Kn^2`` on that range (damping ratio 1/2 with the null-space
-        damping ``Kn``): ``g = n s^2 Kn^2``. (On the Panda line these track inside the limits:
-        law (6) from half this gain up, law (11) at Kd = 20, 40 and 100, where a quarter of
-        it loses the move.)
+        damping ``Kn``): ``g = n s^2 Kn^2``. (On the Panda line of the issue these track
+        inside the limits: law (6) from half this gain to twice it, law (11) at Kd = 20, 40
+        and 100, where a quarter of it loses the move; on 80 random Panda lines they lose no
+        move that SNS alone tracks: ``benchmarks/redundancy.py``.)
         """
         law = LAWS[self.law]
         lim = chain.limits
@@ -284,7 +286,7 @@ class Scheme:
         if law.is_second_order:
             rate2 = self.null_damping_for(task.m) ** 2
         else:
-            rate2 = float(np.mean(self.error_gain(task.m))) / 5.0
+            rate2 = 0.4 * float(np.mean(self.error_gain(task.m)))
         if rate2 <= 0:
             return None
         return JointLimitAvoidance(n * span2 * rate2, zone=_DEFAULT_ZONE)
