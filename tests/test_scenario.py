@@ -214,8 +214,10 @@ def test_pick_and_place_example_visits_its_waypoints():
         assert np.abs(traj.qd[k]).max() < 1e-6  # at rest at each waypoint
 
 
-@pytest.mark.parametrize("script, expected", [("puma_line.py", "status ok: max ||e|| 1.959e-03"),
-                                              ("scenario_api.py", "puma_pose: ok")])
+@pytest.mark.parametrize("script, expected", [
+    ("puma_line.py", "status ok: max ||e|| 1.959e-03"), ("scenario_api.py", "puma_pose: ok"),
+    ("panda_limits.py", "enforce_limits as written, euler: max ||e|| 2.54e-05 m, smallest "
+     "task scale 1.00")])
 def test_example_scripts_run(script, expected, tmp_path, monkeypatch, capsys):
     import runpy
 
