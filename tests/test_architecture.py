@@ -24,7 +24,7 @@ LAYERS = (
     ("trajik.integration",),
     ("trajik.singular",),
     ("trajik.tracking", "trajik.timing", "trajik.online"),
-    ("trajik.demos", "trajik.scenarios", "trajik.batch"),
+    ("trajik.demos", "trajik.scenarios", "trajik.batch", "trajik.warmup"),
     ("trajik.cli", "trajik"),
 )
 

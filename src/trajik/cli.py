@@ -76,16 +76,38 @@ def _cmd_robots(args: argparse.Namespace) -> int:
 
 
 # -- demo -----------------------------------------------------------------------------------------
-def _print_table(rows: list[dict[str, object]]) -> None:
-    keys = list(rows[0])
-    widths = [max(len(k), *(len(_fmt(r[k])) for r in rows)) for k in keys]
-    print("  ".join(k.ljust(w) for k, w in zip(keys, widths, strict=True)))
+# the comparison tables of the demos: (key, header) per column, events below the table
+_DEMO_COLUMNS = {
+    "puma": (("run", "scheme, integrator"), ("status", "status"), ("max_e_m", "max|e| m"),
+             ("final_e_m", "final|e| m"), ("max_edot_m_s", "max|edot|"),
+             ("us_per_step", "us/step")),
+    "irb6": (("method", "method"), ("status", "status"), ("max_task_error", "max|e|"),
+             ("max_joint_speed", "max|qd|"), ("max_step_speed", "max|dq|/dt"),
+             ("max_deviation_from_normal_form", "dq vs NF"),
+             ("max_velocity_deviation_from_normal_form", "dqd vs NF"),
+             ("min_limit_slack", "slack"), ("runtime_s", "time s")),
+}
+TABLE_WIDTH = 100  # the widest terminal line the demo prints
+
+
+def _print_table(rows: list[dict[str, object]], columns: tuple[tuple[str, str], ...]) -> None:
+    import textwrap
+
+    cells = [[_fmt(r[k]) for k, _ in columns] for r in rows]
+    widths = [max(len(h), *(len(c[i]) for c in cells)) for i, (_, h) in enumerate(columns)]
+    print("  ".join(h.ljust(w) for (_, h), w in zip(columns, widths, strict=True)).rstrip())
+    for c in cells:
+        print("  ".join(v.ljust(w) for v, w in zip(c, widths, strict=True)).rstrip())
     for r in rows:
-        print("  ".join(_fmt(r[k]).ljust(w) for k, w in zip(keys, widths, strict=True)))
+        events = r.get("events")
+        if events:
+            text = f"{r[columns[0][0]]}: " + "; ".join(str(ev) for ev in events)  # type: ignore[attr-defined]
+            print(textwrap.fill(text, TABLE_WIDTH, initial_indent="  ",
+                                subsequent_indent="    "))
 
 
 def _fmt(v: object) -> str:
-    return f"{v:.3e}" if isinstance(v, float) else str(v)
+    return f"{v:.2e}" if isinstance(v, float) else str(v)
 
 
 def _demo_runner(name: str, method: str) -> Callable[[Path, bool], Any]:
@@ -104,22 +126,54 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     else:
         root = Path(args.out)
         _refuse_existing(root, args.force, "--out")
+    _warm_demo(names, quiet=getattr(args, "quiet", False))
     code = EXIT_OK
     for name in names:
         runner = runners[name]
         out = root / name if args.name == "all" else root
-        print(f"trajik demo {name} -> {out}/ (the first run compiles the kernels, which can "
-              "take a minute or two; later runs load them from the cache in well under a second)")
+        print(f"trajik demo {name} -> {out}/")
         result = runner(out, args.force)
         traj, rows = result if isinstance(result, tuple) else (result, None)
         if rows:
-            _print_table(rows)
+            _print_table(rows, _DEMO_COLUMNS[name])
         print(f"wrote {', '.join(sorted(p.name for p in out.iterdir()))}")
+        print(f"open {out / 'report.html'}")
         if traj.status != "ok":
             code = max(code, EXIT_EVENTS)
             for ev in traj.events:
                 print(f"  event: {ev}")
     return code
+
+
+def _warm_demo(names: list[str], quiet: bool) -> None:
+    # A cold cache: compile the demo's kinds of loop on every core at once (each kind compiles
+    # on its own), then run the demo on the cached kernels.
+    from trajik import warmup
+
+    cases = [c for c in warmup.DEMO_CASES if c.split("-")[0] in names]
+    jobs = warmup.default_jobs()
+    if jobs < 2 or warmup.is_warm(cases):
+        return  # (compiled here, with the progress line, if it is cold after all)
+    print(f"trajik: first run: compiling the demo's kernels on {min(jobs, len(cases))} "
+          f"processes (cached in {warmup.cache_dir()}; later runs skip this)", flush=True)
+    warmup.warm(cases, jobs=jobs, progress=None if quiet else sys.stderr)
+
+
+def _cmd_warmup(args: argparse.Namespace) -> int:
+    from trajik import warmup
+
+    if args.list:
+        for case in warmup.CASES:
+            print(f"{case.name:<13} {case.what}")
+        return EXIT_OK
+    jobs = warmup.default_jobs() if args.jobs is None else args.jobs
+    names = args.cases or [c.name for c in warmup.CASES]
+    print(f"trajik warmup: {len(names)} kinds of run on {min(jobs, len(names))} processes; "
+          f"cache: {warmup.cache_dir()}", flush=True)
+    seconds = warmup.warm(names, jobs=jobs, progress=sys.stdout)
+    print(f"trajik warmup: done ({sum(seconds.values()):.1f} s of work); later runs load the "
+          "kernels from the cache")
+    return EXIT_OK
 
 
 # -- run ------------------------------------------------------------------------------------------
@@ -384,6 +438,8 @@ def build_parser() -> argparse.ArgumentParser:
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                         help="show tracebacks on errors")
+    common.add_argument("--quiet", action="store_true", default=argparse.SUPPRESS,
+                        help="no progress line on stderr while kernels compile")
     parser = argparse.ArgumentParser(
         prog="trajik",
         description="Turn end-effector trajectories into joint trajectories (CLIK, singular "
@@ -392,6 +448,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"trajik {__version__}")
     parser.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    parser.add_argument("--quiet", action="store_true",
+                        help="no progress line on stderr while kernels compile")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     p = sub.add_parser("robots", parents=[common], help="list the built-in robots",
@@ -413,6 +471,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--method", default="normal-form", choices=_IRB6_METHODS,
                    help="solver of the irb6 demo (default: normal-form)")
     p.set_defaults(func=_cmd_demo)
+
+    p = sub.add_parser(
+        "warmup", parents=[common], help="compile the kernels ahead",
+        description="Compile the CLIK loop for each kind of run (or the CASEs named) into "
+        "Numba's cache, on --jobs processes at once, and say where the cache lives: for "
+        "container images, CI, and before a pool of workers starts. Later runs load the "
+        "kernels in well under a second. The cache is NUMBA_CACHE_DIR when set, else "
+        "__pycache__ beside the installed sources.",
+        epilog="example: trajik warmup --jobs 2")
+    p.add_argument("cases", nargs="*", metavar="CASE",
+                   help="kinds of run (default: all; --list shows them)")
+    p.add_argument("--jobs", type=int, default=None,
+                   help="processes compiling at once (default: the number of CPUs)")
+    p.add_argument("--list", action="store_true", help="list the kinds of run and exit")
+    p.set_defaults(func=_cmd_warmup)
 
     p = sub.add_parser(
         "run", parents=[common], help="solve scenario files",
@@ -488,8 +561,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     previous = signal.getsignal(signal.SIGTERM) if in_main else None
     if in_main:
         signal.signal(signal.SIGTERM, _raise_interrupt)
+    from trajik.warmup import CompileProgress
+
     try:
-        return int(args.func(args))
+        with CompileProgress(sys.stderr, enabled=not getattr(args, "quiet", False)):
+            return int(args.func(args))
     except KeyboardInterrupt:
         # every file is written to a temporary name and renamed whole: none is left cut
         _error("interrupted; the files written so far are whole, the one being written was "

@@ -105,13 +105,11 @@ class Tracker:
                                 "hard limits yet", got=True,
                                 expected="enforce_limits=False here, or trajik.track")
         packed = scheme.packed(m, dof, chain.limits.velocity, red)
-        packed = packed._replace(redundancy=red._replace(**{
-            k: kernel_ready(v) for k, v in red._asdict().items() if isinstance(v, np.ndarray)}))
+        ready = _loop.ready_bundle
         self._constant = (
             tuple(kernel_ready(a) for a in chain.packed), is_identity(chain.packed.coupling),
-            tuple(kernel_ready(v) if isinstance(v, np.ndarray) else v for v in task_arrays),
-            tuple(kernel_ready(v) if isinstance(v, np.ndarray) else v for v in packed),
-            integrator == "rk4")
+            _loop.size_class(m, dof), ready(task_arrays), ready(packed[:-1]),
+            ready(red) if red.on else None, integrator == "rk4")
         self._band = (0.0, np.zeros(m), np.empty(0))
         self._limits = tuple(kernel_ready(a) for a in chain.limits.packed)
         nj = chain.packed.axis.shape[0]
@@ -130,12 +128,6 @@ class Tracker:
         dof = self.chain.dof
         self._q = self.chain.check_q(q, "q")
         self._qd = np.zeros(dof) if qd is None else self.chain.check_q(qd, "qd")
-        self._passage = _loop.Passage(u_prev=np.zeros(dof), v_prev=np.zeros(dof),
-                                      have_prev=np.zeros(1, dtype=np.int64),
-                                      qd_last=self._qd.copy(), info=np.empty(4),
-                                      Jdt=np.empty((6, self._scratch[0].Jt6.shape[1])),
-                                      Jd=np.empty((6, dof)),
-                                      mode=np.zeros(1, dtype=np.int64))
         self._scratch[0].sv[:] = 0.0  # the smallest singular vector starts afresh
         self._scratch[0].svp[:] = 0.0
         self._n = 0
@@ -210,10 +202,10 @@ class Tracker:
         if k + 1 >= self._capacity:
             self._allocate(2 * self._capacity)
         out, flags = self._out, self._flags
-        chain, identity, task, scheme, rk4 = self._constant
-        args = (chain, identity, task, scheme, rk4, self._t[:k + 2], k, k + 1, self._ref,
-                self._q, self._qd, self._band, self._limits, self._tol2, self._out_tuple, flags,
-                *self._scratch, self._passage)
+        chain, identity, square, task, scheme, red, rk4 = self._constant
+        args = (chain, identity, square, task, scheme, red, rk4, self._t[:k + 2], k, k + 1,
+                self._ref, self._q, self._qd, self._band, self._limits, self._tol2,
+                self._out_tuple, flags, *self._scratch, None)  # (no singular passage online)
         if self._kernel is None:
             self._kernel = _entry_point(args)
         done = self._kernel(*args)

@@ -27,11 +27,10 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import BSpline, make_interp_spline
 
 from trajik.exceptions import InvalidInput
 from trajik.kinematics.measures import manipulability, smallest_singular_value
@@ -40,6 +39,9 @@ from trajik.models import Chain
 from trajik.results.events import Event, limit_events, runs, status_of
 from trajik.results.resample import coarse_times
 from trajik.results.trajectory import JointTrajectory
+
+if TYPE_CHECKING:  # (scipy.interpolate is imported when a trajectory is re-timed)
+    from scipy.interpolate import BSpline
 
 __all__ = ["retime"]
 
@@ -77,6 +79,8 @@ class _Path:
 
 def _joint_spline(traj: JointTrajectory) -> BSpline:
     """The quintic spline through every joint sample over the original time, end rates kept."""
+    from scipy.interpolate import make_interp_spline
+
     return make_interp_spline(traj.t, traj.q, k=5, bc_type=(
         [(1, traj.qd[0]), (2, traj.qdd[0])], [(1, traj.qd[-1]), (2, traj.qdd[-1])]))
 

@@ -2,6 +2,14 @@
 
 Nothing here knows about Python objects. A :class:`trajik.models.Chain` packs itself once into the
 arrays these kernels take (``fixed``, ``axis``, ``kind``, ``coupling``, ``offset``); every public
-function of trajik ends in one of them. Kernels are ``numba.njit(cache=True)``: the cache is keyed
-to the source file, so they live in few, stable files.
+function of trajik ends in one of them. Kernels are ``numba.njit(cache=True)``.
+
+The cache (see :mod:`trajik._kernels.cache`) is keyed to the content of *all* the kernel sources
+together, not to each file: a kernel compiled into its caller (the loop inlines most of them) is
+then never loaded stale after an edit of another file, and a reinstall of the same sources stays
+warm.
 """
+
+from trajik._kernels.cache import install_locators
+
+install_locators()

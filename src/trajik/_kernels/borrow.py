@@ -33,6 +33,8 @@ def kernel_ready(a):
     kernel again for every new argument type (seconds; the whole loop, tens of seconds), and a
     read-only or non-contiguous array is one.
     """
+    if a is None:  # an optional bundle member that is off
+        return a
     flags = a.flags
     return a if flags.c_contiguous and flags.writeable else np.array(a, order="C")
 
@@ -82,7 +84,8 @@ def _borrowed_impl(a):  # the typing function takes borrowed's (unannotated) sig
     if isinstance(a, types.Array):
         return lambda a: _borrow_array(a)
     if isinstance(a, types.BaseTuple) and all(
-            isinstance(t, (types.Array, types.Boolean, types.Integer, types.Float)) for t in a):
+            isinstance(t, (types.Array, types.Boolean, types.Integer, types.Float, types.NoneType))
+            for t in a):
         return lambda a: _borrow_tuple(a)
     if isinstance(a, types.NoneType):
         return lambda a: a

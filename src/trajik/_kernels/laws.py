@@ -31,7 +31,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import overload
 from numpy.typing import NDArray
 
 from trajik._kernels.chain import drift_only_into, joint_rates, tool_state_into
@@ -138,6 +139,41 @@ def work_buffers(nj: int, dof: int, m: int, mo: int = 0) -> Work:
 
 
 
+def singular_and_factor(square, Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag, solve, rhs,
+                        out):
+    """:func:`_singular_and_factor` for the size class ``square`` of the run.
+
+    ``square``: None for any size, or a tuple of ``n`` zeros for a square ``n x n`` task
+    Jacobian. With a tuple, Numba compiles only a copy for the constant size ``n``: LLVM then
+    unrolls the tiny loops of the LU factorisation, the inverse iteration and the exact solve
+    (measured: the 6x6 sigma and factors in half the time; int64 sizes folded only after
+    inlining ran ~8% slower), and nothing of the Gram path of a non-square Jacobian.
+    """
+    if square is not None:
+        return _square_singular_and_factor(Jt, len(square), sv, svp, predict, LU, piv, y,
+                                           rdiag, solve, rhs, out)
+    return _singular_and_factor(Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag, solve, rhs,
+                                out)
+
+
+@overload(singular_and_factor, jit_options={"fastmath": {"contract"}, "forceinline": True})
+def _singular_and_factor_sized(square, Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag,
+                               solve, rhs, out):
+    # chosen when the caller is typed: the size becomes a compile-time constant
+    if isinstance(square, types.NoneType):
+        def general(square, Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag, solve, rhs,
+                    out):
+            return _singular_and_factor(Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag,
+                                        solve, rhs, out)
+        return general
+    n = len(square)
+
+    def sized(square, Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag, solve, rhs, out):
+        return _square_singular_and_factor(Jt, n, sv, svp, predict, LU, piv, y, rdiag, solve,
+                                           rhs, out)
+    return sized
+
+
 @njit(cache=True, fastmath={"contract"}, forceinline=True)
 def _singular_and_factor(Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag, solve, rhs, out):
     """Smallest singular value, manipulability and determinant of the task Jacobian.
@@ -161,6 +197,13 @@ def _singular_and_factor(Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag, sol
         sigma, manip, det = _gram_singular_and_factor(Jt, np.int64(m), np.int64(dof), sv, svp,
                                                       predict, G, LU, piv, y, rdiag)
         return sigma, manip, det, False
+    return _square_singular_and_factor(Jt, m, sv, svp, predict, LU, piv, y, rdiag, solve, rhs,
+                                       out)
+
+
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
+def _square_singular_and_factor(Jt, m, sv, svp, predict, LU, piv, y, rdiag, solve, rhs, out):
+    # _singular_and_factor of a square Jacobian (m x m)
     for a in range(m):
         for c in range(m):
             LU[a, c] = Jt[a, c]
@@ -278,8 +321,9 @@ def law_rhs(law, m, dof, Jt, dr, qd, e, edot, vref, aref, K, Kp, Kd, rhs):
             rhs[a] = aref[a] - dr[a] + Kd[a] * edot[a] + Kp[a] * e[a]
 
 
-@njit(cache=True, fastmath={"contract"}, inline="always")
-def evaluate_law(chain, identity, task, scheme, q, qd, xref, vref, aref, w, x, e, edot, predict):
+@njit(cache=True, fastmath={"contract"}, forceinline=True)
+def evaluate_law(chain, identity, square, task, scheme, red, q, qd, xref, vref, aref, w, x, e,
+                 edot, predict):
     """Evaluate the law at the state ``q, qd``. Returns ``(flags, sigma, manip, detT, detJ)``.
 
     ``xref, vref, aref`` are the reference rows; the task value, error and error rate go into
@@ -290,11 +334,14 @@ def evaluate_law(chain, identity, task, scheme, q, qd, xref, vref, aref, w, x, e
     ``predict``: the evaluations are equally spaced in time (Euler), so the inverse iteration
     for sigma may start from the extrapolated singular vector. ``chain``, ``task`` and
     ``scheme`` are the bundles of :mod:`trajik._kernels.packing` (``chain`` as a plain tuple
-    of its arrays). Allocation-free.
+    of its arrays, ``scheme`` without its redundancy), ``red`` the scheme's
+    :class:`~trajik._kernels.packing.RedundancyArrays`, or None when it is off: Numba then
+    compiles the law without the redundancy kernels. ``square`` is the run's size class (see
+    :func:`singular_and_factor`). Allocation-free.
     """
     chain_fixed, chain_axis, chain_kind, coupling, offset = chain
     pos_rows, orient, iseq, rev, A, b = task
-    law, inv, second, transpose, K, Kp, Kd, Kv, lam_max, eps, vmax, red = scheme
+    law, inv, second, transpose, K, Kp, Kd, Kv, lam_max, eps, vmax = scheme
     dof = q.shape[0]
     tool_state_into(chain_fixed, chain_axis, chain_kind, coupling, offset, identity, q, qd,
                     second, w.theta, w.thetad, w.z, w.o, w.wv, w.R, w.p, w.Jt6, w.J, w.drift)
@@ -315,23 +362,10 @@ def evaluate_law(chain, identity, task, scheme, q, qd, xref, vref, aref, w, x, e
         # sv is zero until started: at the first sample, start at the exact singular vector
         # (an eigh; the call returns at once for a started vector whose first entry is 0)
         init_singular_vector(w.Jt, m, dof, w.G, w.sv)
-    # The square sizes of the 3-joint arm and the 6-joint pose task get their own inlined copy
-    # with the size a constant: LLVM then unrolls the tiny loops of the LU factorisation, the
-    # inverse iteration and the exact solve (measured: the 6x6 sigma and factors in half the
-    # time). Literal sizes: Numba compiles these few callees once per size, and each copy is
-    # optimised with its size known (int64 sizes, folded only after inlining, ran ~8% slower).
-    if m == dof == 3:
-        sigma, manip, det, solved = _singular_and_factor(
-            w.Jt, 3, 3, w.sv, w.svp, predict, w.G, w.LU, w.piv, w.y, w.rdiag, solve, w.rhs,
-            w.out)
-    elif m == dof == 6:
-        sigma, manip, det, solved = _singular_and_factor(
-            w.Jt, 6, 6, w.sv, w.svp, predict, w.G, w.LU, w.piv, w.y, w.rdiag, solve, w.rhs,
-            w.out)
-    else:
-        sigma, manip, det, solved = _singular_and_factor(
-            w.Jt, m, dof, w.sv, w.svp, predict, w.G, w.LU, w.piv, w.y, w.rdiag, solve, w.rhs,
-            w.out)
+    # (one copy, for the run's size class: see singular_and_factor)
+    sigma, manip, det, solved = singular_and_factor(
+        square, w.Jt, m, dof, w.sv, w.svp, predict, w.G, w.LU, w.piv, w.y, w.rdiag, solve,
+        w.rhs, w.out)
     detJ = det if m == dof else 0.0
     lam2 = 0.0
     if inv == DLS_ADAPTIVE:
@@ -351,7 +385,7 @@ def evaluate_law(chain, identity, task, scheme, q, qd, xref, vref, aref, w, x, e
         if second:
             for j in range(dof):
                 w.out[j] -= Kv[j] * qd[j]
-    if red.on:
+    if red is not None:
         # objectives, weights, task priority, hard limits: one kernel (a call, off the fast path)
         # (the Jacobian in the joint variables: J itself for an identity coupling)
         Jth = w.J if identity else w.Jt6
@@ -384,10 +418,13 @@ def evaluate_law(chain, identity, task, scheme, q, qd, xref, vref, aref, w, x, e
             flags |= FLAG_VELOCITY_LIMIT
             for j in range(dof):
                 w.out[j] *= scale
-        if not transpose and not red.on:
-            _first_order_qdd(chain, identity, task, inv, transpose, K, lam2, q, xref, vref,
-                             aref, w, x, e)
-        else:
+        rate = False
+        if red is None:
+            if not transpose:
+                _first_order_qdd(chain, identity, task, inv, transpose, K, lam2, q, xref, vref,
+                                 aref, w, x, e)
+                rate = True
+        if not rate:
             for j in range(dof):
                 w.qdd[j] = np.nan
     return flags, sigma, manip, detT, detJ

@@ -133,23 +133,33 @@ def integrate(chain, task, scheme, rk4, t, ref, q0, qd0, band, limits, err_tol, 
     work = work_buffers(nj, dof, m, red.rows.shape[0] + red.A.shape[0])
     work.prev[:] = qd0  # the velocity "commanded" before the first sample
     work.h[0] = t[1] - t[0] if t.shape[0] > 1 else 1.0  # (the grid is uniform)
-    return _run(tuple(c(a) for a in chain), is_identity(chain.coupling), _ready(task),
-                _ready(scheme._replace(redundancy=type(red)(*_ready(red)))), bool(rk4), c(t), 0,
-                t.shape[0], tuple(c(a) for a in ref), np.array(q0, dtype=np.float64),
+    return _run(tuple(c(a) for a in chain), is_identity(chain.coupling), size_class(m, dof),
+                ready_bundle(task), ready_bundle(scheme[:-1]),
+                ready_bundle(red) if red.on else None, bool(rk4), c(t), 0, t.shape[0],
+                tuple(c(a) for a in ref), np.array(q0, dtype=np.float64),
                 np.array(qd0, dtype=np.float64),
                 (float(band.steps), c(band.K), c(band.crossings)), tuple(c(a) for a in limits),
                 float(err_tol) ** 2, tuple(outputs), FLAGS, work,
-                (e(nx), e(m), e(m)), stages, passage)
+                (e(nx), e(m), e(m)), stages, passage if band.steps > 0 else None)
 
 
-def _ready(bundle):
-    # a plain tuple (one Numba type for every caller's bundle) of kernel-ready fields
+def size_class(m: int, dof: int) -> tuple[int, ...] | None:
+    """The loop's size class (see :func:`~trajik._kernels.laws.singular_and_factor`).
+
+    The square sizes of the 3-joint arm and of a 6-joint pose task get a copy of the loop with
+    the size a constant; every other size shares one copy.
+    """
+    return (0,) * m if m == dof and m in (3, 6) else None
+
+
+def ready_bundle(bundle):
+    """The bundle as a plain tuple of kernel-ready fields (one Numba type for every caller)."""
     return tuple(kernel_ready(v) if isinstance(v, np.ndarray) else v for v in bundle)
 
 
 @njit(cache=True, fastmath={"contract"})
-def _run(chain, identity, task, scheme, rk4, t, first, stop, ref, q, qd, band_arrays, limits,
-         err_tol2, outputs, FLAGS, work, sample, stages, passage):
+def _run(chain, identity, square, task, scheme, red, rk4, t, first, stop, ref, q, qd, band_arrays,
+         limits, err_tol2, outputs, FLAGS, work, sample, stages, passage):
     """The loop of :func:`integrate`; ``q``, ``qd`` (the state) are updated in place.
 
     ``chain``, ``task``, ``scheme``, ``band_arrays``, ``limits`` and ``outputs`` are the bundles
@@ -168,10 +178,10 @@ def _run(chain, identity, task, scheme, rk4, t, first, stop, ref, q, qd, band_ar
     fixed, axis, kind, coupling, offset = borrowed(chain)
     pos_rows, orient, iseq, rev, A, b = task
     pos_rows, iseq, A, b = borrowed(pos_rows), borrowed(iseq), borrowed(A), borrowed(b)
-    law, inv, second, transpose, K, Kp, Kd, Kv, lam_max, eps, vmax, red = scheme
+    law, inv, second, transpose, K, Kp, Kd, Kv, lam_max, eps, vmax = scheme
     # (its arrays too: the law unpacks the scheme at every evaluation, and an owned array
     # there costs two atomic reference counts each time)
-    red = borrowed(red)
+    rd = borrowed(red)
     K, Kp, Kd, Kv = borrowed(K), borrowed(Kp), borrowed(Kd), borrowed(Kv)
     vmax, t = borrowed(vmax), borrowed(t)
     xref, vref, aref = borrowed(ref)
@@ -183,14 +193,13 @@ def _run(chain, identity, task, scheme, rk4, t, first, stop, ref, q, qd, band_ar
     x, e, edot = borrowed(sample)
     # the bundles again, of borrowed arrays, for the law
     task = (pos_rows, orient, iseq, rev, A, b)
-    scheme = (law, inv, second, transpose, K, Kp, Kd, Kv, lam_max, eps, vmax, red)
+    scheme = (law, inv, second, transpose, K, Kp, Kd, Kv, lam_max, eps, vmax)
     N = stop
     dof = q.shape[0]
     m, nx = task_dims(pos_rows, orient, A)
     step = 2 if rk4 else 1
     n_stages = 4 if rk4 else 1
     last_row = xref.shape[0] - 1  # rows past it: the last one (a reference at rest)
-    passage_on = passage_m > 0.0
     reach = passage_m * (t[1] - t[0]) if t.shape[0] > 1 else 0.0  # the band's half-width in time
     prev_signed = 0.0
     sig = man = detJ = signed = h = sig_s = 0.0
@@ -212,14 +221,16 @@ def _run(chain, identity, task, scheme, rk4, t, first, stop, ref, q, qd, band_ar
             fl = 0
             if stage == 0 or not band:
                 fl, sig_s, man_s, _, detJ_s = evaluate_law(
-                    (fixed, axis, kind, coupling, offset), identity, task, scheme,
+                    (fixed, axis, kind, coupling, offset), identity, square, task, scheme, rd,
                     sq, sqd, xref[rr], vref[rr], aref[rr], w, sx, se, sed, not rk4)
                 if stage == 0:
                     sig, man, detJ = sig_s, man_s, detJ_s
             if stage == 0:
                 band = False
                 signed = sig
-            if stage == 0 and passage_on:
+            # (`passage is not None` tests the argument itself: Numba then compiles the passage
+            # only for the runs that have one)
+            if passage is not None and stage == 0:
                 ALPHA[n, 0] = np.nan
                 ALPHA[n, 1] = np.nan
                 signed = sig if detJ > 0.0 else (-sig if detJ < 0.0 else 0.0)
@@ -240,7 +251,9 @@ def _run(chain, identity, task, scheme, rk4, t, first, stop, ref, q, qd, band_ar
                     if abs(t[n] - tc) <= reach:
                         band = True
                 prev_signed = signed
-            if band:
+            if passage is None:
+                pass
+            elif band:
                 passage_velocity(fixed, axis, kind, coupling, offset,
                                  pos_rows, orient, iseq, rev, A, b, K_band, sq,
                                  xref[rr], vref[rr], aref[rr], ps.u_prev, ps.v_prev,
@@ -263,7 +276,7 @@ def _run(chain, identity, task, scheme, rk4, t, first, stop, ref, q, qd, band_ar
             elif stage == 0:
                 ps.have_prev[0] = 0
             if stage > 0:
-                if (fl & FLAG_SINGULAR) != 0 and passage_m <= 0.0:
+                if (fl & FLAG_SINGULAR) != 0 and passage is None:
                     # the stage landed on a singularity: said at the sample it would reach
                     FLAGS[n + 1] = FLAG_SINGULAR
                     SIG[n + 1] = sig_s
@@ -294,7 +307,7 @@ def _run(chain, identity, task, scheme, rk4, t, first, stop, ref, q, qd, band_ar
                     ED[n, a] = vref[r, a] - s
             SIG[n] = sig
             MAN[n] = man
-            if passage_on:
+            if passage is not None:
                 SIGNED[n] = signed
             # limits, speeds and the task error, measured here: the result's events then need
             # no pass over the samples unless a bit is set
@@ -327,8 +340,9 @@ def _run(chain, identity, task, scheme, rk4, t, first, stop, ref, q, qd, band_ar
                     bad = True
             if bad:
                 return n
-            for j in range(dof):
-                ps.qd_last[j] = QD[n, j]
+            if passage is not None:
+                for j in range(dof):
+                    ps.qd_last[j] = QD[n, j]
             if n == N - 1 and t.shape[0] == N:
                 return N
             h = t[n + 1] - t[n]
@@ -351,7 +365,7 @@ def _run(chain, identity, task, scheme, rk4, t, first, stop, ref, q, qd, band_ar
                 q[j] += h / 6.0 * (kq[0, j] + 2.0 * kq[1, j] + 2.0 * kq[2, j] + kq[3, j])
                 if order2:
                     qd[j] += h / 6.0 * (kv[0, j] + 2.0 * kv[1, j] + 2.0 * kv[2, j] + kv[3, j])
-        if second and band:
+        if passage is not None and second and band:
             # hybrid: overwrite the velocity state with the passage velocity at the new state
             rr = min(step * (k + 1), last_row)
             passage_velocity(fixed, axis, kind, coupling, offset,

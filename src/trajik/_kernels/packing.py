@@ -34,7 +34,7 @@ class TaskArrays(NamedTuple):
 
     pos_rows: NDArray[np.int64]
     orient: int
-    iseq: NDArray[np.int64]
+    iseq: NDArray[np.int64] | None  # (3,) the Euler sequence; None without Euler rows
     rev: bool
     A: NDArray[np.float64]
     b: NDArray[np.float64]

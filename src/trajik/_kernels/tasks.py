@@ -7,6 +7,7 @@ A task is packed as
   2 Euler angles through the analytical Jacobian;
 * ``iseq`` (3,), ``rev``: the Euler sequence as intrinsic axes (0=x, 1=y, 2=z) and whether the
   user's angles are in reversed order (an extrinsic sequence ``abc`` is intrinsic ``CBA``);
+  ``iseq`` is None for a task without Euler rows, so that those are not compiled for it;
 * ``A`` (r, dof), ``b`` (r,): task coordinates affine in the joint coordinates, ``x = A q + b``
   (charts such as the IRb-6's ``(p, −q2, π − q5, π − q6)``).
 
@@ -342,7 +343,7 @@ def task_eval_into(pos_rows, orient, iseq, rev, A, b, R, p, J, drift, q, qd, xre
                 dr[k + a] = drift[3 + a]
         m_off = k + 3
         x_off = k + 9
-    elif orient == EULER:
+    elif iseq is not None:  # (orient == EULER; a test of the argument compiles it only then)
         detT = _euler_rows(iseq, rev, R, J, drift, qd, xref, want_drift, k, x, e, Jt, dr, tw,
                            tpiv)
         m_off = k + 3

@@ -29,6 +29,7 @@ from trajik.exceptions import InvalidInput
 from trajik.references import FormulaReference, Samples, VectorReference
 from trajik.results.plots import plot_joints
 from trajik.results.postures import plot_postures
+from trajik.results.report import write_report
 from trajik.results.trajectory import JointTrajectory, guard_path
 from trajik.schemes.scheme import Scheme
 from trajik.singular import irb6
@@ -46,7 +47,8 @@ IRB6_METHODS: dict[str, tuple[Scheme | None, bool]] = {
             False),
     "resolved-rate": (Scheme("resolved-rate"), False),
 }
-_FILES = ("trajectory.csv", "summary.json", "joints.png", "postures.png", "trajectory.npz")
+_FILES = ("trajectory.csv", "summary.json", "joints.png", "postures.png", "trajectory.npz",
+          "report.html")
 
 
 @dataclass(frozen=True, eq=False)
@@ -239,4 +241,10 @@ def run_irb6(out: Path, method: str = "normal-form",
     plot_postures(presets.irb6_on_track(), main, paths[3], every=250, plane=(0, 2),
                   target=paper_reference().sample(main.t).x[:, :3], overwrite=overwrite,
                   title=f"{label}: postures every 0.25 s over the track (y1-y3 plane)")
+    write_report(paths[5], main, title=label, figures={"joints": paths[2], "postures": paths[3]},
+                 summary={**main.summary(), **extra}, overwrite=overwrite,
+                 description="Muszyński & Tchoń's example (27): the IRb-6 on a track follows an "
+                 "ellipse through the singular configuration q2 = 90 deg at t0 = 3 s; "
+                 f"solved by the {method} method, compared with the other methods in the "
+                 "summary's comparison table.")
     return main, rows

@@ -18,6 +18,7 @@ from trajik.kinematics.tasks import Task
 from trajik.models import Chain
 from trajik.references import Hold, Line, PathReference, Sinusoidal
 from trajik.results.plots import plot_errors, plot_joints
+from trajik.results.report import write_report
 from trajik.results.trajectory import JointTrajectory
 from trajik.schemes.scheme import Scheme
 from trajik.tracking import track
@@ -59,14 +60,14 @@ def solve(run: DemoRun) -> JointTrajectory:
 
 
 PUMA_COMPARISON = (
-    ("(11) resolved acceleration, Euler (the paper)", "euler",
-     Scheme("resolved-acceleration", Kp=100.0, Kd=20.0)),
-    ("(11) resolved acceleration, RK4", "rk4", Scheme("resolved-acceleration", Kp=100.0, Kd=20.0)),
-    ("(9) second order, no feed-forward, Euler", "euler", Scheme("second-order", Kp=100.0,
-                                                                 Kd=20.0)),
-    ("(6) first order, inverse, K = 100, Euler", "euler", Scheme("inverse", K=100.0)),
-    ("(5) first order, transpose, K = 1000, Euler", "euler", Scheme("transpose", K=1000.0)),
+    # (label, integrator, scheme); labels short enough for an 80-100 column table
+    ("(11) Euler (the paper)", "euler", Scheme("resolved-acceleration", Kp=100.0, Kd=20.0)),
+    ("(11) RK4", "rk4", Scheme("resolved-acceleration", Kp=100.0, Kd=20.0)),
+    ("(9) no feed-forward, Euler", "euler", Scheme("second-order", Kp=100.0, Kd=20.0)),
+    ("(6) inverse K=100, Euler", "euler", Scheme("inverse", K=100.0)),
+    ("(5) transpose K=1000, Euler", "euler", Scheme("transpose", K=1000.0)),
 )
+"""The comparison of ``trajik demo puma``: laws (11), (9), (6) and (5) of the CLIK paper."""
 
 
 def run_puma(out: Path, overwrite: bool = False) -> tuple[JointTrajectory, list[dict[str, Any]]]:
@@ -95,9 +96,16 @@ def run_puma(out: Path, overwrite: bool = False) -> tuple[JointTrajectory, list[
     assert main is not None
     main.to_csv(out / "trajectory.csv", overwrite)
     main.to_npz(out / "trajectory.npz", overwrite)
-    main.write_summary(out / "summary.json", overwrite,
-                       extra={"demo": "puma", "comparison": rows})
-    plot_errors(main, out / "errors.png", overwrite,
-                title="PUMA 560 arm, scheme (11), Euler 2 ms: a) ||e||, b) ||edot||")
+    extra = {"demo": "puma", "comparison": rows}
+    main.write_summary(out / "summary.json", overwrite, extra=extra)
+    title = "PUMA 560 arm, scheme (11), Euler 2 ms"
+    plot_errors(main, out / "errors.png", overwrite, title=f"{title}: a) ||e||, b) ||edot||")
     plot_joints(main, out / "joints.png", overwrite=overwrite)
+    write_report(out / "report.html", main, title=title,
+                 figures={"errors": out / "errors.png", "joints": out / "joints.png"},
+                 summary={**main.summary(), **extra}, overwrite=overwrite,
+                 description="The CLIK paper's worked example: the PUMA 560 arm's wrist centre "
+                 "along a 0.5 m line in 0.5 s (sinusoidal velocity profile), scheme (11) with "
+                 "Kp = 100, Kd = 20, forward Euler at 2 ms; the other schemes are in the "
+                 "summary's comparison table.")
     return main, rows

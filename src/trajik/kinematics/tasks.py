@@ -217,7 +217,10 @@ class Task:
             b = np.zeros(0)
         iseq, rev = self._euler_code
         rows = np.array([_AXES[c] for c in self.position], dtype=np.int64)
-        return TaskArrays(rows, _ORIENT_CODE[self.orientation], iseq, rev, A, b)
+        # no Euler sequence (None) unless the task has Euler rows: the kernels then compile
+        # without them
+        return TaskArrays(rows, _ORIENT_CODE[self.orientation],
+                          iseq if self.orientation == "euler" else None, rev, A, b)
 
     # -- evaluation ---------------------------------------------------------------------------
     def evaluate(self, chain: Chain, q: ArrayLike, qd: ArrayLike | None = None,

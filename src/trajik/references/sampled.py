@@ -12,17 +12,19 @@ import io
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import BSpline, make_interp_spline, make_smoothing_spline
 
 from trajik import validation
 from trajik._files import read_bytes, read_text
 from trajik.exceptions import InvalidReference
 from trajik.references._validate import degree_mask
 from trajik.references.base import Samples, VectorReference, hold_outside
+
+if TYPE_CHECKING:  # scipy.interpolate costs ~0.5 s to import: only when a recording is fitted
+    from scipy.interpolate import BSpline
 
 __all__ = ["SampledReference"]
 
@@ -294,6 +296,8 @@ def _check_degree(degree: int | None, lam: float | None) -> int:
 
 
 def _fit(t: Array, x: Array, lam: float | None, k: int) -> BSpline:
+    from scipy.interpolate import BSpline, make_interp_spline, make_smoothing_spline
+
     if lam is None:
         return make_interp_spline(t, x, k=k, axis=0)
     # One fit per component (batched fits need a newer scipy); the knots depend on t alone.

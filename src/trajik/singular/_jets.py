@@ -22,8 +22,6 @@ from typing import Any, TypeVar, Union, overload
 import numpy as np
 import numpy.polynomial.polynomial as P
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import CubicHermiteSpline
-from scipy.optimize import brentq
 
 __all__ = [
     "Jet",
@@ -370,6 +368,9 @@ def sampled_roots(
     ndarray, shape (n_roots,)
         Sorted roots [s].
     """
+    from scipy.interpolate import CubicHermiteSpline  # (lazily: ~0.5 s to import)
+    from scipy.optimize import brentq
+
     t, e = np.asarray(t, dtype=float), np.asarray(f, dtype=float)
     roots = list(t[e == 0.0])
     fn = f_fn

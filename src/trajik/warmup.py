@@ -1,0 +1,296 @@
+"""Compile the kernels ahead (``trajik warmup``), and say so while they compile.
+
+The loop is compiled once per *kind* of run (see :mod:`trajik._kernels.loop`): the square
+3-joint arm, a square 6-joint task, Euler-angle rows, the singular passage, a redundant arm,
+redundancy resolution. Each kind costs tens of seconds the first time and loads from Numba's
+cache (:func:`trajik._kernels.cache.cache_dir`) in well under a second afterwards.
+:data:`CASES` holds one small run per kind; :func:`warm` runs them, on several processes at once
+when asked (the kinds compile independently, so two cores halve the wait), and leaves a marker
+per case so that a later :func:`is_warm` knows without compiling anything.
+
+:class:`CompileProgress` is the line on stderr that says what is compiling and for how long.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import threading
+import time
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+from types import TracebackType
+from typing import IO, Any
+
+import numpy as np
+
+__all__ = ["CASES", "DEMO_CASES", "CompileProgress", "WarmupCase", "cache_dir", "is_warm",
+           "warm"]
+
+
+@dataclass(frozen=True)
+class WarmupCase:
+    """One kind of run: its name, what it compiles, and a small run that compiles it."""
+
+    name: str
+    what: str
+    run: Callable[[], object]
+
+
+def _puma() -> object:
+    from trajik.demos.puma import puma_line, solve
+
+    for integrator in ("euler", "rk4"):
+        solve(puma_line(integrator))
+    return None
+
+
+def _pose() -> object:
+    from trajik import presets
+    from trajik.kinematics import Task
+    from trajik.references import ConstantOrientation, ConstantVector, PoseFromParts
+    from trajik.tracking import track
+
+    robot = presets.puma560()
+    q0 = np.array([0.0, 0.5, -0.5, 0.0, 0.6, 0.0])
+    T = robot.fk(q0)
+    pose = PoseFromParts(ConstantVector(T[:3, 3], t_end=0.01), ConstantOrientation(T[:3, :3]))
+    return track(robot, pose, q0=q0, dt=0.002, task=Task.pose())
+
+
+def _irb6(method: str) -> Callable[[], object]:
+    def run() -> object:
+        from trajik.demos.irb6 import solve_example27
+
+        # a window around the crossing at t0 = 3 s: the generic passage's band is in it
+        return solve_example27(method, t_start=2.95, t_end=3.05)
+    return run
+
+
+def _panda(objectives: bool) -> Callable[[], object]:
+    def run() -> object:
+        from trajik import presets
+        from trajik.objectives import JointLimitAvoidance
+        from trajik.references import ConstantVector
+        from trajik.schemes import Scheme
+        from trajik.tracking import track
+
+        robot = presets.panda()
+        q0 = np.array([0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.785])
+        scheme = (Scheme("inverse", K=50.0, inverse="pinv",
+                         objectives=[JointLimitAvoidance(1.0)], enforce_limits=True)
+                  if objectives else Scheme("inverse", K=50.0, inverse="pinv"))
+        return track(robot, ConstantVector(robot.fk(q0)[:3, 3], t_start=0.0, t_end=0.01),
+                     scheme, q0=q0, dt=0.002)
+    return run
+
+
+CASES: tuple[WarmupCase, ...] = (
+    WarmupCase("puma", "3-joint arm, position task (the PUMA demo)", _puma),
+    WarmupCase("irb6", "6 joints, Euler-angle chart (the IRb-6 demo's other methods)",
+               _irb6("dls")),
+    WarmupCase("irb6-passage", "6 joints, Euler-angle chart, singular passage", _irb6("generic")),
+    WarmupCase("pose", "6 joints, full pose task", _pose),
+    WarmupCase("redundant", "7-joint arm, pseudo-inverse", _panda(False)),
+    WarmupCase("redundancy", "7-joint arm, null-space objectives and hard limits", _panda(True)),
+)
+"""The kinds of run :func:`warm` compiles, largest first."""
+
+DEMO_CASES = ("puma", "irb6-passage", "irb6")
+"""The cases ``trajik demo`` needs."""
+
+
+def cache_dir() -> Path:
+    """Where Numba caches the kernels (``NUMBA_CACHE_DIR``, or beside the sources)."""
+    from trajik._kernels.cache import cache_dir as kernels_cache_dir
+
+    return kernels_cache_dir()
+
+
+def _marker(name: str) -> Path:
+    from trajik._kernels.cache import sources_digest
+
+    return cache_dir() / f"trajik-warm-{name}-{sources_digest()[:16]}"
+
+
+def is_warm(names: Iterable[str]) -> bool:
+    """Whether :func:`warm` compiled these cases for the present kernel sources."""
+    return all(_marker(n).exists() for n in names)
+
+
+def _case(name: str) -> WarmupCase:
+    for case in CASES:
+        if case.name == name:
+            return case
+    from trajik.exceptions import InvalidInput
+
+    raise InvalidInput("warmup case", "is not a kind of run trajik compiles", got=name,
+                       expected="one of " + ", ".join(c.name for c in CASES))
+
+
+def _run_case(name: str) -> float:
+    # in a worker process, or in this one: run the case, leave its marker
+    tic = time.perf_counter()
+    _case(name).run()
+    marker = _marker(name)
+    try:
+        marker.parent.mkdir(parents=True, exist_ok=True)
+        marker.touch()
+    except OSError:  # a read-only cache still works: it is only not known to be warm
+        pass
+    return time.perf_counter() - tic
+
+
+def warm(names: Sequence[str] | None = None, *, jobs: int = 1,
+         progress: IO[str] | None = None) -> dict[str, float]:
+    """Compile (or load) the kernels of the cases ``names`` (all of :data:`CASES` by default).
+
+    Parameters
+    ----------
+    names : sequence of str, optional
+        Case names of :data:`CASES`.
+    jobs : int
+        Processes compiling at once (1: in this process). The kernels of a case compiled in
+        another process are cached, so this process loads them afterwards.
+    progress : text stream, optional
+        Where to report each case as it finishes (e.g. ``sys.stderr``).
+
+    Returns
+    -------
+    dict
+        Seconds per case (compiling, or loading when already cached).
+    """
+    todo = [c.name for c in CASES] if names is None else [_case(n).name for n in names]
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        from trajik.exceptions import InvalidInput
+
+        raise InvalidInput("jobs", "must be a whole number of processes", got=jobs,
+                           expected="an integer >= 1")
+    done: dict[str, float] = {}
+    tic = time.perf_counter()
+
+    def report(name: str, seconds: float) -> None:
+        done[name] = seconds
+        if progress is not None:
+            print(f"trajik warmup [{len(done)}/{len(todo)}] {name}: {_case(name).what} "
+                  f"({seconds:.1f} s; {time.perf_counter() - tic:.0f} s in all)", file=progress,
+                  flush=True)
+
+    if jobs == 1 or len(todo) == 1:
+        for name in todo:
+            report(name, _run_case(name))
+        return done
+    with ProcessPoolExecutor(min(jobs, len(todo)), mp_context=get_context("spawn")) as pool:
+        futures = {name: pool.submit(_run_case, name) for name in todo}
+        pending = dict(futures)
+        while pending:
+            for name, future in list(pending.items()):
+                if future.done():
+                    report(name, future.result())
+                    del pending[name]
+            time.sleep(0.05)
+    return done
+
+
+class CompileProgress:
+    """A line on ``stream`` while Numba compiles: what, for how long (a context manager).
+
+    Silent unless ``stream`` is a terminal (a pipe or a file gets nothing) and ``enabled``.
+    Compiles that load from the cache say nothing.
+    """
+
+    def __init__(self, stream: IO[str] | None = None, enabled: bool = True,
+                 interval: float = 0.5) -> None:
+        self.stream = sys.stderr if stream is None else stream
+        isatty = getattr(self.stream, "isatty", None)
+        self.enabled = enabled and callable(isatty) and bool(isatty())
+        self.interval = interval
+        self._depth = 0
+        self._start = 0.0
+        self._first = 0.0
+        self._kernels = 0
+        self._what = ""
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._listener: Any = None
+        self._shown = False
+
+    def __enter__(self) -> CompileProgress:
+        if not self.enabled:
+            return self
+        from numba.core import event
+
+        progress = self
+
+        class _Listener(event.Listener):
+            def on_start(self, ev: Any) -> None:
+                progress._on_start(ev.data["dispatcher"].py_func.__name__)
+
+            def on_end(self, ev: Any) -> None:
+                progress._on_end()
+
+        self._listener = _Listener()
+        event.register("numba:compile", self._listener)
+        self._thread = threading.Thread(target=self._draw, daemon=True)
+        self._thread.start()
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        if not self.enabled:
+            return
+        from numba.core import event
+
+        event.unregister("numba:compile", self._listener)
+        self._stop.set()
+        assert self._thread is not None
+        self._thread.join()
+        if self._shown:
+            self._write(f"trajik: compiled {self._kernels} kernels in "
+                        f"{time.perf_counter() - self._first:.0f} s (cached in {cache_dir()}; "
+                        "later runs load them)\n")
+
+    def _on_start(self, name: str) -> None:
+        if self._depth == 0:
+            self._start = time.perf_counter()
+            self._first = self._first or self._start
+            self._what = _FRIENDLY.get(name, name)
+        self._depth += 1
+        self._kernels += 1
+
+    def _on_end(self) -> None:
+        self._depth -= 1
+
+    def _draw(self) -> None:
+        while not self._stop.wait(self.interval):
+            if self._depth > 0 and time.perf_counter() - self._start > 1.0:
+                self._shown = True
+                self._write(f"trajik: compiling {self._what} (first run; cached afterwards): "
+                            f"{time.perf_counter() - self._first:.0f} s, {self._kernels} "
+                            "kernels\x1b[K", end="\r")
+
+    def _write(self, text: str, end: str = "") -> None:
+        try:
+            self.stream.write("\r\x1b[K" + text + end if end else "\r\x1b[K" + text)
+            self.stream.flush()
+        except (OSError, ValueError):  # a closed terminal: nothing more to say
+            self.enabled = False
+
+
+_FRIENDLY = {
+    "_run": "the CLIK loop",
+    "sample_task": "the reference sampler",
+    "fk_one": "the forward kinematics",
+    "_task_batch": "the task map",
+}
+
+
+def default_jobs() -> int:
+    """Processes for a cold warm-up: the cores this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # (not on every platform)
+        return max(1, os.cpu_count() or 1)
