@@ -34,6 +34,8 @@ def kernel_ready(a):
     kernel again for every new argument type (seconds; the whole loop, tens of seconds), and a
     read-only or non-contiguous array is one.
     """
+    if a is None:  # an optional bundle member that is off
+        return a
     flags = a.flags
     return a if flags.c_contiguous and flags.writeable else np.array(a, order="C")
 
