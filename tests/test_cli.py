@@ -96,6 +96,13 @@ def test_demo_without_arguments_never_overwrites(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     first = main(["demo"])
     assert first in (0, 1)
+    out = capsys.readouterr().out
+    # an 80-100 column terminal: every line of the tables and events fits
+    assert max(len(line) for line in out.splitlines()) <= 100
+    for name in ("puma", "irb6"):  # each demo writes a self-contained report and says so
+        report = tmp_path / "trajik-demo" / name / "report.html"
+        assert report.is_file() and f"open {report.relative_to(tmp_path)}" in out
+        assert 'src="data:image/png;base64,' in report.read_text()
     assert (tmp_path / "trajik-demo" / "puma" / "trajectory.csv").is_file()
     assert main(["demo", "puma"]) in (0, 1)
     assert (tmp_path / "trajik-demo-2" / "trajectory.csv").is_file()

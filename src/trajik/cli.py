@@ -167,7 +167,7 @@ def _cmd_warmup(args: argparse.Namespace) -> int:
             print(f"{case.name:<13} {case.what}")
         return EXIT_OK
     jobs = warmup.default_jobs() if args.jobs is None else args.jobs
-    names = args.cases or [c.name for c in warmup.CASES]
+    names = [warmup.case_named(n).name for n in args.cases] or [c.name for c in warmup.CASES]
     print(f"trajik warmup: {len(names)} kinds of run on {min(jobs, len(names))} processes; "
           f"cache: {warmup.cache_dir()}", flush=True)
     seconds = warmup.warm(names, jobs=jobs, progress=sys.stdout)

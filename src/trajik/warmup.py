@@ -27,8 +27,8 @@ from typing import IO, Any
 
 import numpy as np
 
-__all__ = ["CASES", "DEMO_CASES", "CompileProgress", "WarmupCase", "cache_dir", "is_warm",
-           "warm"]
+__all__ = ["CASES", "DEMO_CASES", "CompileProgress", "WarmupCase", "cache_dir", "case_named",
+           "default_jobs", "is_warm", "warm"]
 
 
 @dataclass(frozen=True)
@@ -121,7 +121,8 @@ def is_warm(names: Iterable[str]) -> bool:
     return all(_marker(n).exists() for n in names)
 
 
-def _case(name: str) -> WarmupCase:
+def case_named(name: str) -> WarmupCase:
+    """The case of :data:`CASES` called ``name`` (a named error for any other)."""
     for case in CASES:
         if case.name == name:
             return case
@@ -134,7 +135,7 @@ def _case(name: str) -> WarmupCase:
 def _run_case(name: str) -> float:
     # in a worker process, or in this one: run the case, leave its marker
     tic = time.perf_counter()
-    _case(name).run()
+    case_named(name).run()
     marker = _marker(name)
     try:
         marker.parent.mkdir(parents=True, exist_ok=True)
@@ -163,7 +164,7 @@ def warm(names: Sequence[str] | None = None, *, jobs: int = 1,
     dict
         Seconds per case (compiling, or loading when already cached).
     """
-    todo = [c.name for c in CASES] if names is None else [_case(n).name for n in names]
+    todo = [c.name for c in CASES] if names is None else [case_named(n).name for n in names]
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         from trajik.exceptions import InvalidInput
 
@@ -175,7 +176,7 @@ def warm(names: Sequence[str] | None = None, *, jobs: int = 1,
     def report(name: str, seconds: float) -> None:
         done[name] = seconds
         if progress is not None:
-            print(f"trajik warmup [{len(done)}/{len(todo)}] {name}: {_case(name).what} "
+            print(f"trajik warmup [{len(done)}/{len(todo)}] {name}: {case_named(name).what} "
                   f"({seconds:.1f} s; {time.perf_counter() - tic:.0f} s in all)", file=progress,
                   flush=True)
 
@@ -203,11 +204,12 @@ class CompileProgress:
     """
 
     def __init__(self, stream: IO[str] | None = None, enabled: bool = True,
-                 interval: float = 0.5) -> None:
+                 interval: float = 0.5, after: float = 1.0) -> None:
         self.stream = sys.stderr if stream is None else stream
         isatty = getattr(self.stream, "isatty", None)
         self.enabled = enabled and callable(isatty) and bool(isatty())
         self.interval = interval
+        self.after = after  # s of compiling before the line shows (a short compile says nothing)
         self._depth = 0
         self._start = 0.0
         self._first = 0.0
@@ -266,7 +268,7 @@ class CompileProgress:
 
     def _draw(self) -> None:
         while not self._stop.wait(self.interval):
-            if self._depth > 0 and time.perf_counter() - self._start > 1.0:
+            if self._depth > 0 and time.perf_counter() - self._start > self.after:
                 self._shown = True
                 self._write(f"trajik: compiling {self._what} (first run; cached afterwards): "
                             f"{time.perf_counter() - self._first:.0f} s, {self._kernels} "

@@ -21,14 +21,22 @@ from typing import Any
 
 KERNELS = Path(__file__).resolve().parent
 
-__all__ = ["KERNELS", "cache_dir", "install_locators", "sources_digest"]
+__all__ = ["KERNELS", "cache_dir", "digest_of", "install_locators", "sources_digest"]
 
 
 @cache
 def sources_digest() -> str:
-    """SHA-256 over the names and contents of the kernel sources (``trajik/_kernels/*.py``)."""
+    """SHA-256 over the names and contents of the kernel sources (``trajik/_kernels/*.py``).
+
+    Computed once per process: the stamp of every kernel compiled or loaded in it.
+    """
+    return digest_of(KERNELS)
+
+
+def digest_of(directory: Path) -> str:
+    """SHA-256 over the names and contents of the ``*.py`` files in ``directory``."""
     h = hashlib.sha256()
-    for path in sorted(KERNELS.glob("*.py")):
+    for path in sorted(Path(directory).glob("*.py")):
         h.update(path.name.encode())
         h.update(path.read_bytes())
     return h.hexdigest()
@@ -54,7 +62,8 @@ def _locators() -> list[type]:
 
     bases = (caching.UserProvidedCacheLocator, caching.InTreeCacheLocator,
              caching.UserWideCacheLocator)
-    return [type(f"Kernel{base.__name__}", (_KernelSources, base), {}) for base in bases]
+    return [type(f"Kernel{base.__name__}", (_KernelSources, base), {"__module__": __name__})
+            for base in bases]
 
 
 def install_locators() -> None:

@@ -12,7 +12,12 @@ nanoseconds matter):
   a call either;
 * the arguments travel as the bundles of :mod:`trajik._kernels.packing`, unpacked once;
 * code most runs do not use stays out of the inlined path: the singular passage, the Euler-angle
-  rows, non-square Jacobians and the first-order laws' accelerations are calls.
+  rows, non-square Jacobians and the first-order laws' accelerations are calls;
+* and code a run does not use is not compiled for it at all: the redundancy bundle ``red``, the
+  passage state ``passage`` and the task's Euler sequence are None when off, and ``square``
+  (:func:`size_class`) picks one copy of the square factorisation. Numba prunes a branch on
+  ``arg is None`` before typing, so each combination is its own, smaller compile (see
+  ARCHITECTURE.md, "Compile only what a run uses").
 """
 
 from __future__ import annotations
@@ -162,11 +167,13 @@ def _run(chain, identity, square, task, scheme, red, rk4, t, first, stop, ref, q
          limits, err_tol2, outputs, FLAGS, work, sample, stages, passage):
     """The loop of :func:`integrate`; ``q``, ``qd`` (the state) are updated in place.
 
-    ``chain``, ``task``, ``scheme``, ``band_arrays``, ``limits`` and ``outputs`` are the bundles
-    of :mod:`trajik._kernels.packing`, ``ref`` the reference rows ``(x_d, xd_d, xdd_d)``,
+    ``chain``, ``task``, ``scheme`` (without its redundancy), ``band_arrays``, ``limits`` and
+    ``outputs`` are the bundles of :mod:`trajik._kernels.packing`; ``identity``: the coupling is
+    the identity; ``square`` the size class (:func:`size_class`); ``red`` the
+    :class:`~trajik._kernels.packing.RedundancyArrays` or None; ``ref`` the reference rows ``(x_d, xd_d, xdd_d)``,
     ``work`` a :class:`~trajik._kernels.laws.Work`, ``sample`` the task value, error and rate at
     the sample, ``stages`` the :class:`Stages` of RK4 and ``passage`` the :class:`Passage`
-    (used with the band on). Samples ``first`` to ``stop - 1`` of the time grid ``t`` are run,
+    with the band on, else None. Samples ``first`` to ``stop - 1`` of the time grid ``t`` are run,
     their reference rows starting at row 0 of ``ref``; with one more time in ``t`` than
     ``stop`` (an online tracker's step), the state is integrated past the last sample and
     ``FLAGS`` needs that extra entry. The law is evaluated at one call site,

@@ -17,6 +17,8 @@ evaluation SymPy performs internally runs only on vetted text, without builtins.
 
 from __future__ import annotations
 
+import functools
+
 import io
 import math
 import tokenize
@@ -295,8 +297,12 @@ def _check_digits(expr: Any) -> float:
     return size
 
 
+@functools.lru_cache(maxsize=64)
 def _compile(expressions: tuple[str, ...]) -> tuple[Callable[[Array], list[Any]], ...]:
-    """Parse, differentiate three times and lambdify; one function per derivative order."""
+    """Parse, differentiate three times and lambdify; one function per derivative order.
+
+    Kept per process (SymPy takes ~0.5 s here): the same formulas are compiled once.
+    """
     import sympy
     from sympy.parsing.sympy_parser import convert_xor, parse_expr, standard_transformations
 

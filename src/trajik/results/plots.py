@@ -21,7 +21,8 @@ from numpy.typing import ArrayLike
 from trajik._files import atomic_open
 from trajik.results.trajectory import JointTrajectory
 
-__all__ = ["plot_errors", "plot_joints", "plot_limits", "plot_sigma", "pyplot", "save_figure"]
+__all__ = ["margins", "plot_errors", "plot_joints", "plot_limits", "plot_sigma", "pyplot",
+           "save_figure"]
 
 
 def pyplot() -> Any:
@@ -34,12 +35,27 @@ def pyplot() -> Any:
     return plt
 
 
+def margins(fig: Any, left: float = 0.75, right: float = 0.2, bottom: float = 0.55,
+            top: float = 0.6, wspace: float = 0.3, hspace: float = 0.45) -> None:
+    """Fixed margins (inches) and gaps (fractions of an axes) around ``fig``'s axes.
+
+    Instead of ``tight_layout`` or ``bbox_inches="tight"``, each of which draws the whole
+    figure once more to measure it (measured: a 12-panel joint figure in half the time).
+    """
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(left=left / w, right=1.0 - right / w, bottom=bottom / h,
+                        top=1.0 - top / h, wspace=wspace, hspace=hspace)
+
+
 def save_figure(fig: Any, path: str | Path, overwrite: bool) -> Path:
-    """Save ``fig`` to ``path`` as PNG, atomically (a file there needs ``overwrite``); close it."""
+    """Save ``fig`` to ``path`` as PNG, atomically (a file there needs ``overwrite``); close it.
+
+    The layout is the figure's own (see :func:`margins`): saving draws it once.
+    """
     p = Path(path)
     try:
         with atomic_open(p, "wb", overwrite=overwrite) as fh:
-            fig.savefig(fh, format="png", dpi=110, bbox_inches="tight")
+            fig.savefig(fh, format="png", dpi=110)
     finally:
         pyplot().close(fig)
     return p
@@ -58,6 +74,7 @@ def plot_errors(traj: JointTrajectory, path: str | Path, overwrite: bool = False
         ax.grid(True, which="both", alpha=0.3)
     axes[0].set_title(title or "Task errors: a) position, b) velocity")
     axes[1].set_xlabel("t [s]")
+    margins(fig, left=0.85, top=0.75, hspace=0.2)
     return save_figure(fig, path, overwrite)
 
 
@@ -82,7 +99,7 @@ def plot_joints(traj: JointTrajectory, path: str | Path, joints: Sequence[int] |
             if r == 2:
                 ax.set_xlabel("t [s]")
     fig.suptitle(title or "Joint a) positions, b) velocities, c) accelerations")
-    fig.tight_layout()
+    margins(fig, left=0.6, top=0.65, wspace=0.35, hspace=0.35)
     return save_figure(fig, path, overwrite)
 
 
@@ -94,6 +111,7 @@ def plot_sigma(traj: JointTrajectory, path: str | Path, overwrite: bool = False)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("sigma_min(J)")
     ax.grid(True, alpha=0.3)
+    margins(fig, top=0.25)
     return save_figure(fig, path, overwrite)
 
 
@@ -139,5 +157,5 @@ def plot_limits(traj: JointTrajectory, lower: ArrayLike, upper: ArrayLike,
     for ax in flat[:panels]:
         ax.set_xlabel("t [s]")
     fig.suptitle(title or "Joint positions and their limits")
-    fig.tight_layout()
+    margins(fig, left=0.7, top=0.65, wspace=0.35, hspace=0.55)
     return save_figure(fig, path, overwrite)
