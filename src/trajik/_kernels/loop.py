@@ -170,8 +170,8 @@ def _run(chain, identity, square, task, scheme, red, rk4, t, first, stop, ref, q
     ``chain``, ``task``, ``scheme`` (without its redundancy), ``band_arrays``, ``limits`` and
     ``outputs`` are the bundles of :mod:`trajik._kernels.packing`; ``identity``: the coupling is
     the identity; ``square`` the size class (:func:`size_class`); ``red`` the
-    :class:`~trajik._kernels.packing.RedundancyArrays` or None; ``ref`` the reference rows ``(x_d, xd_d, xdd_d)``,
-    ``work`` a :class:`~trajik._kernels.laws.Work`, ``sample`` the task value, error and rate at
+    :class:`~trajik._kernels.packing.RedundancyArrays` or None; ``ref`` the reference rows
+    ``(x_d, xd_d, xdd_d)``, ``work`` a :class:`~trajik._kernels.laws.Work`, ``sample`` the task value, error and rate at
     the sample, ``stages`` the :class:`Stages` of RK4 and ``passage`` the :class:`Passage`
     with the band on, else None. Samples ``first`` to ``stop - 1`` of the time grid ``t`` are run,
     their reference rows starting at row 0 of ``ref``; with one more time in ``t`` than

@@ -18,7 +18,6 @@ evaluation SymPy performs internally runs only on vetted text, without builtins.
 from __future__ import annotations
 
 import functools
-
 import io
 import math
 import tokenize
