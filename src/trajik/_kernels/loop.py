@@ -171,12 +171,12 @@ def _run(chain, identity, square, task, scheme, red, rk4, t, first, stop, ref, q
     ``outputs`` are the bundles of :mod:`trajik._kernels.packing`; ``identity``: the coupling is
     the identity; ``square`` the size class (:func:`size_class`); ``red`` the
     :class:`~trajik._kernels.packing.RedundancyArrays` or None; ``ref`` the reference rows
-    ``(x_d, xd_d, xdd_d)``, ``work`` a :class:`~trajik._kernels.laws.Work`, ``sample`` the task value, error and rate at
-    the sample, ``stages`` the :class:`Stages` of RK4 and ``passage`` the :class:`Passage`
-    with the band on, else None. Samples ``first`` to ``stop - 1`` of the time grid ``t`` are run,
-    their reference rows starting at row 0 of ``ref``; with one more time in ``t`` than
-    ``stop`` (an online tracker's step), the state is integrated past the last sample and
-    ``FLAGS`` needs that extra entry. The law is evaluated at one call site,
+    ``(x_d, xd_d, xdd_d)``, ``work`` a :class:`~trajik._kernels.laws.Work`, ``sample`` the task
+    value, error and rate at the sample, ``stages`` the :class:`Stages` of RK4 and ``passage``
+    the :class:`Passage` with the band on, else None. Samples ``first`` to ``stop - 1`` of the
+    time grid ``t`` are run, their reference rows starting at row 0 of ``ref``; with one more
+    time in ``t`` than ``stop`` (an online tracker's step), the state is integrated past the
+    last sample and ``FLAGS`` needs that extra entry. The law is evaluated at one call site,
     :func:`~trajik._kernels.laws.evaluate_law` (inlined): stage 0 at the sample (Euler's only
     stage), stages 1-3 inside an RK4 step.
     """
