@@ -40,12 +40,29 @@ class WarmupCase:
     run: Callable[[], object]
 
 
-def _puma() -> object:
-    from trajik.demos.puma import puma_line, solve
+def _puma_loop() -> object:
+    # the loop alone, on a reference laid out by hand: no reference kernel is compiled here, so
+    # that "puma-support" compiles those on another core meanwhile
+    from trajik import presets
+    from trajik.demos.puma import PUMA_LINE_START
+    from trajik.integration import Sampled, integrate
+    from trajik.kinematics import Task, TaskReference
+    from trajik.schemes import Scheme
 
-    for integrator in ("euler", "rk4"):
-        solve(puma_line(integrator))
-    return None
+    arm, task, n = presets.puma560_arm(), Task.position_only(), 3
+    ref = TaskReference(np.tile(PUMA_LINE_START, (n, 1)), np.zeros((n, 3)), np.zeros((n, 3)))
+    sampled = Sampled(0.002 * np.arange(n), 0.002, task, ref, "euler")
+    return integrate(arm, Scheme("resolved-acceleration", Kp=100.0, Kd=20.0), sampled,
+                     np.zeros(3), np.zeros(3))
+
+
+def _puma_support() -> object:
+    # what the PUMA demo compiles besides the loop: its reference sampled, forward kinematics
+    from trajik.demos.puma import puma_line
+    from trajik.integration import sample_reference
+
+    run = puma_line()
+    return sample_reference(run.reference, run.task, run.dt, None, None, "euler")
 
 
 def _pose() -> object:
@@ -89,7 +106,9 @@ def _panda(objectives: bool) -> Callable[[], object]:
 
 
 CASES: tuple[WarmupCase, ...] = (
-    WarmupCase("puma", "3-joint arm, position task (the PUMA demo)", _puma),
+    WarmupCase("puma", "3-joint arm, position task (the PUMA demo's loop)", _puma_loop),
+    WarmupCase("puma-support", "the PUMA demo's reference and forward kinematics",
+               _puma_support),
     WarmupCase("irb6", "6 joints, Euler-angle chart (the IRb-6 demo's other methods)",
                _irb6("dls")),
     WarmupCase("irb6-passage", "6 joints, Euler-angle chart, singular passage", _irb6("generic")),
@@ -99,7 +118,7 @@ CASES: tuple[WarmupCase, ...] = (
 )
 """The kinds of run :func:`warm` compiles, largest first."""
 
-DEMO_CASES = ("puma", "irb6-passage", "irb6")
+DEMO_CASES = ("puma", "irb6-passage", "puma-support", "irb6")
 """The cases ``trajik demo`` needs."""
 
 

@@ -406,12 +406,12 @@ def sample_task(position, rotation, rows, t, X, XD, XDD):
     """Fill a run's task reference: rows ``k`` of ``X, XD, XDD`` at ``t[k]``.
 
     The columns are the vector part's components ``rows`` (value, rate, acceleration), then,
-    when ``rotation`` is not empty, the nine entries of ``R`` (row-major) in ``X`` and ``w``,
+    when ``rotation`` is not None, the nine entries of ``R`` (row-major) in ``X`` and ``w``,
     ``wd`` in ``XD``, ``XDD``: the layout of :meth:`trajik.Task.adapt`. Returns the first row
-    that is not finite, or -1.
+    that is not finite, or -1. (``rotation`` None: Numba compiles the sampler without it.)
     """
     bad = vector_columns(position, t, rows, X, XD, XDD, np.empty((0, 0)))
-    if rotation.shape[0] > 0:
+    if rotation is not None:
         bad_rotation = rotation_columns(rotation, t, rows.shape[0], X, XD, XDD)
         if bad_rotation >= 0 and (bad < 0 or bad_rotation < bad):
             bad = bad_rotation

@@ -318,7 +318,9 @@ class Task:
         n = min(t.size, int(np.searchsorted(t, rest, side="right")) + 1)
         t = t[:n]
         X, XD, XDD = np.empty((n, self.nx)), np.empty((n, self.m)), np.empty((n, self.m))
-        bad = _kr.sample_task(program.position, rotation, rows, t, X, XD, XDD)
+        # (None: a reference without rotation compiles the sampler without it)
+        bad = _kr.sample_task(program.position, rotation if rotation.size else None, rows, t,
+                              X, XD, XDD)
         return TaskReference(X, XD, XDD), int(bad)
 
     @cached_property
