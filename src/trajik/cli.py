@@ -154,8 +154,10 @@ def _warm_demo(names: list[str], quiet: bool) -> None:
     jobs = warmup.default_jobs()
     if jobs < 2 or warmup.is_warm(cases):
         return  # (compiled here, with the progress line, if it is cold after all)
-    print(f"trajik: first run: compiling the demo's kernels on {min(jobs, len(cases))} "
-          f"processes (cached in {warmup.cache_dir()}; later runs skip this)", flush=True)
+    if not quiet:  # (progress, on stderr: the tables keep stdout)
+        print(f"trajik: first run: compiling the demo's kernels on {min(jobs, len(cases))} "
+              f"processes (later runs skip this)\ntrajik: kernel cache: {warmup.cache_dir()}",
+              file=sys.stderr, flush=True)
     warmup.warm(cases, jobs=jobs, progress=None if quiet else sys.stderr)
 
 

@@ -51,7 +51,7 @@ def _puma_loop() -> object:
 
     arm, task, n = presets.puma560_arm(), Task.position_only(), 3
     ref = TaskReference(np.tile(PUMA_LINE_START, (n, 1)), np.zeros((n, 3)), np.zeros((n, 3)))
-    sampled = Sampled(0.002 * np.arange(n), 0.002, task, ref, "euler")
+    sampled = Sampled(0.002 * np.arange(n, dtype=np.float64), 0.002, task, ref, "euler")
     return integrate(arm, Scheme("resolved-acceleration", Kp=100.0, Kd=20.0), sampled,
                      np.zeros(3), np.zeros(3))
 
