@@ -62,9 +62,9 @@ class Band(NamedTuple):
         Times (s) of crossings an analysis predicted: the band covers each, whatever the run's
         own sigma does.
     mode : int
-        :data:`trajik._kernels.passage.PASSAGE` (the singular root), ``BLENDED`` (blended with
-        the regular null component, first-order laws) or ``REDUCED`` (the component along the
-        left null vector dropped: the reduced task of an inadmissible crossing).
+        :data:`trajik._kernels.passage.PASSAGE` (the singular root, corrected to first order
+        in sigma) or ``REDUCED`` (the component along the left null vector dropped: the
+        reduced task of an inadmissible crossing).
     """
 
     steps: float

@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from trajik import validation
 from trajik._kernels import flags as _flags
 from trajik._kernels import loop as _loop
+from trajik._kernels import passage as _kp
 from trajik._kernels.borrow import kernel_ready
 from trajik._kernels.chain import is_identity
 from trajik._kernels.laws import work_buffers
@@ -132,7 +133,7 @@ class Tracker:
         self._qd = np.zeros(dof) if qd is None else self.chain.check_q(qd, "qd")
         self._passage = _loop.Passage(u_prev=np.zeros(dof), v_prev=np.zeros(dof),
                                       have_prev=np.zeros(1, dtype=np.int64),
-                                      qd_last=self._qd.copy(), info=np.empty(4),
+                                      qd_last=self._qd.copy(), info=np.zeros(_kp.INFO_SIZE),
                                       Jdt=np.empty((6, self._scratch[0].Jt6.shape[1])),
                                       Jd=np.empty((6, dof)),
                                       mode=np.zeros(1, dtype=np.int64))

@@ -36,7 +36,7 @@ from trajik._kernels.flags import (
     FLAG_TASK_ERROR,
 )
 from trajik._kernels.laws import evaluate_law, work_buffers
-from trajik._kernels.passage import NO_REAL_ROOT, passage_velocity
+from trajik._kernels.passage import INFO_SIZE, NO_REAL_ROOT, passage_velocity
 from trajik._kernels.tasks import task_dims
 
 EULER = 0
@@ -62,10 +62,10 @@ class Passage(NamedTuple):
     v_prev: NDArray[np.float64]  # (dof,)
     have_prev: NDArray[np.int64]  # (1,)
     qd_last: NDArray[np.float64]  # (dof,) the last joint velocity
-    info: NDArray[np.float64]  # (4,)
+    info: NDArray[np.float64]  # (passage.INFO_SIZE,)
     Jdt: NDArray[np.float64]  # (6, nj)
     Jd: NDArray[np.float64]  # (6, dof)
-    mode: NDArray[np.int64]  # (1,) the band's mode (passage.PASSAGE, REDUCED or BLENDED)
+    mode: NDArray[np.int64]  # (1,) the band's mode (passage.PASSAGE or REDUCED)
 
 
 
@@ -126,7 +126,7 @@ def integrate(chain, task, scheme, rk4, t, ref, q0, qd0, band, limits, err_tol, 
                     edot=e(m))
     passage = Passage(u_prev=np.zeros(dof), v_prev=np.zeros(dof),
                       have_prev=np.zeros(1, dtype=np.int64),
-                      qd_last=np.array(qd0, dtype=np.float64), info=e(4), Jdt=e((6, nj)),
+                      qd_last=np.array(qd0, dtype=np.float64), info=np.zeros(INFO_SIZE), Jdt=e((6, nj)),
                       Jd=e((6, dof)), mode=np.full(1, int(band.mode), dtype=np.int64))
     c = kernel_ready
     red = scheme.redundancy

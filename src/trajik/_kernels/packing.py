@@ -92,7 +92,7 @@ class BandArrays(NamedTuple):
     steps: float
     K: NDArray[np.float64]  # (m,) first-order gain inside the band (1/s)
     crossings: NDArray[np.float64]  # (n,) s
-    mode: int = 0  # passage.PASSAGE, REDUCED (the reduced task) or BLENDED
+    mode: int = 0  # passage.PASSAGE or REDUCED (the reduced task)
 
 
 class Outputs(NamedTuple):

@@ -7,7 +7,9 @@ fixed by the second-order solvability condition at the singular set,
 ``A alpha^2 + 2 B alpha + (C - u . xdd_d) = 0`` with ``A = u.H(v, v)``, ``B = u.H(v, qd_p)``,
 ``C = u.H(qd_p, qd_p)`` and ``H`` the symmetrised second derivative of the task map. ``H`` comes
 exactly from the task drift by polarisation: ``H(a, b) = (d(a + b) − d(a) − d(b)) / 2`` where
-``d(a) = Jdot(q, a) a`` is the drift at velocity ``a``.
+``d(a) = Jdot(q, a) a`` is the drift at velocity ``a``. That root is exact on the singular
+set; off it, by a step's worth of sigma, it is corrected to first order in sigma with the slope
+the regular solution gives where the band is entered (:func:`entry_slope`).
 """
 
 from __future__ import annotations
@@ -18,7 +20,8 @@ from numba import njit
 from trajik._kernels.chain import evaluate_into
 from trajik._kernels.tasks import task_dims, task_eval
 
-PASSAGE, REDUCED, BLENDED = 0, 1, 2  # the band's modes (see passage_velocity)
+PASSAGE, REDUCED = 0, 1  # the band's modes (see passage_velocity)
+INFO_SIZE = 5  # the length of passage_velocity's info: (alpha, other, sigma, flags, c1)
 NO_REAL_ROOT = 1  # the quadratic had no real root: the vertex -B/A was taken
 OTHER_ROOT_FINITE = 2  # a fold: the other root (the "bounce" branch) is finite
 
@@ -66,37 +69,36 @@ def solve_null_quadratic(A, B, c, alpha_prev):
     return r1, r2, flags
 
 
-# Relative round-off of u . r (the regular null component's numerator).
-_ROUND_OFF = 1e-14
+# Largest first-order correction at the band's entry, relative to the joint speed: beyond it the
+# regular solution there is not the smooth one (a state that lags the reference, as forward Euler
+# with a second-order law does near a fold) and the plain root is kept.
+_ENTRY_CORRECTION_MAX = 0.1
 
 
 @njit(cache=True, fastmath={"contract"})
-def blend_null_component(alpha_sing, ur, ue, sigma, dsigma, qd_p, r):
-    """The null component ``alpha``: the singular-set root blended with ``u . r / sigma``.
+def entry_slope(ur, sigma, alpha_sing, qd_p):
+    """The slope ``c1`` of the null component in sigma, measured where the band is entered.
 
-    The root of the solvability quadratic is exact on the singular set only: at a distance
-    ``sigma`` it misses the term ``sigma v . qdd`` of the differentiated task equation, an error
-    ``~ |sigma| W / (2 |dsigma|)`` (``dsigma = A alpha + B``, the rate of sigma per unit null
-    speed; ``W ~ |qd|^2`` per unit length, the size of ``v . qdd``). The regular component
-    ``u . r / sigma`` is exact for the law but divides the feedback ``K u . e`` and the
-    round-off of ``u . r`` by ``sigma``. Each is weighted by the inverse of its error squared,
-    so the band keeps the root where sigma vanishes and the regular solution where it can.
+    The root ``alpha_sing`` of the solvability quadratic is exact on the singular set only: at
+    a distance ``sigma`` it misses the term ``sigma v . qdd`` of the differentiated task
+    equation, so that the smooth solution's null component is
+    ``alpha = alpha_sing + c1 sigma + O(sigma^2)`` with ``c1 = -v . qdd / (2 dsigma)``
+    (``dsigma = A alpha + B``). Where the band is entered sigma is a step's worth away from
+    zero and the regular component ``u . r / sigma`` is still well conditioned: the two give
+    ``c1 = (u . r / sigma - alpha_sing) / sigma``. ``c1`` varies along the path over times
+    much longer than the band, so the band keeps it (its change over the band is an
+    ``O(sigma tau)`` error). Zero (the plain root) when sigma vanishes there or when the
+    correction would exceed ``_ENTRY_CORRECTION_MAX`` of the joint speed.
     """
     if sigma == 0.0:
-        return alpha_sing
+        return 0.0
+    d = ur / sigma - alpha_sing
     speed2 = alpha_sing * alpha_sing
     for j in range(qd_p.shape[0]):
         speed2 += qd_p[j] * qd_p[j]
-    rn = 0.0
-    for i in range(r.shape[0]):
-        rn += r[i] * r[i]
-    err_sing = abs(sigma) * speed2 / (2.0 * abs(dsigma) + 1e-300)
-    err_reg = (abs(ue) + _ROUND_OFF * np.sqrt(rn)) / abs(sigma)
-    if not err_sing > 0.0:
-        return alpha_sing
-    w_sing = 1.0 / (err_sing * err_sing)
-    w_reg = 1.0 / (err_reg * err_reg + 1e-300)
-    return (w_sing * alpha_sing + w_reg * ur / sigma) / (w_sing + w_reg)
+    if not abs(d) <= _ENTRY_CORRECTION_MAX * np.sqrt(speed2):  # NaN included
+        return 0.0
+    return d / sigma
 
 
 @njit(cache=True, fastmath={"contract"})
@@ -109,16 +111,18 @@ def passage_velocity(chain_fixed, chain_axis, chain_kind, coupling, offset,
 
     ``u_prev, v_prev`` (n,) and ``have_prev[0]`` carry the singular pair between calls for sign
     continuity; ``qd_prev`` is the previous joint velocity (its null component picks the root).
-    ``mode[0]`` is the mode: :data:`PASSAGE` takes the quadratic's root; :data:`BLENDED`
-    blends it with the regular component (:func:`blend_null_component`; for first-order laws,
-    whose state follows ``J qd = r`` outside the band); :data:`REDUCED` makes the null
-    component zero: ``out = qd_p`` is the pseudo-inverse solution of the reduced task
-    ``P J qd = P r`` that drops the row along ``u`` (``P`` a row basis of its complement; for
-    the current ``u``, ``(P J)^+ P r = qd_p``).
-    ``info`` receives ``(alpha, other root, signed sigma, flags)``.
+    ``mode[0]`` is the mode: :data:`PASSAGE` takes the quadratic's root corrected to first
+    order in sigma (``alpha_sing + c1 sigma``, ``c1`` measured by :func:`entry_slope` at the
+    call that enters the band, ``have_prev[0] == 0``, and kept in ``info[4]`` until the band
+    ends); :data:`REDUCED` makes the null component zero: ``out = qd_p`` is the pseudo-inverse
+    solution of the reduced task ``P J qd = P r`` that drops the row along ``u`` (``P`` a row
+    basis of its complement; for the current ``u``, ``(P J)^+ P r = qd_p``).
+    ``info`` (:data:`INFO_SIZE`,) receives ``(alpha, other root, signed sigma, flags, c1)``;
+    the other root is the singular set's.
     """
     n = q.shape[0]
     m = task_dims(pos_rows, orient, A)[0]
+    entering = not have_prev[0]
     zero = np.zeros(n)
     no_drift = n < 0  # False, as a run-time value (see _task_drift)
     evaluate_into(chain_fixed, chain_axis, chain_kind, coupling, offset, q, zero, no_drift,
@@ -176,13 +180,13 @@ def passage_velocity(chain_fixed, chain_axis, chain_kind, coupling, offset,
     elif not np.isfinite(alpha):
         alpha = alpha_prev
         flags |= NO_REAL_ROOT
-    elif mode[0] == BLENDED:
-        ur = 0.0
-        ue = 0.0
-        for i in range(m):
-            ur += u[i] * r[i]
-            ue += u[i] * K[i] * e[i]
-        alpha = blend_null_component(alpha, ur, ue, sigma, qa * alpha + qb, qd_p, r)
+    else:
+        if entering:
+            ur = 0.0
+            for i in range(m):
+                ur += u[i] * r[i]
+            info[4] = entry_slope(ur, sigma, alpha, qd_p)
+        alpha += info[4] * sigma
     for j in range(n):
         out[j] = qd_p[j] + alpha * v[j]
         u_prev[j] = u[j]

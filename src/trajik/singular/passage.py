@@ -169,11 +169,9 @@ def plan(chain: Chain, reference: Any, scheme: Scheme, sampled: Sampled,
                      tolerance=settings.admissibility_tolerance)
     info: dict[str, Any] = {"singularities": report.as_dict()}
     bad = [c for c in report.crossings if not c.admissible]
-    # the blend assumes a state on J qd = r outside the band: first-order laws
-    mode = _kp.PASSAGE if scheme.is_second_order else _kp.BLENDED
     if not bad:
         predicted = np.array([c.t for c in report.crossings if c.converged], dtype=np.float64)
-        return PassagePlan(scheme, Band(steps, _band_gain(scheme, task.m), predicted, mode),
+        return PassagePlan(scheme, Band(steps, _band_gain(scheme, task.m), predicted, _kp.PASSAGE),
                            report, info=info)
     gain = float(np.max(scheme.error_gain(task.m))) if scheme.law_spec.gains else 1.0
     worst = max(abs(_residual(c)) for c in bad)
