@@ -126,8 +126,9 @@ def integrate(chain, task, scheme, rk4, t, ref, q0, qd0, band, limits, err_tol, 
                     edot=e(m))
     passage = Passage(u_prev=np.zeros(dof), v_prev=np.zeros(dof),
                       have_prev=np.zeros(1, dtype=np.int64),
-                      qd_last=np.array(qd0, dtype=np.float64), info=np.zeros(INFO_SIZE), Jdt=e((6, nj)),
-                      Jd=e((6, dof)), mode=np.full(1, int(band.mode), dtype=np.int64))
+                      qd_last=np.array(qd0, dtype=np.float64), info=np.zeros(INFO_SIZE),
+                      Jdt=e((6, nj)), Jd=e((6, dof)),
+                      mode=np.full(1, int(band.mode), dtype=np.int64))
     c = kernel_ready
     red = scheme.redundancy
     work = work_buffers(nj, dof, m, red.rows.shape[0] + red.A.shape[0])

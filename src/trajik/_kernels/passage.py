@@ -76,29 +76,29 @@ _ENTRY_CORRECTION_MAX = 0.1
 
 
 @njit(cache=True, fastmath={"contract"})
-def entry_slope(ur, sigma, alpha_sing, qd_p):
-    """The slope ``c1`` of the null component in sigma, measured where the band is entered.
+def entry_null_acceleration(ur, sigma, alpha_sing, qd_p, qa, qb, c):
+    """``v . qdd`` (per unit sigma's ``u``), measured where the band is entered; 0 if unknown.
 
-    The root ``alpha_sing`` of the solvability quadratic is exact on the singular set only: at
-    a distance ``sigma`` it misses the term ``sigma v . qdd`` of the differentiated task
-    equation, so that the smooth solution's null component is
-    ``alpha = alpha_sing + c1 sigma + O(sigma^2)`` with ``c1 = -v . qdd / (2 dsigma)``
-    (``dsigma = A alpha + B``). Where the band is entered sigma is a step's worth away from
-    zero and the regular component ``u . r / sigma`` is still well conditioned: the two give
-    ``c1 = (u . r / sigma - alpha_sing) / sigma``. ``c1`` varies along the path over times
-    much longer than the band, so the band keeps it (its change over the band is an
-    ``O(sigma tau)`` error). Zero (the plain root) when sigma vanishes there or when the
-    correction would exceed ``_ENTRY_CORRECTION_MAX`` of the joint speed.
+    The solvability quadratic ``A alpha^2 + 2 B alpha + c = 0`` is the task equation
+    differentiated once and projected on ``u`` *at the singular set*: off it, by ``sigma``, the
+    projection keeps a term ``sigma v . qdd`` (``u . J = sigma v``) that the quadratic drops,
+    an ``O(sigma)`` error of its root ``alpha_sing``. Where the band is entered sigma is a
+    step's worth away from zero and the regular null component ``alpha = u . r / sigma`` is
+    still well conditioned: the quadratic with the term restored,
+    ``A alpha^2 + 2 B alpha + c + sigma beta = 0``, gives ``beta = v . qdd`` there. The null
+    acceleration varies over times much longer than the band, so the band keeps it. Zero (the
+    plain root) when sigma vanishes there or when the two components differ by more than
+    ``_ENTRY_CORRECTION_MAX`` of the joint speed (the state is not on the smooth solution).
     """
     if sigma == 0.0:
         return 0.0
-    d = ur / sigma - alpha_sing
+    alpha = ur / sigma
     speed2 = alpha_sing * alpha_sing
     for j in range(qd_p.shape[0]):
         speed2 += qd_p[j] * qd_p[j]
-    if not abs(d) <= _ENTRY_CORRECTION_MAX * np.sqrt(speed2):  # NaN included
+    if not abs(alpha - alpha_sing) <= _ENTRY_CORRECTION_MAX * np.sqrt(speed2):  # NaN included
         return 0.0
-    return d / sigma
+    return -((qa * alpha + 2.0 * qb) * alpha + c) / sigma
 
 
 @njit(cache=True, fastmath={"contract"})
@@ -185,8 +185,11 @@ def passage_velocity(chain_fixed, chain_axis, chain_kind, coupling, offset,
             ur = 0.0
             for i in range(m):
                 ur += u[i] * r[i]
-            info[4] = entry_slope(ur, sigma, alpha, qd_p)
-        alpha += info[4] * sigma
+            info[4] = entry_null_acceleration(ur, sigma, alpha, qd_p, qa, qb, c)
+        if info[4] != 0.0:
+            corrected = solve_null_quadratic(qa, qb, c + sigma * info[4], alpha_prev)[0]
+            if np.isfinite(corrected):
+                alpha = corrected
     for j in range(n):
         out[j] = qd_p[j] + alpha * v[j]
         u_prev[j] = u[j]

@@ -55,7 +55,7 @@ class PassageSettings:
     Parameters
     ----------
     window : float, optional
-        Half-width of the passage band in steps, ``eps = window · dt · |dsigma/dt|``; 1 for RK4
+        Half-width of the passage band in steps, ``eps = window · dt · |dsigma/dt|``; 2 for RK4
         and 8 for Euler by default (an Euler band narrower than a step can pick the wrong
         branch).
     admissibility_tolerance : float, optional
@@ -163,7 +163,7 @@ def plan(chain: Chain, reference: Any, scheme: Scheme, sampled: Sampled,
     task, t = sampled.task, sampled.t
     check_supported(scheme, task.m, chain.dof)
     steps = settings.window if settings.window is not None else (
-        1.0 if sampled.integrator == "rk4" else 8.0)
+        2.0 if sampled.integrator == "rk4" else 8.0)
     report = analyze(chain, reference, task, q0=q_start, dt=max(sampled.dt, 0.005),
                      t_start=float(t[0]), t_end=float(t[-1]),
                      tolerance=settings.admissibility_tolerance)
