@@ -62,14 +62,14 @@ def test_generic_passage_agrees_with_the_normal_form_on_both_grids(demo, straddl
     _, _, rows = demo
     hit = rows["generic"]
     assert hit["status"] == "ok" and hit["t_end_reached_s"] == 6.0  # exact passage: clean
-    assert hit["max_deviation_from_normal_form"] < 1e-6  # measured 1.26e-7
-    assert hit["max_velocity_deviation_from_normal_form"] < 1e-3  # 1.3e-4, inside the band
+    assert hit["max_deviation_from_normal_form"] < 1e-9  # measured 1.3e-11
+    assert hit["max_velocity_deviation_from_normal_form"] < 1e-7  # 3.4e-9, inside the band
     assert hit["max_task_error"] < 1e-9  # measured 1.2e-11
     gen, exact = straddle["generic"], straddle["normal-form"]
     assert len(gen.t) == len(exact.t) == 6000 and gen.t[0] == 0.0005
     assert np.abs(gen.t - 3.0).min() == pytest.approx(0.0005, abs=1e-12)
-    assert np.abs(gen.q - exact.q).max() < 1e-6  # measured 6.3e-8
-    assert np.abs(gen.qd - exact.qd).max() < 1e-3  # measured 9.5e-5
+    assert np.abs(gen.q - exact.q).max() < 1e-9  # measured 1.7e-11
+    assert np.abs(gen.qd - exact.qd).max() < 1e-7  # measured 5.5e-9
     (ev,) = gen.events_of("singular-crossing")
     assert ev.value == pytest.approx(3.0, abs=1e-3) and "crossed sigma = 0" in ev.message
 

@@ -44,7 +44,7 @@ _loop_loaded = False
 
 Integrator = Literal["euler", "rk4"]
 INTEGRATORS = ("euler", "rk4")
-_NO_CROSSINGS = np.empty(0)
+_NO_CROSSINGS = np.empty((0, 2))
 
 
 class Band(NamedTuple):
@@ -58,9 +58,9 @@ class Band(NamedTuple):
         Half-width in steps around a predicted zero of the signed smallest singular value.
     gain : ndarray, shape (m,)
         First-order gain (1/s) of the passage velocity inside the band.
-    crossings : ndarray, shape (n,)
-        Times (s) of crossings an analysis predicted: the band covers each, whatever the run's
-        own sigma does.
+    crossings : ndarray, shape (n, 2)
+        Intervals ``[start, end]`` (s) the band covers, whatever the run's own sigma does:
+        ``[t0, t0]`` for a crossing an analysis predicted, a window of the reduced task.
     mode : int
         :data:`trajik._kernels.passage.PASSAGE` (the singular root, corrected to first order
         in sigma) or ``REDUCED`` (the component along the left null vector dropped: the
@@ -335,7 +335,8 @@ def integrate(chain: Chain, scheme: Scheme, sampled: Sampled, q_start: NDArray[n
     FLAGS = np.zeros(N, dtype=np.int64)
     packed_band = (BandArrays(0.0, np.zeros(task.m), _NO_CROSSINGS) if band is None else
                    BandArrays(float(band.steps), np.asarray(band.gain, dtype=np.float64),
-                              np.asarray(band.crossings, dtype=np.float64), int(band.mode)))
+                              np.asarray(band.crossings, dtype=np.float64).reshape(-1, 2),
+                              int(band.mode)))
     global _loop_loaded
     warm = _loop_loaded  # False: this call compiles the loop or loads it from the cache
     tic = time.perf_counter()

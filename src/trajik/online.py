@@ -113,7 +113,7 @@ class Tracker:
             tuple(kernel_ready(v) if isinstance(v, np.ndarray) else v for v in task_arrays),
             tuple(kernel_ready(v) if isinstance(v, np.ndarray) else v for v in packed),
             integrator == "rk4")
-        self._band = (0.0, np.zeros(m), np.empty(0))
+        self._band = (0.0, np.zeros(m), np.empty((0, 2)))
         self._limits = tuple(kernel_ready(a) for a in chain.limits.packed)
         nj = chain.packed.axis.shape[0]
         e = np.empty

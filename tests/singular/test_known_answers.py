@@ -16,11 +16,10 @@ from trajik.tracking import track
 
 from . import _known_answers as ka
 
-# Bounds ~3x the worst errors measured over the slow tier's 208 cases (RK4, 1 ms): 1.6e-5 rad
-# and 1.4e-2 rad/s, both on fast crossings that the grid straddles (the step after the crossing);
-# slow crossings stay below 1.2e-6 rad and 6.3e-4 rad/s (median ~3e-5 rad/s).
-Q_TOL = 5e-5  # rad
-QD_TOL = 4e-2  # rad/s
+# Bounds ~2x the worst errors measured over the slow tier's 208 cases (RK4, 1 ms): 2.0e-8 rad and
+# 9.7e-6 rad/s (median ~2e-6 rad/s), at the band's edges; the goal was 1e-6 rad and 1e-5 rad/s.
+Q_TOL = 5e-8  # rad
+QD_TOL = 2e-5  # rad/s
 
 
 def _check(case):

@@ -61,7 +61,9 @@ def test_the_generated_paths_do_cross_a_singularity():
                          ids=["first-order", "second-order"])
 def test_passage_reproduces_known_answer_rk4(name, offset, scheme):
     traj, q_star = _solve(name, scheme, 0.001, offset, passage=True)
-    assert np.abs(traj.q - q_star).max() < 5e-6
+    qd_star = polynomial_path(CASES[name][2])(traj.t)[1]
+    assert np.abs(traj.q - q_star).max() < 3e-8  # measured <= 7.6e-9 rad
+    assert np.abs(traj.qd - qd_star).max() < 1e-5  # measured <= 2.9e-6 rad/s
     (crossing,) = traj.events_of("singular-crossing")
     assert crossing.value == pytest.approx(0.5, abs=2e-3)
     assert "crossed sigma = 0" in crossing.message
@@ -173,3 +175,20 @@ def test_an_unknown_remedy_is_named():
 
     with pytest.raises(InvalidScheme, match="passage.remedy"):
         PassageSettings(remedy="bounce")
+
+
+def test_the_null_acceleration_measured_at_the_band_entry_restores_the_dropped_term():
+    # Off the singular set the solvability quadratic misses sigma v.qdd: with that term the
+    # regular null component u.r / sigma is its root, so the kernel's beta is that term's factor.
+    from trajik._kernels.passage import entry_null_acceleration, solve_null_quadratic
+
+    qa, qb, c, sigma, beta = 0.7, -0.4, 0.05, 2e-4, 3.0
+    qd_p = np.array([0.3, -0.2])
+    exact, _, _ = solve_null_quadratic(qa, qb, c + sigma * beta, 0.0)
+    plain, _, _ = solve_null_quadratic(qa, qb, c, 0.0)
+    assert abs(exact - plain) > 1e-4  # the term matters at this sigma
+    got = entry_null_acceleration(sigma * exact, sigma, plain, qd_p, qa, qb, c)
+    assert got == pytest.approx(beta, rel=1e-9)
+    # a state far from the smooth solution (its regular component 20 % off): the plain root
+    assert entry_null_acceleration(sigma * (plain + 0.2), sigma, plain, qd_p, qa, qb, c) == 0.0
+    assert entry_null_acceleration(0.0, 0.0, plain, qd_p, qa, qb, c) == 0.0

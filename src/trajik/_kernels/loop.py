@@ -105,10 +105,11 @@ def integrate(chain, task, scheme, rk4, t, ref, q0, qd0, band, limits, err_tol, 
     within ``band.steps`` steps of a predicted zero of the signed smallest singular value is
     integrated with the singular-passage velocity of :mod:`trajik._kernels.passage` (gain
     ``band.K``); a second-order scheme then has its velocity state overwritten with it. So is
-    a sample within ``band.steps`` steps of one of the times ``band.crossings`` (s; the
-    crossings an analysis predicted). ``outputs.SIGNED`` receives the signed smallest singular
-    value, ``outputs.ALPHA`` (N, 2) the chosen and the other root in the band (both written only
-    with the band on: pass empty arrays otherwise).
+    a sample within ``band.steps`` steps of one of the intervals ``band.crossings`` (n, 2) (s;
+    ``[t0, t0]`` for a crossing an analysis predicted, a reduced-task window).
+    ``outputs.SIGNED`` receives the signed smallest singular value, ``outputs.ALPHA`` (N, 2)
+    the chosen and the other root in the band (both written only with the band on: pass empty
+    arrays otherwise).
 
     Each sample is also measured against the limits: ``outputs.SLACK`` (N, n_limits) receives
     the distance of every limit to its nearer bound, and ``FLAGS`` the bits ``FLAG_LIMIT``,
@@ -236,9 +237,9 @@ def _run(chain, identity, task, scheme, rk4, t, first, stop, ref, q, qd, band_ar
                         band = -passage_m <= ahead <= passage_m + 1.0
                 # around a crossing the analysis predicted, whatever sigma does: a state that
                 # lags the reference (Euler, second order) can see sigma turn back short of
-                # zero and take the velocity-reversing branch
-                for tc in crossings:
-                    if abs(t[n] - tc) <= reach:
+                # zero and take the velocity-reversing branch; and over a reduced-task window
+                for i in range(crossings.shape[0]):
+                    if crossings[i, 0] - reach <= t[n] <= crossings[i, 1] + reach:
                         band = True
                 prev_signed = signed
             if band:

@@ -91,7 +91,7 @@ class BandArrays(NamedTuple):
 
     steps: float
     K: NDArray[np.float64]  # (m,) first-order gain inside the band (1/s)
-    crossings: NDArray[np.float64]  # (n,) s
+    crossings: NDArray[np.float64]  # (n, 2) intervals [start, end] the band covers (s)
     mode: int = 0  # passage.PASSAGE or REDUCED (the reduced task)
 
 

@@ -170,7 +170,8 @@ def plan(chain: Chain, reference: Any, scheme: Scheme, sampled: Sampled,
     info: dict[str, Any] = {"singularities": report.as_dict()}
     bad = [c for c in report.crossings if not c.admissible]
     if not bad:
-        predicted = np.array([c.t for c in report.crossings if c.converged], dtype=np.float64)
+        predicted = np.array([(c.t, c.t) for c in report.crossings if c.converged],
+                             dtype=np.float64).reshape(-1, 2)
         return PassagePlan(scheme, Band(steps, _band_gain(scheme, task.m), predicted, _kp.PASSAGE),
                            report, info=info)
     gain = float(np.max(scheme.error_gain(task.m))) if scheme.law_spec.gains else 1.0
@@ -199,10 +200,10 @@ def _reduce(scheme: Scheme, m: int, t: NDArray[np.float64], report: SingularityR
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
     windows = tuple((*_below(report.t, report.sigma, c.t, gain * abs(_residual(c)) / (2 * speed),
                              dt), c) for c in bad)
-    # the band is held open over each window: one "crossing" per step of it
-    times = np.concatenate([np.arange(a, b + 0.5 * dt, dt) for a, b, _ in windows])
-    info["fallback"] = {"remedy": "reduce", "windows": [[a, b] for a, b, _ in windows]}
-    return PassagePlan(scheme, Band(1.0, _band_gain(scheme, m), times, _kp.REDUCED), report,
+    # the band is held open over each window
+    spans = np.array([(a, b) for a, b, _ in windows], dtype=np.float64)
+    info["fallback"] = {"remedy": "reduce", "windows": spans.tolist()}
+    return PassagePlan(scheme, Band(1.0, _band_gain(scheme, m), spans, _kp.REDUCED), report,
                        info=info, windows=windows)
 
 
