@@ -24,6 +24,7 @@ from trajik.integration import (
     INTEGRATORS,
     Tolerances,
     build_result,
+    check_limited_start,
     output_buffers,
     run_settings,
 )
@@ -45,7 +46,9 @@ class Tracker:
     ----------
     chain : Chain
     scheme : Scheme, optional
-        The CLIK law; scheme (11) with ``Kp = 100``, ``Kd = 20`` when omitted.
+        The CLIK law; scheme (11) with ``Kp = 100``, ``Kd = 20`` when omitted. With
+        ``enforce_limits`` every step keeps the limits as :func:`trajik.track` does (``q0``
+        and ``qd0`` are checked as there: inside the limits, able to brake).
     q0 : array_like, shape (dof,)
         The configuration at the first step (rad, m).
     dt : float
@@ -100,10 +103,7 @@ class Tracker:
         task_arrays = self.task.packed(dof)
         self._position_rows = np.asarray(task_arrays.pos_rows, dtype=np.int64)
         red = scheme.redundancy(chain, self.task)
-        if red.enforce:
-            raise InvalidScheme("scheme.enforce_limits", "the online tracker does not enforce "
-                                "hard limits yet", got=True,
-                                expected="enforce_limits=False here, or trajik.track")
+        self._enforce = red.enforce
         packed = scheme.packed(m, dof, chain.limits.velocity, red)
         ready = _loop.ready_bundle
         self._constant = (
@@ -128,8 +128,14 @@ class Tracker:
         dof = self.chain.dof
         self._q = self.chain.check_q(q, "q")
         self._qd = np.zeros(dof) if qd is None else self.chain.check_q(qd, "qd")
-        self._scratch[0].sv[:] = 0.0  # the smallest singular vector starts afresh
-        self._scratch[0].svp[:] = 0.0
+        if self._enforce:
+            check_limited_start(self.chain, self.integrator, self.dt, self._q, self._qd,
+                                self.scheme.is_second_order)
+        work = self._scratch[0]
+        work.sv[:] = 0.0  # the smallest singular vector starts afresh
+        work.svp[:] = 0.0
+        work.prev[:] = self._qd  # (hard limits) the velocity "commanded" before the start
+        work.h[0] = self.dt
         self._n = 0
         self._allocate(_FIRST_CAPACITY)
 
@@ -137,7 +143,7 @@ class Tracker:
         # the history, one row beyond the capacity: the kernel writes a failing step's flags
         # and sigma at the sample it would have reached
         old: tuple[Outputs, NDArray[np.int64]] | None = getattr(self, "_history", None)
-        out = output_buffers(self.chain, self.task, capacity + 1)
+        out = output_buffers(self.chain, self.task, capacity + 1, limits=self._enforce)
         flags = np.zeros(capacity + 1, dtype=np.int64)
         t = self.dt * np.arange(capacity + 2, dtype=np.float64)
         if old is not None and self._n:
@@ -208,8 +214,11 @@ class Tracker:
                 self._out_tuple, flags, *self._scratch, None)  # (no singular passage online)
         if self._kernel is None:
             self._kernel = _entry_point(args)
+        prev = self._scratch[0].prev.copy() if self._enforce else None
         done = self._kernel(*args)
         if done != k + 1 or flags[k + 1] != 0:
+            if prev is not None:
+                self._scratch[0].prev[:] = prev
             self._fail(k, done)
         self._n = k + 1
         return out.Q[k].copy(), out.QD[k].copy(), out.QDD[k].copy()

@@ -213,6 +213,13 @@ def _run(chain, identity, square, task, scheme, red, rk4, t, first, stop, ref, q
     prev_signed = 0.0
     sig = man = detJ = signed = h = sig_s = 0.0
     band = order2 = False
+    # RK4 with hard limits: the stages of a step keep its sample's bounds (trajik._kernels.
+    # sns); a second-order law holds the sample's acceleration over the step
+    w.stage[1] = 1 if rk4 else 0
+    enforce = False
+    if red is not None:
+        enforce = rd[1]  # (RedundancyArrays.enforce)
+    held = rk4 and second and enforce
     for n in range(first, stop):
         k = n - first  # the sample's rows in ref start at step * k
         r = min(step * k, last_row)
@@ -228,7 +235,8 @@ def _run(chain, identity, square, task, scheme, red, rk4, t, first, stop, ref, q
                     st.qd[j] = qd[j] + c * h * st.kv[stage - 1, j] if order2 else qd[j]
                 sq, sqd, sx, se, sed = st.q, st.qd, st.x, st.e, st.edot
             fl = 0
-            if stage == 0 or not band:
+            w.stage[0] = stage
+            if stage == 0 or not (band or held):
                 fl, sig_s, man_s, _, detJ_s = evaluate_law(
                     (fixed, axis, kind, coupling, offset), identity, square, task, scheme, rd,
                     sq, sqd, xref[rr], vref[rr], aref[rr], w, sx, se, sed, not rk4)
@@ -374,6 +382,11 @@ def _run(chain, identity, square, task, scheme, red, rk4, t, first, stop, ref, q
                 q[j] += h / 6.0 * (kq[0, j] + 2.0 * kq[1, j] + 2.0 * kq[2, j] + kq[3, j])
                 if order2:
                     qd[j] += h / 6.0 * (kv[0, j] + 2.0 * kv[1, j] + 2.0 * kv[2, j] + kv[3, j])
+                elif enforce:
+                    # the step's velocity (q moves by h times it), whose acceleration the next
+                    # bounds limit (QD keeps the law's velocity at the sample, as without
+                    # limits: the online tracker's last sample is then track's)
+                    w.prev[j] = (kq[0, j] + 2.0 * kq[1, j] + 2.0 * kq[2, j] + kq[3, j]) / 6.0
         if passage is not None and second and band:
             # hybrid: overwrite the velocity state with the passage velocity at the new state
             rr = min(step * (k + 1), last_row)
