@@ -110,7 +110,7 @@ class Tracker:
             tuple(kernel_ready(a) for a in chain.packed), is_identity(chain.packed.coupling),
             _loop.size_class(m, dof), ready(task_arrays), ready(packed[:-1]),
             ready(red) if red.on else None, integrator == "rk4")
-        self._band = (0.0, np.zeros(m), np.empty(0))
+        self._band = (0.0, np.zeros(m), np.empty((0, 2)))
         self._limits = tuple(kernel_ready(a) for a in chain.limits.packed)
         nj = chain.packed.axis.shape[0]
         e = np.empty
