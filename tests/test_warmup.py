@@ -33,9 +33,11 @@ def test_a_warm_case_leaves_its_marker_and_its_run_is_right(tmp_path, monkeypatc
 def test_every_case_runs_and_reaches_its_kind_of_loop():
     from trajik._kernels import loop
 
+    from trajik.results import JointTrajectory
+
     for case in warmup.CASES:
         result = case.run()
-        if result is not None:  # a trajectory: solved to its end
+        if isinstance(result, JointTrajectory):  # solved to its end
             assert result.status in ("ok", "events"), case.name
     kinds = {(sig[2], sig[5], sig[21]) for sig in loop._run.signatures}  # square, red, passage
     assert len(kinds) >= 5  # the size classes, redundancy and the passage each compiled apart
