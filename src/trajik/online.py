@@ -15,6 +15,7 @@ from numpy.typing import ArrayLike, NDArray
 from trajik import validation
 from trajik._kernels import flags as _flags
 from trajik._kernels import loop as _loop
+from trajik._kernels import online as _online
 from trajik._kernels.borrow import kernel_ready
 from trajik._kernels.chain import is_identity
 from trajik._kernels.laws import work_buffers
@@ -36,6 +37,7 @@ from trajik.schemes.scheme import Scheme
 __all__ = ["Tracker"]
 
 _FIRST_CAPACITY = 1024  # samples kept before the history doubles
+_FLOAT = np.dtype(np.float64)
 
 
 class Tracker:
@@ -92,11 +94,9 @@ class Tracker:
         self.integrator = integrator
         self.tolerances = tolerances
         self._tol2 = self.tolerances.task_error ** 2
-        self._kernel: Any = None  # the compiled loop's entry, found at the first step
         assert chain.limits is not None
         dof, m, nx = chain.dof, self.task.m, self.task.nx
         rows = 3 if integrator == "rk4" else 1  # t (and t + dt/2, t + dt)
-        self._ref = (np.zeros((rows, nx)), np.zeros((rows, m)), np.zeros((rows, m)))
         task_arrays = self.task.packed(dof)
         self._position_rows = np.asarray(task_arrays.pos_rows, dtype=np.int64)
         red = scheme.redundancy(chain, self.task)
@@ -106,48 +106,72 @@ class Tracker:
                                 expected="enforce_limits=False here, or trajik.track")
         packed = scheme.packed(m, dof, chain.limits.velocity, red)
         ready = _loop.ready_bundle
-        self._constant = (
-            tuple(kernel_ready(a) for a in chain.packed), is_identity(chain.packed.coupling),
-            _loop.size_class(m, dof), ready(task_arrays), ready(packed[:-1]),
-            ready(red) if red.on else None, integrator == "rk4")
-        self._band = (0.0, np.zeros(m), np.empty(0))
-        self._limits = tuple(kernel_ready(a) for a in chain.limits.packed)
         nj = chain.packed.axis.shape[0]
         e = np.empty
-        self._scratch = (work_buffers(nj, dof, m, red.rows.shape[0] + red.A.shape[0]),
-                         (e(nx), e(m), e(m)),
-                         _loop.Stages(q=e(dof), qd=e(dof), kq=e((4, dof)), kv=e((4, dof)),
-                                      x=e(nx), e=e(m), edot=e(m)))
-        self._q0 = chain.check_q(q0, "q0")
-        self._qd0 = np.zeros(dof) if qd0 is None else chain.check_q(qd0, "qd0")
-        self.reset(self._q0, self._qd0)
+        q = chain.check_q(q0, "q0")
+        qd = np.zeros(dof) if qd0 is None else chain.check_q(qd0, "qd0")
+        # _run's arguments but the time grid and the outputs (see _allocate), as track passes
+        # them: the packing keeps their types, so the one compiled loop serves both
+        self._args: dict[str, Any] = dict(
+            chain=tuple(kernel_ready(a) for a in chain.packed),
+            identity=is_identity(chain.packed.coupling), square=_loop.size_class(m, dof),
+            task=ready(task_arrays), scheme=ready(packed[:-1]),
+            red=ready(red) if red.on else None, rk4=integrator == "rk4",
+            ref=(np.zeros((rows, nx)), np.zeros((rows, m)), np.zeros((rows, m))), q=q, qd=qd,
+            band_arrays=(0.0, np.zeros(m), np.empty(0)),
+            limits=tuple(kernel_ready(a) for a in chain.limits.packed), err_tol2=self._tol2,
+            work=work_buffers(nj, dof, m, red.rows.shape[0] + red.A.shape[0]),
+            sample=(e(nx), e(m), e(m)),
+            stages=_loop.Stages(q=e(dof), qd=e(dof), kq=e((4, dof)), kv=e((4, dof)), x=e(nx),
+                                e=e(m), edot=e(m)))
+        self._n = 0
+        self._capacity = 0
+        self.reset(q, qd)
 
     # -- state ----------------------------------------------------------------------------------
     def reset(self, q: ArrayLike, qd: ArrayLike | None = None) -> None:
         """Start again from ``q`` (and ``qd``, zero when omitted) at ``t = 0``, history cleared."""
         dof = self.chain.dof
-        self._q = self.chain.check_q(q, "q")
-        self._qd = np.zeros(dof) if qd is None else self.chain.check_q(qd, "qd")
-        self._scratch[0].sv[:] = 0.0  # the smallest singular vector starts afresh
-        self._scratch[0].svp[:] = 0.0
+        q = self.chain.check_q(q, "q")
+        qd = np.zeros(dof) if qd is None else self.chain.check_q(qd, "qd")
         self._n = 0
-        self._allocate(_FIRST_CAPACITY)
+        if self._capacity != _FIRST_CAPACITY:
+            self._allocate(_FIRST_CAPACITY)
+        self._args["q"][:] = q
+        self._args["qd"][:] = qd
+        self._args["work"].sv[:] = 0.0  # the smallest singular vector starts afresh
+        self._args["work"].svp[:] = 0.0
 
     def _allocate(self, capacity: int) -> None:
         # the history, one row beyond the capacity: the kernel writes a failing step's flags
-        # and sigma at the sample it would have reached
-        old: tuple[Outputs, NDArray[np.int64]] | None = getattr(self, "_history", None)
+        # and sigma at the sample it would have reached; then every argument of the step is
+        # packed anew (the state and scratch carried over)
         out = output_buffers(self.chain, self.task, capacity + 1)
         flags = np.zeros(capacity + 1, dtype=np.int64)
-        t = self.dt * np.arange(capacity + 2, dtype=np.float64)
-        if old is not None and self._n:
-            for new, prev in zip(out[:-1], old[0][:-1], strict=True):
+        if self._n:
+            for new, prev in zip(out[:-1], self._out[:-1], strict=True):
                 if prev.shape[0]:
                     new[:self._n] = prev[:self._n]
-            flags[:self._n] = old[1][:self._n]
-        self._history = (out, flags)
-        self._out, self._flags, self._t = out, flags, t
-        self._out_tuple = tuple(out)  # the loop's outputs as the batch run passes them
+            flags[:self._n] = self._flags[:self._n]
+        a = self._args
+        packed = _online.pack((
+            a["chain"], a["identity"], a["square"], a["task"], a["scheme"], a["red"], a["rk4"],
+            self.dt * np.arange(capacity + 2, dtype=np.float64), a["ref"], a["q"], a["qd"],
+            a["band_arrays"], a["limits"], a["err_tol2"], tuple(out), flags, a["work"],
+            a["sample"], a["stages"]))
+        (chain, identity, square, task, scheme, red, rk4, self._t, ref, q, qd, band_arrays,
+         limits, err_tol2, outputs, self._flags, work, sample, stages) = packed.views
+        self._args = dict(chain=chain, identity=identity, square=square, task=task,
+                          scheme=scheme, red=red, rk4=rk4, ref=ref, q=q, qd=qd,
+                          band_arrays=band_arrays, limits=limits, err_tol2=err_tol2, work=work,
+                          sample=sample, stages=stages)
+        self._ref, self._q, self._qd = ref, q, qd
+        lead = () if ref[0].shape[0] == 1 else (ref[0].shape[0],)
+        self._rows = tuple((r.reshape(*lead, r.shape[1]), (*lead, r.shape[1])) for r in ref)
+        self._buffers = (packed.floats, packed.ints, packed.table, packed.spec)
+        self._out = Outputs(*outputs)
+        self._packed = packed
+        self._kernel = None  # (the entry is looked up at the next step)
         self._capacity = capacity
 
     @property
@@ -197,44 +221,36 @@ class Tracker:
             The law failed at this step (a singular Jacobian with an exact inverse, or a
             divergence); the state is left as it was.
         """
-        self._fill(x_d, xd_d, xdd_d)
         k = self._n
         if k + 1 >= self._capacity:
             self._allocate(2 * self._capacity)
-        out, flags = self._out, self._flags
-        chain, identity, square, task, scheme, red, rk4 = self._constant
-        args = (chain, identity, square, task, scheme, red, rk4, self._t[:k + 2], k, k + 1,
-                self._ref, self._q, self._qd, self._band, self._limits, self._tol2,
-                self._out_tuple, flags, *self._scratch, None)  # (no singular passage online)
+        self._fill(x_d, xd_d, xdd_d)
         if self._kernel is None:
-            self._kernel = _entry_point(args)
-        done = self._kernel(*args)
-        if done != k + 1 or flags[k + 1] != 0:
+            self._kernel = _online.entry_point(self._packed)
+        done = self._kernel(*self._buffers, k)
+        if done != k + 1:
             self._fail(k, done)
         self._n = k + 1
+        out = self._out
         return out.Q[k].copy(), out.QD[k].copy(), out.QDD[k].copy()
 
     def _fill(self, x_d: ArrayLike, xd_d: ArrayLike, xdd_d: ArrayLike | None) -> None:
-        # copied straight into the loop's reference rows when the shapes are the task's own
-        # (the common case: a few microseconds matter here); a non-finite value makes the
-        # step fail, and _fail names it
-        xref, vref, aref = self._ref
-        lead = () if xref.shape[0] == 1 else (xref.shape[0],)
-        if np.shape(x_d) == (*lead, xref.shape[1]):
-            _copy(xref.reshape(np.shape(x_d)), x_d, "x_d")
-        else:
-            xref[...] = self._task_value(x_d, lead)
-        for name, value, buf in (("xd_d", xd_d, vref), ("xdd_d", xdd_d, aref)):
-            if value is None:
-                buf.fill(0.0)
-            elif np.shape(value) == (*lead, buf.shape[1]):
-                _copy(buf.reshape(np.shape(value)), value, name)
+        # Copied straight into the loop's reference rows when an array of floats has the shape
+        # of the task's own rows: the common case, where each microsecond counts. The kernel
+        # checks that they are finite (see _fail).
+        for name, value, (dst, shape) in zip(("x_d", "xd_d", "xdd_d"), (x_d, xd_d, xdd_d),
+                                             self._rows, strict=True):
+            if type(value) is np.ndarray and value.dtype is _FLOAT and value.shape == shape:
+                dst[...] = value
+            elif value is None and name == "xdd_d":
+                dst[...] = 0.0
+            elif np.shape(value) == shape:
+                _copy(dst, value, name)
+            elif name == "x_d":
+                dst[...] = self._task_value(value, shape[:-1]).reshape(shape)
             else:
                 raise InvalidInput(name, "has the wrong shape for the task",
-                                   got=np.shape(value), expected=str((*lead, buf.shape[1])))
-        if xdd_d is not None and not np.isfinite(aref).all():
-            # (a first-order law would return a non-finite qdd without failing)
-            raise InvalidInput("xdd_d", "is not finite", got=np.asarray(xdd_d).tolist())
+                                   got=np.shape(value), expected=str(shape))
 
     def _task_value(self, x_d: ArrayLike, lead: tuple[int, ...]) -> NDArray[np.float64]:
         # a (4, 4) transform for a pose or position task, a (3,) position for a position task
@@ -254,10 +270,10 @@ class Tracker:
                            + (" or (4, 4)" if orientation in ("matrix", "none") else ""))
 
     def _fail(self, k: int, done: int) -> None:
-        for name, buf in zip(("x_d", "xd_d", "xdd_d"), self._ref, strict=True):
-            if not np.isfinite(buf).all():
-                self._flags[k:k + 2] = 0
-                raise InvalidInput(name, "is not finite", got=buf.tolist())
+        if done < 0:
+            for name, buf in zip(("x_d", "xd_d", "xdd_d"), self._ref, strict=True):
+                if not np.isfinite(buf).all():
+                    raise InvalidInput(name, "is not finite", got=buf.tolist())
         bits = int(self._flags[k]) if done <= k else int(self._flags[k + 1])
         self._flags[k:k + 2] = 0  # nothing of the failed step stays in the history
         sigma = float(self._out.SIG[k if done <= k else k + 1])
@@ -296,25 +312,6 @@ class Tracker:
         return {"t": float(self._t[k]), "e": self._out.E[k].copy(),
                 "sigma": float(self._out.SIG[k]), "manipulability": float(self._out.MAN[k]),
                 "flags": int(self._flags[k])}
-
-
-def _entry_point(args: tuple[Any, ...]) -> Any:
-    """The compiled loop's entry for these argument types, past Numba's type dispatch.
-
-    The dispatcher types every argument on every call (hundreds of microseconds for the loop's
-    bundles of arrays); a step's arguments keep one type, so the overload is looked up once.
-    The plain function under ``NUMBA_DISABLE_JIT``.
-    """
-    run = _loop._run
-    overloads = getattr(run, "overloads", None)
-    if overloads is None:
-        return run
-    from numba import typeof
-
-    signature = tuple(typeof(a) for a in args)
-    if signature not in overloads:
-        run.compile(signature)
-    return overloads[signature].entry_point
 
 
 def _copy(dst: NDArray[np.float64], value: ArrayLike, name: str) -> None:

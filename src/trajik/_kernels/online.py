@@ -1,0 +1,227 @@
+"""One step of the compiled loop from Python at the cost of three array arguments.
+
+:func:`~trajik._kernels.loop._run` takes about a hundred arrays (the bundles of
+:mod:`trajik._kernels.packing`, :class:`~trajik._kernels.laws.Work`, the outputs). Numba unboxes
+every array argument at every call from Python (a few hundred nanoseconds each): tens of
+microseconds for a step whose arithmetic costs one. An online tracker therefore packs every
+persistent argument of the loop once, into one float64 and one int64 buffer (:func:`pack`), and
+each step passes only those buffers and their layout table to :func:`step`, which carves the
+arguments back as views and calls ``_run``.
+
+The layout has one source, the arguments themselves as :func:`trajik.track` passes them (nested
+tuples and named tuples of C-contiguous float64/int64 arrays, ints, bools, floats and ``None``):
+:func:`pack` walks their values and writes one row of the table per leaf, in walk order, and
+Numba's type of the same arguments (the ``spec``, passed to :func:`step` as a type, which costs
+nothing to pass) tells the compiled carving the same walk. The views are of exactly the types the
+arguments had, so the one compiled ``_run`` serves ``track`` and the tracker alike.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+from numba import njit, typeof, types
+from numba.core.errors import TypingError
+from numba.core.typing import signature
+from numba.extending import intrinsic
+from numba.np.arrayobj import populate_array
+from numpy.typing import NDArray
+
+from trajik._kernels.loop import _run
+
+__all__ = ["Packed", "entry_point", "pack", "run_step", "step"]
+
+_COLUMNS = 4  # a table row: offset into its buffer, then up to three extents
+
+
+class Packed(NamedTuple):
+    """The loop's arguments packed into two buffers (see :func:`pack`)."""
+
+    floats: NDArray[np.float64]  # every float64 array and float scalar
+    ints: NDArray[np.int64]  # every int64 array, int and bool
+    table: NDArray[np.int64]  # (leaves, 4): offset into its buffer, extents
+    spec: Any  # Numba's type of the arguments: the walk the compiled carving follows
+    views: Any  # the arguments again, each array a view into the buffers
+
+
+def _leaves(value: Any) -> list[Any]:
+    # the walk both sides follow: depth first, a tuple's members in order
+    if isinstance(value, tuple):
+        return [leaf for member in value for leaf in _leaves(member)]
+    return [value]
+
+
+def _rebuild(value: Any, it: Any) -> Any:
+    if isinstance(value, tuple):
+        members = [_rebuild(member, it) for member in value]
+        return type(value)(*members) if hasattr(value, "_fields") else tuple(members)
+    return next(it)
+
+
+def pack(args: tuple[Any, ...]) -> Packed:
+    """Copy the arrays and scalars of ``args`` into two buffers; the views replace them.
+
+    ``args`` : nested tuples (named or not) of C-contiguous float64 or int64 arrays, Python or
+    NumPy ints, bools and floats, and ``None``.
+    """
+    spec = typeof(args)
+    leaves = _leaves(args)
+    table = np.zeros((len(leaves), _COLUMNS), dtype=np.int64)
+    size = {"f": 0, "i": 0}
+    kinds = []
+    for row, leaf in enumerate(leaves):
+        if isinstance(leaf, np.ndarray):
+            if leaf.dtype not in (np.float64, np.int64) or not 1 <= leaf.ndim < _COLUMNS:
+                raise TypeError(f"cannot pack an array of {leaf.dtype}, {leaf.ndim} dimensions")
+            kind, n = ("f" if leaf.dtype == np.float64 else "i"), leaf.size
+            table[row, 1:1 + leaf.ndim] = leaf.shape
+        elif leaf is None:
+            kind, n = "-", 0
+        elif isinstance(leaf, (bool, np.bool_, int, np.integer)):
+            kind, n = "i", 1
+        elif isinstance(leaf, (float, np.floating)):
+            kind, n = "f", 1
+        else:
+            raise TypeError(f"cannot pack a {type(leaf).__name__}")
+        if kind != "-":
+            table[row, 0] = size[kind]
+            size[kind] += n
+        kinds.append(kind)
+    floats, ints = np.zeros(size["f"]), np.zeros(size["i"], dtype=np.int64)
+    views = []
+    for row, (leaf, kind) in enumerate(zip(leaves, kinds, strict=True)):
+        buf = floats if kind == "f" else ints
+        o = int(table[row, 0])
+        if isinstance(leaf, np.ndarray):
+            view = buf[o:o + leaf.size].reshape(leaf.shape)
+            view[...] = leaf
+            views.append(view)
+        else:
+            if kind != "-":
+                buf[o] = leaf
+            views.append(leaf)  # (a scalar stays a constant of the packing)
+    return Packed(floats, ints, table, spec, _rebuild(args, iter(views)))
+
+
+# -- the compiled carving ----------------------------------------------------------------------
+_SCALARS = (types.float64, types.int64, types.boolean)
+
+
+def _leaf_types(ty: Any) -> list[Any]:
+    if isinstance(ty, types.BaseTuple):
+        return [leaf for member in ty for leaf in _leaf_types(member)]
+    return [ty]
+
+
+@intrinsic
+def _carve(typingctx, floats, ints, table, spec):
+    # The arguments of type spec.instance_type, each leaf read at its row of the table, in the
+    # order of pack's walk. An array leaf is built in place (a pointer into its buffer, the
+    # extents of its row, C strides, no reference held: the buffers are the caller's for the
+    # whole call), so the carving costs a few loads per leaf.
+    target = spec.instance_type
+    for ty in _leaf_types(target):
+        if not (ty in _SCALARS or isinstance(ty, types.NoneType) or (
+                isinstance(ty, types.Array) and ty.dtype in (types.float64, types.int64)
+                and ty.layout == "C" and 1 <= ty.ndim < _COLUMNS)):
+            raise TypingError(f"cannot carve a {ty}")
+
+    def codegen(context, builder, sig, args):
+        buffers = {True: context.make_array(floats)(context, builder, args[0]),
+                   False: context.make_array(ints)(context, builder, args[1])}
+        rows = context.make_array(table)(context, builder, args[2]).data
+        intp = context.get_value_type(types.intp)
+        row = [0]
+
+        def cell(column):
+            return builder.load(builder.gep(rows, [intp(_COLUMNS * row[0] + column)]))
+
+        def leaf(ty):
+            if isinstance(ty, types.NoneType):
+                return context.get_dummy_value()
+            is_float = (ty.dtype if isinstance(ty, types.Array) else ty) == types.float64
+            data = builder.gep(buffers[is_float].data, [cell(0)])
+            if not isinstance(ty, types.Array):
+                value = builder.load(data)
+                if isinstance(ty, types.Boolean):
+                    return builder.icmp_signed("!=", value, value.type(0))
+                return value
+            shape = [cell(1 + d) for d in range(ty.ndim)]
+            strides = [intp(8)]
+            for extent in shape[:0:-1]:
+                strides.insert(0, builder.mul(strides[0], extent))
+            ary = context.make_array(ty)(context, builder)
+            populate_array(ary, data=data, shape=shape, strides=strides, itemsize=intp(8),
+                           meminfo=None)
+            return ary._getvalue()
+
+        def build(ty):
+            if isinstance(ty, types.BaseTuple):
+                return context.make_tuple(builder, ty, [build(member) for member in ty])
+            value = leaf(ty)
+            row[0] += 1
+            return value
+
+        return build(target)
+
+    return signature(target, floats, ints, table, spec), codegen
+
+
+@njit(cache=True)
+def step(floats, ints, table, spec, k):
+    """Sample ``k`` of the loop whose arguments :func:`pack` packed (see :func:`run_step`)."""
+    return run_step(_carve(floats, ints, table, spec), k)
+
+
+@njit(inline="always")
+def run_step(args, k):
+    """Sample ``k`` of :func:`~trajik._kernels.loop._run`, the state integrated past it.
+
+    ``args`` are the arguments ``(chain, identity, square, task, scheme, red, rk4, t, ref, q,
+    qd, band_arrays, limits, err_tol2, outputs, FLAGS, work, sample, stages)`` of ``_run``
+    (``t`` of at least ``k + 2`` times, ``FLAGS`` of ``k + 2`` entries); the step runs ``first
+    = k``, ``stop = k + 1`` over ``t[:k + 2]`` without a singular passage.
+
+    Returns ``k + 1`` when the step succeeded; ``-1`` when a reference value is not finite
+    (nothing is run); ``k`` when the law failed at sample ``k`` (``FLAGS[k]`` says why), ``k +
+    2`` when the step failed on its way to ``k + 1`` (``FLAGS[k + 1]``). A failed step leaves
+    ``q`` and ``qd`` as they were.
+    """
+    (chain, identity, square, task, scheme, red, rk4, t, ref, q, qd, band_arrays, limits,
+     err_tol2, outputs, FLAGS, work, sample, stages) = args
+    for rows in ref:
+        for i in range(rows.shape[0]):
+            for j in range(rows.shape[1]):
+                if not np.isfinite(rows[i, j]):
+                    return -1
+    FLAGS[k + 1] = 0  # (what an earlier run left there would read as this step's failure)
+    done = _run(chain, identity, square, task, scheme, red, rk4, t[:k + 2], k, k + 1, ref, q, qd,
+                band_arrays, limits, err_tol2, outputs, FLAGS, work, sample, stages, None)
+    if done == k + 1 and FLAGS[k + 1] != 0:
+        # the state went past sample k and failed there (an RK4 stage on a singularity, a
+        # jump): back to the state of sample k, as recorded
+        Q, QD = outputs[0], outputs[1]
+        for j in range(q.shape[0]):
+            q[j] = Q[k, j]
+            if scheme[2]:  # (a second-order law's velocity state)
+                qd[j] = QD[k, j]
+        return k + 2
+    return done
+
+
+def entry_point(packed: Packed) -> Any:
+    """:func:`step`'s compiled entry for ``packed``'s spec, past Numba's type dispatch.
+
+    Called as ``entry(floats, ints, table, spec, k)``; compiled (or loaded from the cache) at
+    the first call for a spec. Under ``NUMBA_DISABLE_JIT``, :func:`run_step` over the packing's
+    views.
+    """
+    overloads = getattr(step, "overloads", None)
+    if overloads is None:
+        return lambda floats, ints, table, spec, k: run_step(packed.views, k)
+    signature_ = (typeof(packed.floats), typeof(packed.ints), typeof(packed.table),
+                  typeof(packed.spec), types.int64)
+    if signature_ not in overloads:
+        step.compile(signature_)
+    return overloads[signature_].entry_point
