@@ -37,7 +37,7 @@ from trajik.schemes.scheme import Scheme
 __all__ = ["Tracker"]
 
 _FIRST_CAPACITY = 1024  # samples kept before the history doubles
-_FLOAT = np.dtype(np.float64)
+_ARRAY, _FLOAT = np.ndarray, np.dtype(np.float64)  # (the fast path's checks: a global is quick)
 
 
 class Tracker:
@@ -67,7 +67,10 @@ class Tracker:
     :meth:`step` takes the reference at the current time and returns the joint position,
     velocity and acceleration to command now; the state then moves one period on. A step whose
     law fails (a singular Jacobian for an exact inverse, a divergence) raises and leaves the
-    state as it was. Each step costs the compiled loop's step and a few microseconds of Python.
+    state as it was. Every array the loop keeps (state, scratch, history, constants) is packed
+    at creation into two buffers (:mod:`trajik._kernels.online`), so a step hands the compiled
+    loop three arrays instead of about a hundred: it costs the loop's step and a few
+    microseconds of Python (``benchmarks/online.py``).
 
     Examples
     --------
@@ -110,22 +113,27 @@ class Tracker:
         e = np.empty
         q = chain.check_q(q0, "q0")
         qd = np.zeros(dof) if qd0 is None else chain.check_q(qd0, "qd0")
-        # _run's arguments but the time grid and the outputs (see _allocate), as track passes
-        # them: the packing keeps their types, so the one compiled loop serves both
-        self._args: dict[str, Any] = dict(
+        # _run's arguments as track passes them (the time grid and the outputs: _allocate's):
+        # the packing keeps their types, so the one compiled loop serves both
+        self._args = _online.StepArgs(
             chain=tuple(kernel_ready(a) for a in chain.packed),
             identity=is_identity(chain.packed.coupling), square=_loop.size_class(m, dof),
             task=ready(task_arrays), scheme=ready(packed[:-1]),
-            red=ready(red) if red.on else None, rk4=integrator == "rk4",
+            red=ready(red) if red.on else None, rk4=integrator == "rk4", t=np.empty(0),
             ref=(np.zeros((rows, nx)), np.zeros((rows, m)), np.zeros((rows, m))), q=q, qd=qd,
             band_arrays=(0.0, np.zeros(m), np.empty(0)),
             limits=tuple(kernel_ready(a) for a in chain.limits.packed), err_tol2=self._tol2,
+            outputs=(), FLAGS=np.empty(0, dtype=np.int64),
             work=work_buffers(nj, dof, m, red.rows.shape[0] + red.A.shape[0]),
             sample=(e(nx), e(m), e(m)),
             stages=_loop.Stages(q=e(dof), qd=e(dof), kq=e((4, dof)), kv=e((4, dof)), x=e(nx),
                                 e=e(m), edot=e(m)))
         self._n = 0
         self._capacity = 0
+        self._out: Outputs
+        self._flags: NDArray[np.int64]
+        self._kernel: Any = None  # the compiled step, looked up at the first step
+        self._packed: _online.Packed | None = None
         self.reset(q, qd)
 
     # -- state ----------------------------------------------------------------------------------
@@ -137,10 +145,10 @@ class Tracker:
         self._n = 0
         if self._capacity != _FIRST_CAPACITY:
             self._allocate(_FIRST_CAPACITY)
-        self._args["q"][:] = q
-        self._args["qd"][:] = qd
-        self._args["work"].sv[:] = 0.0  # the smallest singular vector starts afresh
-        self._args["work"].svp[:] = 0.0
+        self._args.q[:] = q
+        self._args.qd[:] = qd
+        self._args.work.sv[:] = 0.0  # the smallest singular vector starts afresh
+        self._args.work.svp[:] = 0.0
 
     def _allocate(self, capacity: int) -> None:
         # the history, one row beyond the capacity: the kernel writes a failing step's flags
@@ -153,25 +161,17 @@ class Tracker:
                 if prev.shape[0]:
                     new[:self._n] = prev[:self._n]
             flags[:self._n] = self._flags[:self._n]
-        a = self._args
-        packed = _online.pack((
-            a["chain"], a["identity"], a["square"], a["task"], a["scheme"], a["red"], a["rk4"],
-            self.dt * np.arange(capacity + 2, dtype=np.float64), a["ref"], a["q"], a["qd"],
-            a["band_arrays"], a["limits"], a["err_tol2"], tuple(out), flags, a["work"],
-            a["sample"], a["stages"]))
-        (chain, identity, square, task, scheme, red, rk4, self._t, ref, q, qd, band_arrays,
-         limits, err_tol2, outputs, self._flags, work, sample, stages) = packed.views
-        self._args = dict(chain=chain, identity=identity, square=square, task=task,
-                          scheme=scheme, red=red, rk4=rk4, ref=ref, q=q, qd=qd,
-                          band_arrays=band_arrays, limits=limits, err_tol2=err_tol2, work=work,
-                          sample=sample, stages=stages)
-        self._ref, self._q, self._qd = ref, q, qd
-        lead = () if ref[0].shape[0] == 1 else (ref[0].shape[0],)
-        self._rows = tuple((r.reshape(*lead, r.shape[1]), (*lead, r.shape[1])) for r in ref)
+        spec = None if self._packed is None else self._packed.spec  # (the same types again)
+        packed = _online.pack(self._args._replace(
+            t=self.dt * np.arange(capacity + 2, dtype=np.float64), outputs=tuple(out),
+            FLAGS=flags), spec)
+        args = self._args = packed.views
+        self._t, self._flags, self._out = args.t, args.FLAGS, Outputs(*args.outputs)
+        lead = () if args.ref[0].shape[0] == 1 else (args.ref[0].shape[0],)
+        self._rows = tuple((r.reshape(*lead, r.shape[1]), (*lead, r.shape[1]))
+                           for r in args.ref)
         self._buffers = (packed.floats, packed.ints, packed.table, packed.spec)
-        self._out = Outputs(*outputs)
         self._packed = packed
-        self._kernel = None  # (the entry is looked up at the next step)
         self._capacity = capacity
 
     @property
@@ -182,12 +182,12 @@ class Tracker:
     @property
     def q(self) -> NDArray[np.float64]:
         """The configuration the next step starts from (a copy), shape (dof,)."""
-        return self._q.copy()
+        return self._args.q.copy()
 
     @property
     def qd(self) -> NDArray[np.float64]:
         """The joint velocity state of a second-order law (a copy), shape (dof,)."""
-        return self._qd.copy()
+        return self._args.qd.copy()
 
     # -- the step -------------------------------------------------------------------------------
     def step(self, x_d: ArrayLike, xd_d: ArrayLike, xdd_d: ArrayLike | None = None
@@ -226,6 +226,7 @@ class Tracker:
             self._allocate(2 * self._capacity)
         self._fill(x_d, xd_d, xdd_d)
         if self._kernel is None:
+            assert self._packed is not None
             self._kernel = _online.entry_point(self._packed)
         done = self._kernel(*self._buffers, k)
         if done != k + 1:
@@ -235,26 +236,40 @@ class Tracker:
         return out.Q[k].copy(), out.QD[k].copy(), out.QDD[k].copy()
 
     def _fill(self, x_d: ArrayLike, xd_d: ArrayLike, xdd_d: ArrayLike | None) -> None:
-        # Copied straight into the loop's reference rows when an array of floats has the shape
-        # of the task's own rows: the common case, where each microsecond counts. The kernel
-        # checks that they are finite (see _fail).
-        for name, value, (dst, shape) in zip(("x_d", "xd_d", "xdd_d"), (x_d, xd_d, xdd_d),
-                                             self._rows, strict=True):
-            if type(value) is np.ndarray and value.dtype is _FLOAT and value.shape == shape:
-                dst[...] = value
-            elif value is None and name == "xdd_d":
-                dst[...] = 0.0
-            elif np.shape(value) == shape:
-                _copy(dst, value, name)
-            elif name == "x_d":
-                dst[...] = self._task_value(value, shape[:-1]).reshape(shape)
-            else:
-                raise InvalidInput(name, "has the wrong shape for the task",
-                                   got=np.shape(value), expected=str(shape))
+        # An array of floats of the shape of the task's own rows is copied straight into the
+        # loop's reference rows, with no more checks than that: the common case, where each
+        # microsecond counts (and the kernel checks that the rows are finite, see _fail).
+        (xr, sx), (vr, sv), (ar, sa) = self._rows
+        if type(x_d) is _ARRAY and x_d.dtype is _FLOAT and x_d.shape == sx:
+            xr[...] = x_d
+        else:
+            self._fill_checked(xr, x_d, "x_d")
+        if type(xd_d) is _ARRAY and xd_d.dtype is _FLOAT and xd_d.shape == sv:
+            vr[...] = xd_d
+        else:
+            self._fill_checked(vr, xd_d, "xd_d")
+        if type(xdd_d) is _ARRAY and xdd_d.dtype is _FLOAT and xdd_d.shape == sa:
+            ar[...] = xdd_d
+        elif xdd_d is None:
+            ar[...] = 0.0
+        else:
+            self._fill_checked(ar, xdd_d, "xdd_d")
+
+    def _fill_checked(self, dst: NDArray[np.float64], value: ArrayLike | None, name: str
+                      ) -> None:
+        # any other input: converted, or refused with its name
+        if value is not None and np.shape(value) == dst.shape:
+            _copy(dst, value, name)
+        elif name == "x_d" and value is not None:
+            dst[...] = self._task_value(value, dst.shape[:-1]).reshape(dst.shape)
+        else:
+            raise InvalidInput(name, "has the wrong shape for the task",
+                               got=None if value is None else np.shape(value),
+                               expected=str(dst.shape))
 
     def _task_value(self, x_d: ArrayLike, lead: tuple[int, ...]) -> NDArray[np.float64]:
         # a (4, 4) transform for a pose or position task, a (3,) position for a position task
-        xref = self._ref[0]
+        xref = self._args.ref[0]
         rows, nx = xref.shape
         x = validation.array(x_d, "x_d")
         orientation = self.task.orientation
@@ -271,7 +286,7 @@ class Tracker:
 
     def _fail(self, k: int, done: int) -> None:
         if done < 0:
-            for name, buf in zip(("x_d", "xd_d", "xdd_d"), self._ref, strict=True):
+            for name, buf in zip(("x_d", "xd_d", "xdd_d"), self._args.ref, strict=True):
                 if not np.isfinite(buf).all():
                     raise InvalidInput(name, "is not finite", got=buf.tolist())
         bits = int(self._flags[k]) if done <= k else int(self._flags[k + 1])

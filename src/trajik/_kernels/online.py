@@ -30,9 +30,37 @@ from numpy.typing import NDArray
 
 from trajik._kernels.loop import _run
 
-__all__ = ["Packed", "entry_point", "pack", "run_step", "step"]
+__all__ = ["Packed", "StepArgs", "entry_point", "pack", "run_step", "step", "unpack"]
 
 _COLUMNS = 4  # a table row: offset into its buffer, then up to three extents
+
+
+class StepArgs(NamedTuple):
+    """The arguments of :func:`~trajik._kernels.loop._run` a step keeps (see :func:`run_step`).
+
+    All but ``first``, ``stop`` (the step's sample) and ``passage`` (None online), in ``_run``'s
+    order and of the types :func:`trajik.track` passes.
+    """
+
+    chain: tuple[Any, ...]
+    identity: bool
+    square: tuple[int, ...] | None
+    task: tuple[Any, ...]
+    scheme: tuple[Any, ...]
+    red: tuple[Any, ...] | None
+    rk4: bool
+    t: NDArray[np.float64]  # (at least k + 2,) the time grid (s)
+    ref: tuple[NDArray[np.float64], ...]  # (x_d, xd_d, xdd_d) rows of the step
+    q: NDArray[np.float64]  # (dof,) the state
+    qd: NDArray[np.float64]  # (dof,)
+    band_arrays: tuple[Any, ...]
+    limits: tuple[NDArray[np.float64], ...]
+    err_tol2: float
+    outputs: tuple[Any, ...]  # the Outputs' arrays, (k + 2, ...) at least
+    FLAGS: NDArray[np.int64]
+    work: Any  # trajik._kernels.laws.Work
+    sample: tuple[NDArray[np.float64], ...]
+    stages: Any  # trajik._kernels.loop.Stages
 
 
 class Packed(NamedTuple):
@@ -42,7 +70,7 @@ class Packed(NamedTuple):
     ints: NDArray[np.int64]  # every int64 array, int and bool
     table: NDArray[np.int64]  # (leaves, 4): offset into its buffer, extents
     spec: Any  # Numba's type of the arguments: the walk the compiled carving follows
-    views: Any  # the arguments again, each array a view into the buffers
+    views: Any  # the arguments again, each array a view into the buffers (a StepArgs)
 
 
 def _leaves(value: Any) -> list[Any]:
@@ -52,20 +80,14 @@ def _leaves(value: Any) -> list[Any]:
     return [value]
 
 
-def _rebuild(value: Any, it: Any) -> Any:
-    if isinstance(value, tuple):
-        members = [_rebuild(member, it) for member in value]
-        return type(value)(*members) if hasattr(value, "_fields") else tuple(members)
-    return next(it)
-
-
-def pack(args: tuple[Any, ...]) -> Packed:
+def pack(args: tuple[Any, ...], spec: Any = None) -> Packed:
     """Copy the arrays and scalars of ``args`` into two buffers; the views replace them.
 
     ``args`` : nested tuples (named or not) of C-contiguous float64 or int64 arrays, Python or
-    NumPy ints, bools and floats, and ``None``.
+    NumPy ints, bools and floats, and ``None``. ``spec``: their Numba type when known (a
+    re-packing of arguments of the same types, whose typing would cost milliseconds).
     """
-    spec = typeof(args)
+    spec = typeof(args) if spec is None else spec
     leaves = _leaves(args)
     table = np.zeros((len(leaves), _COLUMNS), dtype=np.int64)
     size = {"f": 0, "i": 0}
@@ -89,28 +111,53 @@ def pack(args: tuple[Any, ...]) -> Packed:
             size[kind] += n
         kinds.append(kind)
     floats, ints = np.zeros(size["f"]), np.zeros(size["i"], dtype=np.int64)
-    views = []
     for row, (leaf, kind) in enumerate(zip(leaves, kinds, strict=True)):
-        buf = floats if kind == "f" else ints
-        o = int(table[row, 0])
-        if isinstance(leaf, np.ndarray):
-            view = buf[o:o + leaf.size].reshape(leaf.shape)
-            view[...] = leaf
-            views.append(view)
-        else:
-            if kind != "-":
-                buf[o] = leaf
-            views.append(leaf)  # (a scalar stays a constant of the packing)
-    return Packed(floats, ints, table, spec, _rebuild(args, iter(views)))
+        if kind != "-":
+            o = int(table[row, 0])
+            buf = floats if kind == "f" else ints
+            buf[o:o + np.size(leaf)] = np.ravel(leaf)
+    return Packed(floats, ints, table, spec, unpack(floats, ints, table, spec))
+
+
+def unpack(floats: NDArray[np.float64], ints: NDArray[np.int64], table: NDArray[np.int64],
+           spec: Any) -> Any:
+    """The arguments :func:`pack` packed, each array a view into its buffer.
+
+    What the compiled carving of :func:`step` builds, in Python: the same walk of ``spec``.
+    """
+    rows = iter(table.tolist())
+
+    def build(ty: Any) -> Any:
+        if isinstance(ty, types.BaseTuple):
+            members = [build(member) for member in _members(ty)]
+            named = getattr(ty, "instance_class", None)  # a named tuple's class
+            return tuple(members) if named is None else named(*members)
+        o, *extents = next(rows)
+        if isinstance(ty, types.NoneType):
+            return None
+        if isinstance(ty, types.Array):
+            shape = tuple(extents[:ty.ndim])
+            buf = floats if ty.dtype == types.float64 else ints
+            return buf[o:o + int(np.prod(shape))].reshape(shape)
+        if isinstance(ty, types.Boolean):
+            return bool(ints[o])
+        return float(floats[o]) if ty == types.float64 else int(ints[o])
+
+    return build(spec)
 
 
 # -- the compiled carving ----------------------------------------------------------------------
 _SCALARS = (types.float64, types.int64, types.boolean)
 
 
+def _members(ty: Any) -> tuple[Any, ...]:
+    # a tuple type's member types, in order (a named tuple's too)
+    return tuple(ty.types)
+
+
 def _leaf_types(ty: Any) -> list[Any]:
     if isinstance(ty, types.BaseTuple):
-        return [leaf for member in ty for leaf in _leaf_types(member)]
+        return [leaf for member in _members(ty) for leaf in _leaf_types(member)]
     return [ty]
 
 
@@ -158,7 +205,7 @@ def _carve(typingctx, floats, ints, table, spec):
 
         def build(ty):
             if isinstance(ty, types.BaseTuple):
-                return context.make_tuple(builder, ty, [build(member) for member in ty])
+                return context.make_tuple(builder, ty, [build(member) for member in _members(ty)])
             value = leaf(ty)
             row[0] += 1
             return value
@@ -178,10 +225,9 @@ def step(floats, ints, table, spec, k):
 def run_step(args, k):
     """Sample ``k`` of :func:`~trajik._kernels.loop._run`, the state integrated past it.
 
-    ``args`` are the arguments ``(chain, identity, square, task, scheme, red, rk4, t, ref, q,
-    qd, band_arrays, limits, err_tol2, outputs, FLAGS, work, sample, stages)`` of ``_run``
-    (``t`` of at least ``k + 2`` times, ``FLAGS`` of ``k + 2`` entries); the step runs ``first
-    = k``, ``stop = k + 1`` over ``t[:k + 2]`` without a singular passage.
+    ``args`` : :class:`StepArgs` (``t`` of at least ``k + 2`` times, ``FLAGS`` of ``k + 2``
+    entries); the step runs ``first = k``, ``stop = k + 1`` over ``t[:k + 2]`` without a
+    singular passage.
 
     Returns ``k + 1`` when the step succeeded; ``-1`` when a reference value is not finite
     (nothing is run); ``k`` when the law failed at sample ``k`` (``FLAGS[k]`` says why), ``k +
@@ -219,7 +265,7 @@ def entry_point(packed: Packed) -> Any:
     """
     overloads = getattr(step, "overloads", None)
     if overloads is None:
-        return lambda floats, ints, table, spec, k: run_step(packed.views, k)
+        return lambda floats, ints, table, spec, k: run_step(unpack(floats, ints, table, spec), k)
     signature_ = (typeof(packed.floats), typeof(packed.ints), typeof(packed.table),
                   typeof(packed.spec), types.int64)
     if signature_ not in overloads:
