@@ -18,6 +18,7 @@ arguments had, so the one compiled ``_run`` serves ``track`` and the tracker ali
 
 from __future__ import annotations
 
+import math
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -111,11 +112,12 @@ def pack(args: tuple[Any, ...], spec: Any = None) -> Packed:
             size[kind] += n
         kinds.append(kind)
     floats, ints = np.zeros(size["f"]), np.zeros(size["i"], dtype=np.int64)
-    for row, (leaf, kind) in enumerate(zip(leaves, kinds, strict=True)):
-        if kind != "-":
-            o = int(table[row, 0])
-            buf = floats if kind == "f" else ints
-            buf[o:o + np.size(leaf)] = np.ravel(leaf)
+    for (o, *_), leaf, kind in zip(table.tolist(), leaves, kinds, strict=True):
+        buf = floats if kind == "f" else ints
+        if isinstance(leaf, np.ndarray):
+            buf[o:o + leaf.size] = leaf.reshape(-1)
+        elif kind != "-":
+            buf[o] = leaf
     return Packed(floats, ints, table, spec, unpack(floats, ints, table, spec))
 
 
@@ -138,7 +140,7 @@ def unpack(floats: NDArray[np.float64], ints: NDArray[np.int64], table: NDArray[
         if isinstance(ty, types.Array):
             shape = tuple(extents[:ty.ndim])
             buf = floats if ty.dtype == types.float64 else ints
-            return buf[o:o + int(np.prod(shape))].reshape(shape)
+            return buf[o:o + math.prod(shape)].reshape(shape)
         if isinstance(ty, types.Boolean):
             return bool(ints[o])
         return float(floats[o]) if ty == types.float64 else int(ints[o])
