@@ -177,6 +177,21 @@ def test_objectives_tables_and_bad_ones_named():
         parse_scenario(doc(scheme={"objectives": {"type": "manipulability"}}))
 
 
+def test_a_joint_limit_avoidance_zone_and_an_empty_objectives_array():
+    s = parse_scenario(doc(scheme={"law": "inverse", "inverse": "pinv", "objectives": [
+        {"type": "joint-limit-avoidance", "gain": 5.0, "zone": 0.2}]}))
+    (jla,) = s.scheme.objectives
+    assert (jla.gain, jla.zone) == (5.0, 0.2)
+    with pytest.raises(ScenarioError, match=r"^scheme\.objectives\[0\]\.zone"):
+        parse_scenario(doc(scheme={"objectives": [{"type": "joint-limit-avoidance",
+                                                   "zone": -1}]}))
+    # (an empty array: no objective at all, not even the limit avoidance enforce_limits adds)
+    s = parse_scenario(doc(scheme={"law": "inverse", "inverse": "pinv", "objectives": [],
+                                   "enforce_limits": True}))
+    assert s.scheme.objectives == ()
+    assert parse_scenario(doc(scheme={"enforce_limits": True})).scheme.objectives is None
+
+
 def test_acceleration_limits_in_degrees_and_bad_ones_named():
     d = doc(robot={"degrees": True, "limits": {"acceleration": [90, 180, float("inf")]}})
     s = parse_scenario(d)
@@ -199,8 +214,10 @@ def test_pick_and_place_example_visits_its_waypoints():
         assert np.abs(traj.qd[k]).max() < 1e-6  # at rest at each waypoint
 
 
-@pytest.mark.parametrize("script, expected", [("puma_line.py", "status ok: max ||e|| 1.959e-03"),
-                                              ("scenario_api.py", "puma_pose: ok")])
+@pytest.mark.parametrize("script, expected", [
+    ("puma_line.py", "status ok: max ||e|| 1.959e-03"), ("scenario_api.py", "puma_pose: ok"),
+    ("panda_limits.py", "enforce_limits as written, euler: max ||e|| 2.54e-05 m, smallest "
+     "task scale 1.00")])
 def test_example_scripts_run(script, expected, tmp_path, monkeypatch, capsys):
     import runpy
 

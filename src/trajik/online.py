@@ -25,6 +25,7 @@ from trajik.integration import (
     INTEGRATORS,
     Tolerances,
     build_result,
+    check_limited_start,
     output_buffers,
     run_settings,
 )
@@ -47,7 +48,9 @@ class Tracker:
     ----------
     chain : Chain
     scheme : Scheme, optional
-        The CLIK law; scheme (11) with ``Kp = 100``, ``Kd = 20`` when omitted.
+        The CLIK law; scheme (11) with ``Kp = 100``, ``Kd = 20`` when omitted. With
+        ``enforce_limits`` every step keeps the limits as :func:`trajik.track` does (``q0``
+        and ``qd0`` are checked as there: inside the limits, able to brake).
     q0 : array_like, shape (dof,)
         The configuration at the first step (rad, m).
     dt : float
@@ -103,10 +106,7 @@ class Tracker:
         task_arrays = self.task.packed(dof)
         self._position_rows = np.asarray(task_arrays.pos_rows, dtype=np.int64)
         red = scheme.redundancy(chain, self.task)
-        if red.enforce:
-            raise InvalidScheme("scheme.enforce_limits", "the online tracker does not enforce "
-                                "hard limits yet", got=True,
-                                expected="enforce_limits=False here, or trajik.track")
+        self._enforce = red.enforce
         packed = scheme.packed(m, dof, chain.limits.velocity, red)
         ready = _loop.ready_bundle
         nj = chain.packed.axis.shape[0]
@@ -142,19 +142,25 @@ class Tracker:
         dof = self.chain.dof
         q = self.chain.check_q(q, "q")
         qd = np.zeros(dof) if qd is None else self.chain.check_q(qd, "qd")
+        if self._enforce:
+            check_limited_start(self.chain, self.integrator, self.dt, q, qd,
+                                self.scheme.is_second_order)
         self._n = 0
         if self._capacity != _FIRST_CAPACITY:
             self._allocate(_FIRST_CAPACITY)
-        self._args.q[:] = q
-        self._args.qd[:] = qd
-        self._args.work.sv[:] = 0.0  # the smallest singular vector starts afresh
-        self._args.work.svp[:] = 0.0
+        args = self._args
+        args.q[:] = q
+        args.qd[:] = qd
+        args.work.sv[:] = 0.0  # the smallest singular vector starts afresh
+        args.work.svp[:] = 0.0
+        args.work.prev[:] = qd  # (hard limits) the velocity "commanded" before the start
+        args.work.h[0] = self.dt
 
     def _allocate(self, capacity: int) -> None:
         # the history, one row beyond the capacity: the kernel writes a failing step's flags
         # and sigma at the sample it would have reached; then every argument of the step is
         # packed anew (the state and scratch carried over)
-        out = output_buffers(self.chain, self.task, capacity + 1)
+        out = output_buffers(self.chain, self.task, capacity + 1, limits=self._enforce)
         flags = np.zeros(capacity + 1, dtype=np.int64)
         if self._n:
             for new, prev in zip(out[:-1], self._out[:-1], strict=True):
@@ -228,8 +234,11 @@ class Tracker:
         if self._kernel is None:
             assert self._packed is not None
             self._kernel = _online.entry_point(self._packed)
+        prev = self._args.work.prev.copy() if self._enforce else None
         done = self._kernel(*self._buffers, k)
         if done != k + 1:
+            if prev is not None:
+                self._args.work.prev[:] = prev
             self._fail(k, done)
         self._n = k + 1
         out = self._out
