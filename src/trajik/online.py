@@ -121,7 +121,7 @@ class Tracker:
             task=ready(task_arrays), scheme=ready(packed[:-1]),
             red=ready(red) if red.on else None, rk4=integrator == "rk4", t=np.empty(0),
             ref=(np.zeros((rows, nx)), np.zeros((rows, m)), np.zeros((rows, m))), q=q, qd=qd,
-            band_arrays=(0.0, np.zeros(m), np.empty(0)),
+            band_arrays=(0.0, np.zeros(m), np.empty((0, 2))),
             limits=tuple(kernel_ready(a) for a in chain.limits.packed), err_tol2=self._tol2,
             outputs=(), FLAGS=np.empty(0, dtype=np.int64),
             work=work_buffers(nj, dof, m, red.rows.shape[0] + red.A.shape[0]),

@@ -41,7 +41,7 @@ from trajik._kernels.flags import (
     FLAG_TASK_ERROR,
 )
 from trajik._kernels.laws import evaluate_law, work_buffers
-from trajik._kernels.passage import NO_REAL_ROOT, passage_velocity
+from trajik._kernels.passage import INFO_SIZE, NO_REAL_ROOT, passage_velocity
 from trajik._kernels.tasks import task_dims
 
 EULER = 0
@@ -67,10 +67,10 @@ class Passage(NamedTuple):
     v_prev: NDArray[np.float64]  # (dof,)
     have_prev: NDArray[np.int64]  # (1,)
     qd_last: NDArray[np.float64]  # (dof,) the last joint velocity
-    info: NDArray[np.float64]  # (4,)
+    info: NDArray[np.float64]  # (passage.INFO_SIZE,)
     Jdt: NDArray[np.float64]  # (6, nj)
     Jd: NDArray[np.float64]  # (6, dof)
-    mode: NDArray[np.int64]  # (1,) the band's mode (passage.PASSAGE, REDUCED or BLENDED)
+    mode: NDArray[np.int64]  # (1,) the band's mode (passage.PASSAGE or REDUCED)
 
 
 
@@ -110,10 +110,11 @@ def integrate(chain, task, scheme, rk4, t, ref, q0, qd0, band, limits, err_tol, 
     within ``band.steps`` steps of a predicted zero of the signed smallest singular value is
     integrated with the singular-passage velocity of :mod:`trajik._kernels.passage` (gain
     ``band.K``); a second-order scheme then has its velocity state overwritten with it. So is
-    a sample within ``band.steps`` steps of one of the times ``band.crossings`` (s; the
-    crossings an analysis predicted). ``outputs.SIGNED`` receives the signed smallest singular
-    value, ``outputs.ALPHA`` (N, 2) the chosen and the other root in the band (both written only
-    with the band on: pass empty arrays otherwise).
+    a sample within ``band.steps`` steps of one of the intervals ``band.crossings`` (n, 2) (s;
+    ``[t0, t0]`` for a crossing an analysis predicted, a reduced-task window).
+    ``outputs.SIGNED`` receives the signed smallest singular value, ``outputs.ALPHA`` (N, 2)
+    the chosen and the other root in the band (both written only with the band on: pass empty
+    arrays otherwise).
 
     Each sample is also measured against the limits: ``outputs.SLACK`` (N, n_limits) receives
     the distance of every limit to its nearer bound, and ``FLAGS`` the bits ``FLAG_LIMIT``,
@@ -131,8 +132,9 @@ def integrate(chain, task, scheme, rk4, t, ref, q0, qd0, band, limits, err_tol, 
                     edot=e(m))
     passage = Passage(u_prev=np.zeros(dof), v_prev=np.zeros(dof),
                       have_prev=np.zeros(1, dtype=np.int64),
-                      qd_last=np.array(qd0, dtype=np.float64), info=e(4), Jdt=e((6, nj)),
-                      Jd=e((6, dof)), mode=np.full(1, int(band.mode), dtype=np.int64))
+                      qd_last=np.array(qd0, dtype=np.float64), info=np.zeros(INFO_SIZE),
+                      Jdt=e((6, nj)), Jd=e((6, dof)),
+                      mode=np.full(1, int(band.mode), dtype=np.int64))
     c = kernel_ready
     red = scheme.redundancy
     work = work_buffers(nj, dof, m, red.rows.shape[0] + red.A.shape[0])
@@ -261,9 +263,9 @@ def _run(chain, identity, square, task, scheme, red, rk4, t, first, stop, ref, q
                         band = -passage_m <= ahead <= passage_m + 1.0
                 # around a crossing the analysis predicted, whatever sigma does: a state that
                 # lags the reference (Euler, second order) can see sigma turn back short of
-                # zero and take the velocity-reversing branch
-                for tc in crossings:
-                    if abs(t[n] - tc) <= reach:
+                # zero and take the velocity-reversing branch; and over a reduced-task window
+                for i in range(crossings.shape[0]):
+                    if crossings[i, 0] - reach <= t[n] <= crossings[i, 1] + reach:
                         band = True
                 prev_signed = signed
             if passage is None:

@@ -55,7 +55,7 @@ class PassageSettings:
     Parameters
     ----------
     window : float, optional
-        Half-width of the passage band in steps, ``eps = window · dt · |dsigma/dt|``; 1 for RK4
+        Half-width of the passage band in steps, ``eps = window · dt · |dsigma/dt|``; 2 for RK4
         and 8 for Euler by default (an Euler band narrower than a step can pick the wrong
         branch).
     admissibility_tolerance : float, optional
@@ -163,17 +163,16 @@ def plan(chain: Chain, reference: Any, scheme: Scheme, sampled: Sampled,
     task, t = sampled.task, sampled.t
     check_supported(scheme, task.m, chain.dof)
     steps = settings.window if settings.window is not None else (
-        1.0 if sampled.integrator == "rk4" else 8.0)
+        2.0 if sampled.integrator == "rk4" else 8.0)
     report = analyze(chain, reference, task, q0=q_start, dt=max(sampled.dt, 0.005),
                      t_start=float(t[0]), t_end=float(t[-1]),
                      tolerance=settings.admissibility_tolerance)
     info: dict[str, Any] = {"singularities": report.as_dict()}
     bad = [c for c in report.crossings if not c.admissible]
-    # the blend assumes a state on J qd = r outside the band: first-order laws
-    mode = _kp.PASSAGE if scheme.is_second_order else _kp.BLENDED
     if not bad:
-        predicted = np.array([c.t for c in report.crossings if c.converged], dtype=np.float64)
-        return PassagePlan(scheme, Band(steps, _band_gain(scheme, task.m), predicted, mode),
+        predicted = np.array([(c.t, c.t) for c in report.crossings if c.converged],
+                             dtype=np.float64).reshape(-1, 2)
+        return PassagePlan(scheme, Band(steps, _band_gain(scheme, task.m), predicted, _kp.PASSAGE),
                            report, info=info)
     gain = float(np.max(scheme.error_gain(task.m))) if scheme.law_spec.gains else 1.0
     worst = max(abs(_residual(c)) for c in bad)
@@ -201,10 +200,10 @@ def _reduce(scheme: Scheme, m: int, t: NDArray[np.float64], report: SingularityR
     dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
     windows = tuple((*_below(report.t, report.sigma, c.t, gain * abs(_residual(c)) / (2 * speed),
                              dt), c) for c in bad)
-    # the band is held open over each window: one "crossing" per step of it
-    times = np.concatenate([np.arange(a, b + 0.5 * dt, dt) for a, b, _ in windows])
-    info["fallback"] = {"remedy": "reduce", "windows": [[a, b] for a, b, _ in windows]}
-    return PassagePlan(scheme, Band(1.0, _band_gain(scheme, m), times, _kp.REDUCED), report,
+    # the band is held open over each window
+    spans = np.array([(a, b) for a, b, _ in windows], dtype=np.float64)
+    info["fallback"] = {"remedy": "reduce", "windows": spans.tolist()}
+    return PassagePlan(scheme, Band(1.0, _band_gain(scheme, m), spans, _kp.REDUCED), report,
                        info=info, windows=windows)
 
 
