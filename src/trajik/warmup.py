@@ -105,6 +105,15 @@ def _panda(objectives: bool) -> Callable[[], object]:
     return run
 
 
+def _tracker() -> object:
+    from trajik import presets
+    from trajik.demos.puma import PUMA_LINE_START
+    from trajik.online import Tracker
+
+    tracker = Tracker(presets.puma560_arm(), q0=np.zeros(3), dt=0.002)
+    return tracker.step(PUMA_LINE_START, np.zeros(3))
+
+
 CASES: tuple[WarmupCase, ...] = (
     WarmupCase("puma", "3-joint arm, position task (the PUMA demo's loop)", _puma_loop),
     WarmupCase("puma-support", "the PUMA demo's reference and forward kinematics",
@@ -115,6 +124,7 @@ CASES: tuple[WarmupCase, ...] = (
     WarmupCase("pose", "6 joints, full pose task", _pose),
     WarmupCase("redundant", "7-joint arm, pseudo-inverse", _panda(False)),
     WarmupCase("redundancy", "7-joint arm, null-space objectives and hard limits", _panda(True)),
+    WarmupCase("tracker", "the online tracker's step (3-joint arm, position task)", _tracker),
 )
 """The kinds of run :func:`warm` compiles, largest first."""
 
