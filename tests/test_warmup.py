@@ -32,7 +32,6 @@ def test_a_warm_case_leaves_its_marker_and_its_run_is_right(tmp_path, monkeypatc
 
 def test_every_case_runs_and_reaches_its_kind_of_loop():
     from trajik._kernels import loop
-
     from trajik.results import JointTrajectory
 
     for case in warmup.CASES:
