@@ -387,6 +387,7 @@ def evaluate_law(chain, identity, square, task, scheme, red, q, qd, xref, vref, 
         if second:
             for j in range(dof):
                 w.out[j] -= Kv[j] * qd[j]
+    ok = True  # (a transpose law inverts nothing)
     if red is not None:
         # objectives, weights, task priority, hard limits: one kernel (a call, off the fast path)
         # (the Jacobian in the joint variables: J itself for an identity coupling)
@@ -397,20 +398,15 @@ def evaluate_law(chain, identity, square, task, scheme, red, q, qd, xref, vref, 
             flags |= FLAG_SATURATED
         if tscale < 1.0:
             flags |= FLAG_TASK_SCALED
-        if not ok:
-            flags |= FLAG_SINGULAR
-            for j in range(dof):
-                w.out[j] = np.nan
-            return flags, sigma, manip, detT, detJ
     elif not transpose:
         # (the exact inverse of a square J was solved with the factorisation)
         ok = solved or _apply_factored_inverse(w.Jt, m, dof, inv, lam2, det, w.rhs, w.out, w.G,
                                                w.LU, w.piv, w.y)
-        if not ok:
-            flags |= FLAG_SINGULAR
-            for j in range(dof):
-                w.out[j] = np.nan
-            return flags, sigma, manip, detT, detJ
+    if not ok:  # the generalised inverse failed: the output is undefined
+        flags |= FLAG_SINGULAR
+        for j in range(dof):
+            w.out[j] = np.nan
+        return flags, sigma, manip, detT, detJ
     if not second:
         scale = 1.0
         for j in range(dof):
