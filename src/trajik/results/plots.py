@@ -21,8 +21,13 @@ from numpy.typing import ArrayLike
 from trajik._files import atomic_open
 from trajik.results.trajectory import JointTrajectory
 
-__all__ = ["margins", "plot_errors", "plot_joints", "plot_limits", "plot_sigma", "pyplot",
-           "save_figure"]
+__all__ = ["TITLE_Y", "margins", "plot_errors", "plot_joints", "plot_limits", "plot_sigma",
+           "pyplot", "save_figure"]
+
+#: Height of every axes title (fraction of the axes, just above its top edge). A fixed height:
+#: matplotlib's automatic one measures the axes' tick labels once more per title to lift it over
+#: any on top (measured: 0.9 s of the demo's four figures), and these figures have none there.
+TITLE_Y = 1.0
 
 
 def pyplot() -> Any:
@@ -72,7 +77,7 @@ def plot_errors(traj: JointTrajectory, path: str | Path, overwrite: bool = False
         ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
         ax.set_ylabel(label)
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].set_title(title or "Task errors: a) position, b) velocity")
+    axes[0].set_title(title or "Task errors: a) position, b) velocity", y=TITLE_Y)
     axes[1].set_xlabel("t [s]")
     margins(fig, left=0.85, top=0.75, hspace=0.2)
     return save_figure(fig, path, overwrite)
@@ -94,7 +99,7 @@ def plot_joints(traj: JointTrajectory, path: str | Path, joints: Sequence[int] |
         for r, (arr, tick) in enumerate(rows):
             ax = axes[r][c]
             ax.plot(traj.t, arr[:, j] * scale, lw=1.2)
-            ax.set_title(f"{name}{tick} [{units[r]}]", fontsize=9)
+            ax.set_title(f"{name}{tick} [{units[r]}]", fontsize=9, y=TITLE_Y)
             ax.grid(True, alpha=0.3)
             if r == 2:
                 ax.set_xlabel("t [s]")
@@ -144,13 +149,13 @@ def plot_limits(traj: JointTrajectory, lower: ArrayLike, upper: ArrayLike,
                 span = max(np.ptp(traj.q[:, j] * scale), 1.0)
                 ax.axhspan(b, b + side * 0.2 * span, color="r", alpha=0.15)
         unit = "m" if traj.prismatic[j] else "deg"
-        ax.set_title(f"{traj.coordinates[j]} [{unit}]", fontsize=9)
+        ax.set_title(f"{traj.coordinates[j]} [{unit}]", fontsize=9, y=TITLE_Y)
         ax.grid(True, alpha=0.3)
     if traj.task_scale is not None:
         ax = flat[n]
         ax.plot(traj.t, traj.task_scale, lw=1.2, color="C3")
         ax.set_ylim(-0.05, 1.05)
-        ax.set_title("task scale", fontsize=9)
+        ax.set_title("task scale", fontsize=9, y=TITLE_Y)
         ax.grid(True, alpha=0.3)
     for ax in flat[panels:]:
         ax.set_visible(False)

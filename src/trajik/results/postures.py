@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from trajik.exceptions import InvalidInput
 from trajik.models import Chain
-from trajik.results.plots import pyplot, save_figure
+from trajik.results.plots import TITLE_Y, pyplot, save_figure
 from trajik.results.trajectory import JointTrajectory
 
 __all__ = ["plot_postures", "posture_points"]
@@ -132,5 +132,5 @@ def plot_postures(
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    ax.set_title(title or f"{chain.name}: postures every {step} samples")
+    ax.set_title(title or f"{chain.name}: postures every {step} samples", y=TITLE_Y)
     return save_figure(fig, path, overwrite)
