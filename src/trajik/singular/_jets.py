@@ -359,30 +359,55 @@ def sampled_roots(
     """Instants where a function sampled at times ``t`` vanishes (e.g. ``η_d2`` of the IRb-6).
 
     Zeros are the samples where ``f == 0`` and one root per sign change between samples,
-    refined by Brent's method on ``f_fn`` if given, else on the cubic Hermite interpolant of
-    ``(f, f_dot)`` if rates are given, else linearly. Touching zeros between samples (no sign
-    change) are not seen.
+    refined by bisection (to adjacent floating-point numbers) on ``f_fn`` if given, else on the
+    cubic Hermite interpolant of ``(f, f_dot)`` if rates are given, else linearly. Touching
+    zeros between samples (no sign change) are not seen.
 
     Returns
     -------
     ndarray, shape (n_roots,)
         Sorted roots [s].
     """
-    from scipy.interpolate import CubicHermiteSpline  # (lazily: ~0.5 s to import)
-    from scipy.optimize import brentq
-
     t, e = np.asarray(t, dtype=float), np.asarray(f, dtype=float)
+    rate = None if f_dot is None else np.asarray(f_dot, dtype=float)
     roots = list(t[e == 0.0])
-    fn = f_fn
-    if fn is None and f_dot is not None and t.size > 1:
-        fn = CubicHermiteSpline(t, e, np.asarray(f_dot, dtype=float))
     for i in np.flatnonzero(e[:-1] * e[1:] < 0.0):
         ta, tb = float(t[i]), float(t[i + 1])
-        if fn is None:
-            roots.append(ta - e[i] * (tb - ta) / (e[i + 1] - e[i]))
+        if f_fn is not None:
+            roots.append(_bisect(f_fn, ta, tb))
+        elif rate is not None:
+            roots.append(_bisect(_hermite(ta, tb, e[i], e[i + 1], rate[i], rate[i + 1]), ta, tb))
         else:
-            roots.append(float(brentq(fn, ta, tb, xtol=1e-15, rtol=4 * np.finfo(float).eps)))
+            roots.append(ta - e[i] * (tb - ta) / (e[i + 1] - e[i]))
     return np.sort(np.asarray(roots, dtype=float))
+
+
+def _hermite(ta: float, tb: float, fa: float, fb: float, da: float,
+             db: float) -> Callable[[float], float]:
+    """The cubic through ``(ta, fa)``, ``(tb, fb)`` with slopes ``da``, ``db`` there."""
+    h = tb - ta
+    slope = (fb - fa) / h
+    c2 = (3.0 * slope - 2.0 * da - db) / h
+    c3 = (da + db - 2.0 * slope) / h**2
+    return lambda x: float(fa + (x - ta) * (da + (x - ta) * (c2 + (x - ta) * c3)))
+
+
+def _bisect(fn: Callable[[float], float], ta: float, tb: float) -> float:
+    """A root of ``fn`` between ``ta`` and ``tb``, where it changes sign, to the last bit.
+
+    (Plain bisection, ~40 halvings for a millisecond: exact to the float spacing, and no
+    SciPy import, 0.4 s here, for the few roots a trajectory has.)
+    """
+    negative = fn(ta) < 0.0
+    while ta < (mid := 0.5 * (ta + tb)) < tb:
+        value = fn(mid)
+        if value == 0.0:
+            return mid
+        if (value < 0.0) == negative:
+            ta = mid
+        else:
+            tb = mid
+    return ta
 
 
 def values_at_roots(t: FloatArray, a: Jet, b: Jet) -> tuple[FloatArray, FloatArray, FloatArray]:
