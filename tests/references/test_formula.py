@@ -174,7 +174,6 @@ def _imports_sympy(code):
 
 def test_import_does_not_import_sympy():
     assert not _imports_sympy("import trajik.references")
-    # ...and the check can see it once a formula is built.
-    assert _imports_sympy(
-        "from trajik.references import FormulaReference\nFormulaReference(['t'], 1.0)"
-    )
+    # ...and the check can see it once SymPy compiles a formula (a reference built again from
+    # the formula cache may not need it: tests/references/test_formula_cache.py)
+    assert _imports_sympy("from trajik.references import formula\nformula._differentiate(('t',))")

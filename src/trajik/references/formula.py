@@ -30,6 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from trajik import validation
 from trajik.exceptions import InvalidReference
+from trajik.references import _formula_cache
 from trajik.references._validate import degree_mask
 from trajik.references.base import Samples, VectorReference, hold_outside
 
@@ -298,10 +299,21 @@ def _check_digits(expr: Any) -> float:
 
 @functools.lru_cache(maxsize=64)
 def _compile(expressions: tuple[str, ...]) -> tuple[Callable[[Array], list[Any]], ...]:
-    """Parse, differentiate three times and lambdify; one function per derivative order.
+    """One function per derivative order: SymPy's (:func:`_differentiate`), or the same kept.
 
-    Kept per process (SymPy takes ~0.5 s here): the same formulas are compiled once.
+    Kept per process, and on disk (:mod:`trajik.references._formula_cache`): SymPy takes
+    ~0.7 s here to import and compile the IRb-6 reference.
     """
+    kept = _formula_cache.load(expressions)
+    if kept is not None:
+        return kept
+    functions = _differentiate(expressions)
+    _formula_cache.store(expressions, functions)
+    return functions
+
+
+def _differentiate(expressions: tuple[str, ...]) -> tuple[Callable[[Array], list[Any]], ...]:
+    """Parse, differentiate three times and lambdify; one function per derivative order."""
     import sympy
     from sympy.parsing.sympy_parser import convert_xor, parse_expr, standard_transformations
 
