@@ -133,6 +133,10 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     _warm_demo(names, quiet=getattr(args, "quiet", False))
     done = {}
     # the figures are drawn by a second process while this one solves the next demo
+    if "irb6" in names:
+        from trajik.demos.irb6 import load_drawing_kernels
+
+        load_drawing_kernels()  # (for the drawing process to inherit)
     with Background() as drawing:
         for name in names:
             out = root / name if args.name == "all" else root

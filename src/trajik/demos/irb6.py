@@ -37,8 +37,8 @@ from trajik.singular import irb6
 from trajik.singular.inversion import invert_irb6, normal_form_trajectory
 from trajik.tracking import time_grid, track
 
-__all__ = ["IRB6_METHODS", "PAPER_FORMULAS", "Example27", "paper_reference", "run_irb6",
-           "solve_example27"]
+__all__ = ["IRB6_METHODS", "PAPER_FORMULAS", "Example27", "load_drawing_kernels",
+           "paper_reference", "run_irb6", "solve_example27"]
 
 #: Method name -> (scheme, generic passage) of the CLIK runs; ``normal-form`` has no scheme.
 IRB6_METHODS: dict[str, tuple[Scheme | None, bool]] = {
@@ -242,6 +242,18 @@ def run_irb6(out: Path, method: str = "normal-form", overwrite: bool = False,
     (drawing or Background(enabled=False)).submit(
         _draw, main, paths, method, overwrite, target, {**main.summary(), **extra})
     return main, rows
+
+
+def load_drawing_kernels() -> None:
+    """Load the kernels the figures of :func:`run_irb6` use (joint frames, batched FK).
+
+    Before a drawing process is forked (:class:`trajik._background.Background`): it inherits
+    them, instead of loading them from the cache once more (~1 s of CPU, measured).
+    """
+    chain = presets.irb6_on_track()
+    q = np.zeros((2, chain.dof))
+    chain.fk(q)
+    chain.frames(q[0])
 
 
 def _draw(main: JointTrajectory, paths: list[Path], method: str, overwrite: bool,
