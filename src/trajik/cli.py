@@ -605,12 +605,13 @@ def run() -> NoReturn:
     Python's own exit frees, one by one, every object the run made (Numba's compiled kernels,
     matplotlib's artists: 0.45-0.8 s after ``trajik demo``, measured); the operating system
     takes the memory back at once. Exit handlers still run and the standard streams are flushed
-    first; with a thread still running, Python's own exit waits for it as usual.
+    first; with a thread still running, or under a profiler or coverage (which write their
+    results at Python's exit), Python's own exit runs as usual.
     """
     code = main()
     others = [t for t in threading.enumerate()
               if t is not threading.main_thread() and not t.daemon and t.is_alive()]
-    if others:
+    if others or sys.getprofile() is not None or sys.gettrace() is not None:
         sys.exit(code)
     atexit._run_exitfuncs()
     try:

@@ -134,8 +134,7 @@ class JointTrajectory:
         with atomic_open(p, "w", overwrite=overwrite, newline="") as fh:
             w = csv.writer(fh)
             w.writerow(self.csv_header(degrees))
-            for row in data:
-                w.writerow([repr(float(v)) for v in row])
+            w.writerows(data.tolist())  # (the csv module writes a float as its repr)
         return p
 
     def to_npz(self, path: str | Path, overwrite: bool = False) -> Path:
