@@ -141,6 +141,27 @@ def work_buffers(nj: int, dof: int, m: int, mo: int = 0) -> Work:
 
 
 
+def law_calls(inv: int, second: bool, transpose: bool, redundancy: bool, m: int,
+              dof: int) -> tuple[bool | None, bool | None]:
+    """The switches ``(rate, general)`` of :func:`evaluate_law`: True for a call the law makes.
+
+    ``rate``: :func:`_first_order_qdd`, the acceleration of a first-order inverse law without
+    redundancy. ``general``: :func:`_apply_factored_inverse`, every generalised inverse but the
+    exact inverse of a square Jacobian (solved with its factorisation). None for a call the
+    law never makes: Numba then does not compile it (about a third of the PUMA loop's compile
+    for the pair; see ARCHITECTURE.md, "Compile only what a run uses").
+
+    >>> law_calls(EXACT, second=True, transpose=False, redundancy=False, m=3, dof=3)
+    (None, None)
+    >>> law_calls(PINV, second=False, transpose=False, redundancy=False, m=3, dof=7)
+    (True, True)
+    """
+    plain = not transpose and not redundancy  # (redundancy_into inverts by itself)
+    rate = True if plain and not second else None
+    general = True if plain and not (inv == EXACT and m == dof) else None
+    return rate, general
+
+
 def singular_and_factor(square, Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag, solve, rhs,
                         out):
     """:func:`_singular_and_factor` for the size class ``square`` of the run.
@@ -324,8 +345,8 @@ def law_rhs(law, m, dof, Jt, dr, qd, e, edot, vref, aref, K, Kp, Kd, rhs):
 
 
 @njit(cache=True, fastmath={"contract"}, forceinline=True)
-def evaluate_law(chain, identity, square, task, scheme, red, q, qd, xref, vref, aref, w, x, e,
-                 edot, predict):
+def evaluate_law(chain, identity, square, task, scheme, red, rate, general, q, qd, xref, vref,
+                 aref, w, x, e, edot, predict):
     """Evaluate the law at the state ``q, qd``. Returns ``(flags, sigma, manip, detT, detJ)``.
 
     ``xref, vref, aref`` are the reference rows; the task value, error and error rate go into
@@ -339,7 +360,8 @@ def evaluate_law(chain, identity, square, task, scheme, red, q, qd, xref, vref, 
     of its arrays, ``scheme`` without its redundancy), ``red`` the scheme's
     :class:`~trajik._kernels.packing.RedundancyArrays`, or None when it is off: Numba then
     compiles the law without the redundancy kernels. ``square`` is the run's size class (see
-    :func:`singular_and_factor`). Allocation-free.
+    :func:`singular_and_factor`), ``rate`` and ``general`` the calls the law makes (see
+    :func:`law_calls`). Allocation-free.
     """
     chain_fixed, chain_axis, chain_kind, coupling, offset = chain
     pos_rows, orient, iseq, rev, A, b = task
@@ -399,9 +421,12 @@ def evaluate_law(chain, identity, square, task, scheme, red, q, qd, xref, vref, 
         if tscale < 1.0:
             flags |= FLAG_TASK_SCALED
     elif not transpose:
-        # (the exact inverse of a square J was solved with the factorisation)
-        ok = solved or _apply_factored_inverse(w.Jt, m, dof, inv, lam2, det, w.rhs, w.out, w.G,
-                                               w.LU, w.piv, w.y)
+        # (the exact inverse of a square J was solved with the factorisation, unless J is
+        # singular: then nothing else is either)
+        ok = solved
+        if general is not None:
+            ok = solved or _apply_factored_inverse(w.Jt, m, dof, inv, lam2, det, w.rhs, w.out,
+                                                   w.G, w.LU, w.piv, w.y)
     if not ok:  # the generalised inverse failed: the output is undefined
         flags |= FLAG_SINGULAR
         for j in range(dof):
@@ -416,13 +441,10 @@ def evaluate_law(chain, identity, square, task, scheme, red, q, qd, xref, vref, 
             flags |= FLAG_VELOCITY_LIMIT
             for j in range(dof):
                 w.out[j] *= scale
-        rate = False
-        if red is None:
-            if not transpose:
-                _first_order_qdd(chain, identity, task, inv, transpose, K, lam2, q, xref, vref,
-                                 aref, w, x, e)
-                rate = True
-        if not rate:
+        if rate is not None:
+            _first_order_qdd(chain, identity, task, inv, transpose, K, lam2, q, xref, vref, aref,
+                             w, x, e)
+        else:
             for j in range(dof):
                 w.qdd[j] = np.nan
     return flags, sigma, manip, detT, detJ

@@ -49,6 +49,8 @@ class StepArgs(NamedTuple):
     task: tuple[Any, ...]
     scheme: tuple[Any, ...]
     red: tuple[Any, ...] | None
+    rate: bool | None  # the law's calls (trajik._kernels.laws.law_calls)
+    general: bool | None
     rk4: bool
     t: NDArray[np.float64]  # (at least k + 2,) the time grid (s)
     ref: tuple[NDArray[np.float64], ...]  # (x_d, xd_d, xdd_d) rows of the step
@@ -236,16 +238,17 @@ def run_step(args, k):
     2`` when the step failed on its way to ``k + 1`` (``FLAGS[k + 1]``). A failed step leaves
     ``q`` and ``qd`` as they were.
     """
-    (chain, identity, square, task, scheme, red, rk4, t, ref, q, qd, band_arrays, limits,
-     err_tol2, outputs, FLAGS, work, sample, stages) = args
+    (chain, identity, square, task, scheme, red, rate, general, rk4, t, ref, q, qd, band_arrays,
+     limits, err_tol2, outputs, FLAGS, work, sample, stages) = args
     for rows in ref:
         for i in range(rows.shape[0]):
             for j in range(rows.shape[1]):
                 if not np.isfinite(rows[i, j]):
                     return -1
     FLAGS[k + 1] = 0  # (what an earlier run left there would read as this step's failure)
-    done = _run(chain, identity, square, task, scheme, red, rk4, t[:k + 2], k, k + 1, ref, q, qd,
-                band_arrays, limits, err_tol2, outputs, FLAGS, work, sample, stages, None)
+    done = _run(chain, identity, square, task, scheme, red, rate, general, rk4, t[:k + 2], k,
+                k + 1, ref, q, qd, band_arrays, limits, err_tol2, outputs, FLAGS, work, sample,
+                stages, None)
     if done == k + 1 and FLAGS[k + 1] != 0:
         # the state went past sample k and failed there (an RK4 stage on a singularity, a
         # jump): back to the state of sample k, as recorded
