@@ -1,6 +1,7 @@
 """trajik._background: calls in order in a forked process; failures surface; a stop is clean."""
 
 import os
+import pickle
 import time
 
 import pytest
@@ -97,3 +98,9 @@ def test_a_stop_of_the_caller_stops_the_child_and_leaves_no_file(tmp_path):
     assert time.perf_counter() - tic < 10.0  # not waited for
     assert not process.is_alive()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["started"]  # no file, no temporary
+
+
+@needs_fork
+def test_a_call_that_cannot_travel_fails_at_once():
+    with pytest.raises((AttributeError, TypeError, pickle.PicklingError)), Background() as bg:
+        bg.submit(lambda: None)

@@ -64,6 +64,19 @@ def test_console_entry_smoke():
     assert proc.stdout.strip() == f"trajik {__version__}"
 
 
+def test_console_entry_exits_at_once_with_everything_printed(capsys):
+    # run() leaves by os._exit: what main() printed to a pipe must still arrive, with its code
+    assert main(["robots"]) == 0
+    printed = capsys.readouterr().out
+    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    proc = subprocess.run([sys.executable, "-m", "trajik.cli", "robots"], capture_output=True,
+                          text=True, env=env, timeout=120, check=False)
+    assert (proc.returncode, proc.stdout) == (0, printed)
+    proc = subprocess.run([sys.executable, "-m", "trajik.cli", "demo", "nonsense"],
+                          capture_output=True, text=True, env=env, timeout=120, check=False)
+    assert proc.returncode == 2 and "invalid choice: 'nonsense'" in proc.stderr
+
+
 @pytest.mark.parametrize("command", ["robots", "demo", "run", "check", "plot"])
 def test_help_of_each_command_has_an_example(command, capsys):
     assert main([command, "--help"]) == 0

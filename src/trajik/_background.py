@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import pickle
 import signal
 import traceback
 from collections.abc import Callable
@@ -50,7 +51,7 @@ def _serve(jobs: Any, conn: Connection) -> None:
     signal.signal(signal.SIGTERM, _interrupt)
     try:
         while (job := jobs.get()) is not None:
-            fn, args, kwargs = job
+            fn, args, kwargs = pickle.loads(job)
             try:
                 fn(*args, **kwargs)
             except Exception as exc:
@@ -111,7 +112,9 @@ class Background:
         if self._conn is None:
             fn(*args, **kwargs)
             return
-        self._jobs.put((fn, args, kwargs))
+        # pickled here, so that a call that cannot travel fails now (the queue's thread would
+        # only print it, and the answer never come)
+        self._jobs.put(pickle.dumps((fn, args, kwargs), protocol=pickle.HIGHEST_PROTOCOL))
         self._pending += 1
 
     def close(self) -> None:
