@@ -1,17 +1,26 @@
 """trajik._background: calls in order in a forked process; failures surface; a stop is clean."""
 
+import multiprocessing
 import os
 import pickle
 import time
 
 import pytest
 
+from trajik import _background
 from trajik._background import Background, BackgroundFailure
 from trajik._files import atomic_open
 from trajik.exceptions import InvalidInput
 
-needs_fork = pytest.mark.skipif(not Background().parallel,
-                                reason="no fork, or a single core: the calls run inline")
+
+@pytest.fixture(autouse=True)
+def free_core(monkeypatch):
+    """The machine's load is not the tests' business: a core is free (where fork exists)."""
+    monkeypatch.setattr(_background, "_free_cores", lambda: 1.0)
+
+
+needs_fork = pytest.mark.skipif("fork" not in multiprocessing.get_all_start_methods(),
+                                reason="no fork here: the calls run inline")
 
 
 def _append(path, text):
@@ -104,3 +113,11 @@ def test_a_stop_of_the_caller_stops_the_child_and_leaves_no_file(tmp_path):
 def test_a_call_that_cannot_travel_fails_at_once():
     with pytest.raises((AttributeError, TypeError, pickle.PicklingError)), Background() as bg:
         bg.submit(lambda: None)
+
+
+def test_without_a_free_core_the_calls_run_at_once(tmp_path, monkeypatch):
+    monkeypatch.setattr(_background, "_free_cores", lambda: 0.4)
+    with Background() as bg:
+        assert not bg.parallel
+        bg.submit(_pid, tmp_path / "pid")
+        assert int((tmp_path / "pid").read_text()) == os.getpid()

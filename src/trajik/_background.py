@@ -3,8 +3,9 @@
 :class:`Background` hands calls to a child process forked from the caller (Linux: ``fork``,
 so the child starts with everything the caller has imported, and the calls' arguments travel
 pickled through a pipe) and runs them in order while the caller goes on. Where forking is not
-available, or the process may use a single core, the calls run at once in the caller instead:
-the same results, without the overlap.
+available, or no core is free (the cores the process may use, less the load average of the
+last minute), the calls run at once in the caller instead: the same results, without the
+overlap.
 
 Failures are never lost: :meth:`Background.close` waits for every call and raises the first
 failure (a :class:`~trajik.exceptions.TrajikError` keeps its message, anything else carries the
@@ -35,11 +36,16 @@ class BackgroundFailure(RuntimeError):
     """A call run in the background process failed unexpectedly (a bug, a full disk)."""
 
 
-def _cores() -> int:
+def _free_cores() -> float:
+    """Cores this process may use, less the load of the last minute (what is running)."""
     try:
-        return len(os.sched_getaffinity(0))
+        cores = len(os.sched_getaffinity(0))
     except AttributeError:  # (not on every platform)
-        return os.cpu_count() or 1
+        cores = os.cpu_count() or 1
+    try:
+        return cores - os.getloadavg()[0]
+    except OSError:  # (no load figure here)
+        return float(cores - 1)
 
 
 def _interrupt(signum: int, frame: Any) -> None:
@@ -69,8 +75,8 @@ class Background:
     Parameters
     ----------
     enabled : bool, optional
-        False runs every call at once in the caller (as does a platform without ``fork`` or a
-        process limited to one core).
+        False runs every call at once in the caller (as does a platform without ``fork``, or a
+        machine without a free core).
 
     Examples
     --------
@@ -84,7 +90,9 @@ class Background:
 
     def __init__(self, enabled: bool = True) -> None:
         forks = "fork" in multiprocessing.get_all_start_methods()
-        self.parallel = enabled and forks and _cores() >= 2
+        # A second process pays only on a core that is free: on a busy one it slows the caller
+        # (measured, the demo with both cores taken: 7.4 s against 6.9 s drawn inline).
+        self.parallel = enabled and forks and _free_cores() >= 1.0
         self._conn: Connection | None = None
         self._jobs: Any = None
         self._process: Any = None
