@@ -111,18 +111,15 @@ def _fmt(v: object) -> str:
     return f"{v:.2e}" if isinstance(v, float) else str(v)
 
 
-def _demo_runner(name: str, method: str) -> Callable[[Path, bool, Any], Any]:
+def _demo_runner(name: str, method: str) -> Callable[[Path, bool], Any]:
     from trajik import demos
 
     if name == "puma":
-        return lambda out, force, drawing: demos.run_puma(out, overwrite=force, drawing=drawing)
-    return lambda out, force, drawing: demos.run_irb6(out, method=method, overwrite=force,
-                                                      drawing=drawing)
+        return lambda out, force: demos.run_puma(out, overwrite=force)
+    return lambda out, force: demos.run_irb6(out, method=method, overwrite=force)
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
-    from trajik._background import Background
-
     names = ["puma", "irb6"] if args.name == "all" else [args.name]
     runners = {n: _demo_runner(n, args.method) for n in names}
     if args.out is None:
@@ -131,19 +128,12 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         root = Path(args.out)
         _refuse_existing(root, args.force, "--out")
     _warm_demo(names, quiet=getattr(args, "quiet", False))
-    done = {}
-    # the figures are drawn by a second process while this one solves the next demo
-    if "irb6" in names:
-        from trajik.demos.irb6 import load_drawing_kernels
-
-        load_drawing_kernels()  # (for the drawing process to inherit)
-    with Background() as drawing:
-        for name in names:
-            out = root / name if args.name == "all" else root
-            done[name] = (out, runners[name](out, args.force, drawing))
     code = EXIT_OK
-    for name, (out, result) in done.items():
+    for name in names:
+        runner = runners[name]
+        out = root / name if args.name == "all" else root
         print(f"trajik demo {name} -> {out}/")
+        result = runner(out, args.force)
         traj, rows = result if isinstance(result, tuple) else (result, None)
         if rows:
             _print_table(rows, _DEMO_COLUMNS[name])

@@ -25,7 +25,6 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from trajik import presets
-from trajik._background import Background
 from trajik.exceptions import InvalidInput
 from trajik.references import FormulaReference, Samples, VectorReference
 from trajik.results.plots import plot_joints
@@ -37,8 +36,8 @@ from trajik.singular import irb6
 from trajik.singular.inversion import invert_irb6, normal_form_trajectory
 from trajik.tracking import time_grid, track
 
-__all__ = ["IRB6_METHODS", "PAPER_FORMULAS", "Example27", "load_drawing_kernels",
-           "paper_reference", "run_irb6", "solve_example27"]
+__all__ = ["IRB6_METHODS", "PAPER_FORMULAS", "Example27", "paper_reference", "run_irb6",
+           "solve_example27"]
 
 #: Method name -> (scheme, generic passage) of the CLIK runs; ``normal-form`` has no scheme.
 IRB6_METHODS: dict[str, tuple[Scheme | None, bool]] = {
@@ -173,12 +172,11 @@ def _events(traj: JointTrajectory) -> list[dict[str, Any]]:
     return [ev.as_dict() for ev in traj.events if ev.kind in kinds]
 
 
-def run_irb6(out: Path, method: str = "normal-form", overwrite: bool = False,
-             drawing: Background | None = None) -> tuple[JointTrajectory, list[dict[str, Any]]]:
+def run_irb6(out: Path, method: str = "normal-form",
+             overwrite: bool = False) -> tuple[JointTrajectory, list[dict[str, Any]]]:
     """Run Muszyński & Tchoń's example into ``out``: trajectory, summary.json, joints, postures.
 
-    All four methods are run and compared; the chosen one is written. The figures and
-    report.html are drawn by ``drawing`` if given (written when it closes), else at once.
+    All four methods are run and compared; the chosen one is written.
 
     Parameters
     ----------
@@ -187,7 +185,6 @@ def run_irb6(out: Path, method: str = "normal-form", overwrite: bool = False,
     method : {"normal-form", "generic", "dls", "resolved-rate"}
     overwrite : bool
         Replace existing files; otherwise an existing one is refused before anything is solved.
-    drawing : Background, optional
 
     Returns
     -------
@@ -238,36 +235,16 @@ def run_irb6(out: Path, method: str = "normal-form", overwrite: bool = False,
     main.to_csv(paths[0], overwrite)
     main.write_summary(paths[1], overwrite, extra=extra)
     main.to_npz(paths[4], overwrite)
-    target = paper_reference().sample(main.t).x[:, :3]
-    (drawing or Background(enabled=False)).submit(
-        _draw, main, paths, method, overwrite, target, {**main.summary(), **extra})
-    return main, rows
-
-
-def load_drawing_kernels() -> None:
-    """Load the kernels the figures of :func:`run_irb6` use (joint frames, batched FK).
-
-    Before a drawing process is forked (:class:`trajik._background.Background`): it inherits
-    them, instead of loading them from the cache once more (~1 s of CPU, measured).
-    """
-    chain = presets.irb6_on_track()
-    q = np.zeros((2, chain.dof))
-    chain.fk(q)
-    chain.frames(q[0])
-
-
-def _draw(main: JointTrajectory, paths: list[Path], method: str, overwrite: bool,
-          target: np.ndarray, summary: dict[str, Any]) -> None:
-    """The figures of :func:`run_irb6` (``paths`` as in ``_FILES``) and the report."""
     label = f"IRb-6, example (27), {method}"
     plot_joints(main, paths[2], joints=[0, 1, 2, 3], overwrite=overwrite,
                 title=f"{label}: joint a) positions, b) velocities, c) accelerations")
     plot_postures(presets.irb6_on_track(), main, paths[3], every=250, plane=(0, 2),
-                  target=target, overwrite=overwrite,
+                  target=paper_reference().sample(main.t).x[:, :3], overwrite=overwrite,
                   title=f"{label}: postures every 0.25 s over the track (y1-y3 plane)")
     write_report(paths[5], main, title=label, figures={"joints": paths[2], "postures": paths[3]},
-                 summary=summary, overwrite=overwrite,
+                 summary={**main.summary(), **extra}, overwrite=overwrite,
                  description="Muszyński & Tchoń's example (27): the IRb-6 on a track follows an "
                  "ellipse through the singular configuration q2 = 90 deg at t0 = 3 s; "
                  f"solved by the {method} method, compared with the other methods in the "
                  "summary's comparison table.")
+    return main, rows

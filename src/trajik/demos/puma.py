@@ -14,7 +14,6 @@ from typing import Any
 import numpy as np
 
 from trajik import presets
-from trajik._background import Background
 from trajik.kinematics.tasks import Task
 from trajik.models import Chain
 from trajik.references import Hold, Line, PathReference, Sinusoidal
@@ -71,12 +70,10 @@ PUMA_COMPARISON = (
 """The comparison of ``trajik demo puma``: laws (11), (9), (6) and (5) of the CLIK paper."""
 
 
-def run_puma(out: Path, overwrite: bool = False, drawing: Background | None = None,
-             ) -> tuple[JointTrajectory, list[dict[str, Any]]]:
+def run_puma(out: Path, overwrite: bool = False) -> tuple[JointTrajectory, list[dict[str, Any]]]:
     """Run the CLIK paper's example into ``out``: trajectory.csv/.npz, summary.json and figures.
 
-    Returns the paper's run and a comparison table (one row per scheme/integrator). The figures
-    and report.html are drawn by ``drawing`` if given (written when it closes), else at once.
+    Returns the paper's run and a comparison table (one row per scheme/integrator).
     """
     out.mkdir(parents=True, exist_ok=True)
     rows: list[dict[str, Any]] = []
@@ -101,12 +98,6 @@ def run_puma(out: Path, overwrite: bool = False, drawing: Background | None = No
     main.to_npz(out / "trajectory.npz", overwrite)
     extra = {"demo": "puma", "comparison": rows}
     main.write_summary(out / "summary.json", overwrite, extra=extra)
-    (drawing or Background(enabled=False)).submit(_draw, main, out, overwrite, extra)
-    return main, rows
-
-
-def _draw(main: JointTrajectory, out: Path, overwrite: bool, extra: dict[str, Any]) -> None:
-    """The figures of :func:`run_puma` and the report that embeds them."""
     title = "PUMA 560 arm, scheme (11), Euler 2 ms"
     plot_errors(main, out / "errors.png", overwrite, title=f"{title}: a) ||e||, b) ||edot||")
     plot_joints(main, out / "joints.png", overwrite=overwrite)
@@ -117,3 +108,4 @@ def _draw(main: JointTrajectory, out: Path, overwrite: bool, extra: dict[str, An
                  "along a 0.5 m line in 0.5 s (sinusoidal velocity profile), scheme (11) with "
                  "Kp = 100, Kd = 20, forward Euler at 2 ms; the other schemes are in the "
                  "summary's comparison table.")
+    return main, rows
