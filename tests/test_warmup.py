@@ -38,8 +38,13 @@ def test_every_case_runs_and_reaches_its_kind_of_loop():
         result = case.run()
         if isinstance(result, JointTrajectory):  # solved to its end
             assert result.status in ("ok", "events"), case.name
-    kinds = {(sig[2], sig[5], sig[21]) for sig in loop._run.signatures}  # square, red, passage
-    assert len(kinds) >= 5  # the size classes, redundancy and the passage each compiled apart
+    import inspect
+
+    names = list(inspect.signature(loop._run.py_func).parameters)
+    switches = [names.index(n) for n in ("square", "red", "rate", "general", "passage")]
+    kinds = {tuple(sig[i] for i in switches) for sig in loop._run.signatures}
+    # the size classes, redundancy, the law's calls and the passage each compiled apart
+    assert len(kinds) >= 7
 
 
 def test_bad_warmup_requests_are_named():

@@ -78,13 +78,41 @@ def _pose() -> object:
     return track(robot, pose, q0=q0, dt=0.002, task=Task.pose())
 
 
-def _irb6(method: str) -> Callable[[], object]:
+def _irb6(method: str, t_start: float = 2.95) -> Callable[[], object]:
     def run() -> object:
         from trajik.demos.irb6 import solve_example27
 
-        # a window around the crossing at t0 = 3 s: the generic passage's band is in it
-        return solve_example27(method, t_start=2.95, t_end=3.05)
+        # a window of 0.1 s (around the crossing at t0 = 3 s by default)
+        return solve_example27(method, t_start=t_start, t_end=t_start + 0.1)
     return run
+
+
+def _irb6_dls() -> object:
+    # the damped inverse on the chart (the demo's "dls" method, and the singularity analysis's
+    # prediction run), and the task map over a batch of states (the analysis's Jacobians)
+    from trajik import presets
+
+    traj = _irb6("dls")()
+    presets.irb6_chart().jacobian(presets.irb6_on_track(), traj.q)
+    return traj
+
+
+def _irb6_passage() -> object:
+    # the passage loop alone (the demo's "generic" method), on a reference laid out by hand: the
+    # analysis that plans a band in a real run compiles in "irb6-dls", on another core meanwhile
+    from trajik import presets
+    from trajik._kernels.passage import PASSAGE
+    from trajik.integration import Band, Sampled, integrate
+    from trajik.kinematics import TaskReference
+    from trajik.schemes import Scheme
+
+    chain, task, n, dt = presets.irb6_on_track(), presets.irb6_chart(), 3, 1e-3
+    q0 = np.array([0.0, 0.4, 0.3, -0.2, 0.5, 0.1])
+    # (the values do not matter: a run of any values compiles the same kernels)
+    ref = TaskReference(np.zeros((1, task.nx)), np.zeros((1, task.m)), np.zeros((1, task.m)))
+    sampled = Sampled(dt * np.arange(n, dtype=np.float64), dt, task, ref, "rk4")
+    band = Band(2.0, np.full(task.m, 50.0), np.array([[dt, dt]]), PASSAGE)
+    return integrate(chain, Scheme("inverse", K=50.0), sampled, q0, np.zeros(6), band=band)
 
 
 def _panda(objectives: bool) -> Callable[[], object]:
@@ -115,20 +143,23 @@ def _tracker() -> object:
 
 
 CASES: tuple[WarmupCase, ...] = (
+    WarmupCase("irb6-passage", "6 joints, Euler-angle chart, singular passage",
+               _irb6_passage),
+    WarmupCase("irb6-dls", "6 joints, Euler-angle chart, damped inverse; the task map",
+               _irb6_dls),
     WarmupCase("puma", "3-joint arm, position task (the PUMA demo's loop)", _puma_loop),
-    WarmupCase("puma-support", "the PUMA demo's reference and forward kinematics",
-               _puma_support),
-    WarmupCase("irb6", "6 joints, Euler-angle chart (the IRb-6 demo's other methods)",
-               _irb6("dls")),
-    WarmupCase("irb6-passage", "6 joints, Euler-angle chart, singular passage", _irb6("generic")),
+    WarmupCase("irb6", "6 joints, Euler-angle chart, exact inverse (the IRb-6 demo's normal "
+               "form)", _irb6("resolved-rate", t_start=1.0)),
     WarmupCase("pose", "6 joints, full pose task", _pose),
     WarmupCase("redundant", "7-joint arm, pseudo-inverse", _panda(False)),
     WarmupCase("redundancy", "7-joint arm, null-space objectives and hard limits", _panda(True)),
     WarmupCase("tracker", "the online tracker's step (3-joint arm, position task)", _tracker),
+    WarmupCase("puma-support", "the PUMA demo's reference and forward kinematics",
+               _puma_support),
 )
 """The kinds of run :func:`warm` compiles, largest first."""
 
-DEMO_CASES = ("puma", "irb6-passage", "puma-support", "irb6")
+DEMO_CASES = ("irb6-passage", "irb6-dls", "puma", "irb6", "puma-support")
 """The cases ``trajik demo`` needs."""
 
 

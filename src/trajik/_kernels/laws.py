@@ -274,13 +274,14 @@ def _apply_factored_inverse(Jt, m, dof, inv, lam2, det, rhs, out, G, LU, piv, y)
 
 
 @njit(cache=True, fastmath={"contract"}, forceinline=False)
-def _first_order_qdd(chain, identity, task, inv, transpose, K, lam2, q, xref, vref, aref, w, x,
-                     e):
+def _first_order_qdd(chain, identity, task, general, inv, transpose, K, lam2, q, xref, vref, aref,
+                     w, x, e):
     """``w.qdd = J^# (xdd_d + K edot - Jdot qd)``: a first-order inverse law's acceleration.
 
     The drift is taken at the commanded velocity ``w.out``; ``w.LU`` holds the factors of ``J``
-    at ``q`` for the exact inverse. A call, kept out of the inlined path of the second-order
-    laws.
+    at ``q`` for the exact inverse. ``general``: as for :func:`evaluate_law` (None: the exact
+    inverse of a square ``J``, and nothing of the other inverses is compiled). A call, kept out
+    of the inlined path of the second-order laws.
     """
     chain_kind, coupling = chain[2], chain[3]
     pos_rows, orient, iseq, rev, A, b = task
@@ -302,13 +303,14 @@ def _first_order_qdd(chain, identity, task, inv, transpose, K, lam2, q, xref, vr
             s += w.Jt[a, j] * w.out[j]
         # d/dt of the law's right-hand side along the solution (K is zero for an open loop)
         w.rhs[a] = aref[a] + K[a] * (vref[a] - s) - w.dr[a]
-    if inv == EXACT and m == dof:
-        # J is unchanged (same q): its factors are still in LU
+    if general is not None and not (inv == EXACT and m == dof):
+        apply_inverse(w.Jt, m, dof, inv, lam2, w.rhs, w.qdd, w.G, w.LU, w.piv, w.y)
+    else:
+        # the exact inverse of a square J, which is unchanged (same q): its factors are still
+        # in LU
         for a in range(m):
             w.qdd[a] = w.rhs[a]
         lu_solve(w.LU, m, w.piv, w.qdd)
-    else:
-        apply_inverse(w.Jt, m, dof, inv, lam2, w.rhs, w.qdd, w.G, w.LU, w.piv, w.y)
 
 
 @njit(cache=True, fastmath={"contract"}, forceinline=True)
@@ -442,8 +444,8 @@ def evaluate_law(chain, identity, square, task, scheme, red, rate, general, q, q
             for j in range(dof):
                 w.out[j] *= scale
         if rate is not None:
-            _first_order_qdd(chain, identity, task, inv, transpose, K, lam2, q, xref, vref, aref,
-                             w, x, e)
+            _first_order_qdd(chain, identity, task, general, inv, transpose, K, lam2, q, xref,
+                             vref, aref, w, x, e)
         else:
             for j in range(dof):
                 w.qdd[j] = np.nan
