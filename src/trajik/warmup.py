@@ -91,8 +91,9 @@ def _irb6_dls() -> object:
     # the damped inverse on the chart (the demo's "dls" method, and the singularity analysis's
     # prediction run), and the task map over a batch of states (the analysis's Jacobians)
     from trajik import presets
+    from trajik.demos.irb6 import solve_example27
 
-    traj = _irb6("dls")()
+    traj = solve_example27("dls", t_start=2.95, t_end=3.05)
     presets.irb6_chart().jacobian(presets.irb6_on_track(), traj.q)
     return traj
 
