@@ -65,3 +65,36 @@ def test_an_edited_kernel_is_never_loaded_stale_by_a_caller_in_another_file(tmp_
     (kernels / "probe_a.py").write_text((kernels / "probe_a.py").read_text().replace(
         "return 1", "return 2"))
     assert run() == "2"
+
+
+def test_concurrent_saves_of_one_function_keep_every_entry_its_own_code(tmp_path, monkeypatch):
+    # Two writers save new entries of one function into one cache at once, each having read
+    # the index before the other wrote it (a sleep holds that window open). Numba alone would
+    # let the second index drop the first entry, or name the other's data file; under the save
+    # lock each sees the last index, and every key loads its own data.
+    import threading
+    import time
+
+    from numba.core.caching import IndexDataCacheFile
+
+    read = IndexDataCacheFile._load_index
+
+    def slow_read(self):
+        overloads = read(self)
+        time.sleep(0.2)
+        return overloads
+
+    monkeypatch.setattr(IndexDataCacheFile, "_load_index", slow_read)
+
+    def writer(key):
+        IndexDataCacheFile(str(tmp_path), "probe-1", "stamp").save(key, f"code of {key}")
+
+    threads = [threading.Thread(target=writer, args=(k,)) for k in ("kind A", "kind B")]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    monkeypatch.setattr(IndexDataCacheFile, "_load_index", read)
+    index = IndexDataCacheFile(str(tmp_path), "probe-1", "stamp")
+    assert index.load("kind A") == "code of kind A"
+    assert index.load("kind B") == "code of kind B"
