@@ -167,9 +167,7 @@ def ready_bundle(bundle):
     return tuple(kernel_ready(v) if isinstance(v, np.ndarray) else v for v in bundle)
 
 
-# (no C-callable wrapper: nothing calls the loop as a cfunc, and the wrapper of its hundred
-# arguments is ~7 % of the compiled module)
-@njit(cache=True, fastmath={"contract"}, no_cfunc_wrapper=True)
+@njit(cache=True, fastmath={"contract"})
 def _run(chain, identity, square, task, scheme, red, rate, general, rk4, t, first, stop, ref, q,
          qd, band_arrays, limits, err_tol2, outputs, FLAGS, work, sample, stages, passage):
     """The loop of :func:`integrate`; ``q``, ``qd`` (the state) are updated in place.

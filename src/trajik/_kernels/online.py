@@ -219,7 +219,7 @@ def _carve(typingctx, floats, ints, table, spec):
     return signature(target, floats, ints, table, spec), codegen
 
 
-@njit(cache=True, no_cfunc_wrapper=True)  # (called from Python only: see _run)
+@njit(cache=True)
 def step(floats, ints, table, spec, k):
     """Sample ``k`` of the loop whose arguments :func:`pack` packed (see :func:`run_step`)."""
     return run_step(_carve(floats, ints, table, spec), k)
