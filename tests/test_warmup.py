@@ -41,10 +41,10 @@ def test_every_case_runs_and_reaches_its_kind_of_loop():
     import inspect
 
     names = list(inspect.signature(loop._run.py_func).parameters)
-    switches = [names.index(n) for n in ("square", "red", "rate", "general", "passage")]
+    switches = [names.index(n) for n in ("square", "red", "general", "passage")]
     kinds = {tuple(sig[i] for i in switches) for sig in loop._run.signatures}
-    # the size classes, redundancy, the law's calls and the passage each compiled apart
-    assert len(kinds) >= 7
+    # the size classes, redundancy, the exact and other inverses, the passage compiled apart
+    assert len(kinds) >= 6
 
 
 def test_bad_warmup_requests_are_named():
@@ -86,3 +86,43 @@ def test_the_progress_line_shows_a_compile_on_a_terminal_only():
     with warmup.CompileProgress(quiet, enabled=False, interval=0.005, after=0.0):
         compile_something()
     assert quiet.getvalue() == ""
+
+
+_DEMO_COVERAGE = r"""
+import importlib, json, pkgutil, sys
+from pathlib import Path
+from numba.core.registry import CPUDispatcher
+import trajik._kernels as kernels
+from trajik import warmup
+from trajik.demos import run_irb6, run_puma
+
+def compiled():  # every compiled (or loaded) signature of every kernel of trajik._kernels
+    out = set()
+    for info in pkgutil.iter_modules(kernels.__path__):
+        module = importlib.import_module("trajik._kernels." + info.name)
+        for name, value in vars(module).items():
+            if isinstance(value, CPUDispatcher):
+                out |= {(info.name + "." + name, str(sig)) for sig in value.signatures}
+    return out
+
+out = Path(sys.argv[1])
+for name in warmup.DEMO_CASES:
+    warmup.case_named(name).run()
+before = compiled()
+run_puma(out / "puma")
+run_irb6(out / "irb6")
+print(json.dumps(sorted({name for name, _ in compiled() - before})))
+"""
+
+
+def test_the_demo_cases_cover_every_kernel_the_demo_runs(tmp_path):
+    # trajik demo warms DEMO_CASES on all cores, then runs: a kernel they miss would compile
+    # after the warm-up, on one core (tens of seconds for a kind of loop). In a fresh process:
+    # in this one, earlier tests may have loaded the demo's kernels already.
+    import json
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", _DEMO_COVERAGE, str(tmp_path)],
+                          capture_output=True, text=True, check=True)
+    assert json.loads(proc.stdout.strip().splitlines()[-1]) == []

@@ -18,7 +18,7 @@ from trajik._kernels import loop as _loop
 from trajik._kernels import online as _online
 from trajik._kernels.borrow import kernel_ready
 from trajik._kernels.chain import is_identity
-from trajik._kernels.laws import law_calls, work_buffers
+from trajik._kernels.laws import general_inverse, work_buffers
 from trajik._kernels.packing import Outputs
 from trajik.exceptions import InvalidInput, InvalidScheme, SingularityError
 from trajik.integration import (
@@ -115,13 +115,13 @@ class Tracker:
         qd = np.zeros(dof) if qd0 is None else chain.check_q(qd0, "qd0")
         # _run's arguments as track passes them (the time grid and the outputs: _allocate's):
         # the packing keeps their types, so the one compiled loop serves both
-        rate, general = law_calls(packed.inv, packed.second, packed.transpose, red.on, m, dof)
+        general = general_inverse(packed.inv, packed.transpose, red.on, m, dof)
         self._args = _online.StepArgs(
             chain=tuple(kernel_ready(a) for a in chain.packed),
             identity=is_identity(chain.packed.coupling), square=_loop.size_class(m, dof),
             task=ready(task_arrays), scheme=ready(packed[:-1]),
             red=ready(red) if red.on else None,
-            rate=rate, general=general, rk4=integrator == "rk4", t=np.empty(0),
+            general=general, rk4=integrator == "rk4", t=np.empty(0),
             ref=(np.zeros((rows, nx)), np.zeros((rows, m)), np.zeros((rows, m))), q=q, qd=qd,
             band_arrays=(0.0, np.zeros(m), np.empty((0, 2))),
             limits=tuple(kernel_ready(a) for a in chain.limits.packed), err_tol2=self._tol2,

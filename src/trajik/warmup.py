@@ -57,11 +57,14 @@ def _puma_loop() -> object:
 
 
 def _puma_support() -> object:
-    # what the PUMA demo compiles besides the loop: its reference sampled, forward kinematics
+    # what the demos compile besides the loop: the PUMA reference sampled, forward kinematics
+    # of one state and of a batch, the joint frames (the postures figure)
     from trajik.demos.puma import puma_line
     from trajik.integration import sample_reference
 
     run = puma_line()
+    run.chain.fk(np.zeros((2, run.chain.dof)))
+    run.chain.frames(np.zeros(run.chain.dof))
     return sample_reference(run.reference, run.task, run.dt, None, None, "euler")
 
 
@@ -155,7 +158,7 @@ CASES: tuple[WarmupCase, ...] = (
     WarmupCase("redundant", "7-joint arm, pseudo-inverse", _panda(False)),
     WarmupCase("redundancy", "7-joint arm, null-space objectives and hard limits", _panda(True)),
     WarmupCase("tracker", "the online tracker's step (3-joint arm, position task)", _tracker),
-    WarmupCase("puma-support", "the PUMA demo's reference and forward kinematics",
+    WarmupCase("puma-support", "the PUMA demo's reference; forward kinematics, joint frames",
                _puma_support),
 )
 """The kinds of run :func:`warm` compiles, largest first."""

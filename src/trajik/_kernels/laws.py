@@ -141,25 +141,24 @@ def work_buffers(nj: int, dof: int, m: int, mo: int = 0) -> Work:
 
 
 
-def law_calls(inv: int, second: bool, transpose: bool, redundancy: bool, m: int,
-              dof: int) -> tuple[bool | None, bool | None]:
-    """The switches ``(rate, general)`` of :func:`evaluate_law`: True for a call the law makes.
+def general_inverse(inv: int, transpose: bool, redundancy: bool, m: int, dof: int
+                    ) -> bool | None:
+    """The switch ``general`` of :func:`evaluate_law`: True when the law inverts but not exactly.
 
-    ``rate``: :func:`_first_order_qdd`, the acceleration of a first-order inverse law without
-    redundancy. ``general``: :func:`_apply_factored_inverse`, every generalised inverse but the
-    exact inverse of a square Jacobian (solved with its factorisation). None for a call the
-    law never makes: Numba then does not compile it (about a third of the PUMA loop's compile
-    for the pair; see ARCHITECTURE.md, "Compile only what a run uses").
+    True: every generalised inverse but the exact inverse of a square Jacobian, which the
+    factorisation for sigma solves already (:func:`_apply_factored_inverse` and the inverses of
+    :func:`~trajik._kernels.linalg.apply_inverse` are compiled). None for the exact inverse of a
+    square Jacobian, a transpose law and redundancy resolution (which inverts by itself): Numba
+    then compiles none of them (a quarter of the PUMA loop's compile; see ARCHITECTURE.md,
+    "Compile only what a run uses"). First- and second-order laws share a kind: the PUMA demo
+    runs both.
 
-    >>> law_calls(EXACT, second=True, transpose=False, redundancy=False, m=3, dof=3)
-    (None, None)
-    >>> law_calls(PINV, second=False, transpose=False, redundancy=False, m=3, dof=7)
-    (True, True)
+    >>> general_inverse(EXACT, transpose=False, redundancy=False, m=3, dof=3) is None
+    True
+    >>> general_inverse(PINV, transpose=False, redundancy=False, m=3, dof=7)
+    True
     """
-    plain = not transpose and not redundancy  # (redundancy_into inverts by itself)
-    rate = True if plain and not second else None
-    general = True if plain and not (inv == EXACT and m == dof) else None
-    return rate, general
+    return True if not (transpose or redundancy or (inv == EXACT and m == dof)) else None
 
 
 def singular_and_factor(square, Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag, solve, rhs,
@@ -347,8 +346,8 @@ def law_rhs(law, m, dof, Jt, dr, qd, e, edot, vref, aref, K, Kp, Kd, rhs):
 
 
 @njit(cache=True, fastmath={"contract"}, forceinline=True)
-def evaluate_law(chain, identity, square, task, scheme, red, rate, general, q, qd, xref, vref,
-                 aref, w, x, e, edot, predict):
+def evaluate_law(chain, identity, square, task, scheme, red, general, q, qd, xref, vref, aref,
+                 w, x, e, edot, predict):
     """Evaluate the law at the state ``q, qd``. Returns ``(flags, sigma, manip, detT, detJ)``.
 
     ``xref, vref, aref`` are the reference rows; the task value, error and error rate go into
@@ -362,8 +361,8 @@ def evaluate_law(chain, identity, square, task, scheme, red, rate, general, q, q
     of its arrays, ``scheme`` without its redundancy), ``red`` the scheme's
     :class:`~trajik._kernels.packing.RedundancyArrays`, or None when it is off: Numba then
     compiles the law without the redundancy kernels. ``square`` is the run's size class (see
-    :func:`singular_and_factor`), ``rate`` and ``general`` the calls the law makes (see
-    :func:`law_calls`). Allocation-free.
+    :func:`singular_and_factor`), ``general`` whether it inverts other than exactly (see
+    :func:`general_inverse`). Allocation-free.
     """
     chain_fixed, chain_axis, chain_kind, coupling, offset = chain
     pos_rows, orient, iseq, rev, A, b = task
@@ -443,7 +442,7 @@ def evaluate_law(chain, identity, square, task, scheme, red, rate, general, q, q
             flags |= FLAG_VELOCITY_LIMIT
             for j in range(dof):
                 w.out[j] *= scale
-        if rate is not None:
+        if red is None and not transpose:
             _first_order_qdd(chain, identity, task, general, inv, transpose, K, lam2, q, xref,
                              vref, aref, w, x, e)
         else:

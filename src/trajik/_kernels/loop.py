@@ -14,7 +14,7 @@ nanoseconds matter):
 * code most runs do not use stays out of the inlined path: the singular passage, the Euler-angle
   rows, non-square Jacobians and the first-order laws' accelerations are calls;
 * and code a run does not use is not compiled for it at all: the redundancy bundle ``red``, the
-  passage state ``passage``, the law's calls ``rate`` and ``general`` and the task's Euler
+  passage state ``passage``, the inverses other than exact ``general`` and the task's Euler
   sequence are None when off, and ``square``
   (:func:`size_class`) picks one copy of the square factorisation. Numba prunes a branch on
   ``arg is None`` before typing, so each combination is its own, smaller compile (see
@@ -41,7 +41,7 @@ from trajik._kernels.flags import (
     FLAG_SINGULAR,
     FLAG_TASK_ERROR,
 )
-from trajik._kernels.laws import evaluate_law, law_calls, work_buffers
+from trajik._kernels.laws import evaluate_law, general_inverse, work_buffers
 from trajik._kernels.passage import INFO_SIZE, NO_REAL_ROOT, passage_velocity
 from trajik._kernels.tasks import task_dims
 
@@ -141,10 +141,10 @@ def integrate(chain, task, scheme, rk4, t, ref, q0, qd0, band, limits, err_tol, 
     work = work_buffers(nj, dof, m, red.rows.shape[0] + red.A.shape[0])
     work.prev[:] = qd0  # the velocity "commanded" before the first sample
     work.h[0] = t[1] - t[0] if t.shape[0] > 1 else 1.0  # (the grid is uniform)
-    rate, general = law_calls(scheme.inv, scheme.second, scheme.transpose, red.on, m, dof)
+    general = general_inverse(scheme.inv, scheme.transpose, red.on, m, dof)
     return _run(tuple(c(a) for a in chain), is_identity(chain.coupling), size_class(m, dof),
                 ready_bundle(task), ready_bundle(scheme[:-1]),
-                ready_bundle(red) if red.on else None, rate, general, bool(rk4), c(t), 0,
+                ready_bundle(red) if red.on else None, general, bool(rk4), c(t), 0,
                 t.shape[0],
                 tuple(c(a) for a in ref), np.array(q0, dtype=np.float64),
                 np.array(qd0, dtype=np.float64),
@@ -168,18 +168,19 @@ def ready_bundle(bundle):
 
 
 @njit(cache=True, fastmath={"contract"})
-def _run(chain, identity, square, task, scheme, red, rate, general, rk4, t, first, stop, ref, q,
-         qd, band_arrays, limits, err_tol2, outputs, FLAGS, work, sample, stages, passage):
+def _run(chain, identity, square, task, scheme, red, general, rk4, t, first, stop, ref, q, qd,
+         band_arrays, limits, err_tol2, outputs, FLAGS, work, sample, stages, passage):
     """The loop of :func:`integrate`; ``q``, ``qd`` (the state) are updated in place.
 
     ``chain``, ``task``, ``scheme`` (without its redundancy), ``band_arrays``, ``limits`` and
     ``outputs`` are the bundles of :mod:`trajik._kernels.packing`; ``identity``: the coupling is
     the identity; ``square`` the size class (:func:`size_class`); ``red`` the
-    :class:`~trajik._kernels.packing.RedundancyArrays` or None; ``rate`` and ``general`` the
-    law's calls (:func:`~trajik._kernels.laws.law_calls`); ``ref`` the reference rows
-    ``(x_d, xd_d, xdd_d)``, ``work`` a :class:`~trajik._kernels.laws.Work`, ``sample`` the task
-    value, error and rate at the sample, ``stages`` the :class:`Stages` of RK4 and ``passage``
-    the :class:`Passage` with the band on, else None. Samples ``first`` to ``stop - 1`` of the
+    :class:`~trajik._kernels.packing.RedundancyArrays` or None; ``general`` True when the law
+    inverts other than exactly, else None (:func:`~trajik._kernels.laws.general_inverse`);
+    ``ref`` the reference rows ``(x_d, xd_d, xdd_d)``, ``work`` a
+    :class:`~trajik._kernels.laws.Work`, ``sample`` the task value, error and rate at the
+    sample, ``stages`` the :class:`Stages` of RK4 and ``passage`` the :class:`Passage` with the
+    band on, else None. Samples ``first`` to ``stop - 1`` of the
     time grid ``t`` are run, their reference rows starting at row 0 of ``ref``; with one more
     time in ``t`` than ``stop`` (an online tracker's step), the state is integrated past the
     last sample and ``FLAGS`` needs that extra entry. The law is evaluated at one call site,
@@ -243,7 +244,7 @@ def _run(chain, identity, square, task, scheme, red, rate, general, rk4, t, firs
             if stage == 0 or not (band or held):
                 fl, sig_s, man_s, _, detJ_s = evaluate_law(
                     (fixed, axis, kind, coupling, offset), identity, square, task, scheme, rd,
-                    rate, general, sq, sqd, xref[rr], vref[rr], aref[rr], w, sx, se, sed, not rk4)
+                    general, sq, sqd, xref[rr], vref[rr], aref[rr], w, sx, se, sed, not rk4)
                 if stage == 0:
                     sig, man, detJ = sig_s, man_s, detJ_s
             if stage == 0:

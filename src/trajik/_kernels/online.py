@@ -49,8 +49,7 @@ class StepArgs(NamedTuple):
     task: tuple[Any, ...]
     scheme: tuple[Any, ...]
     red: tuple[Any, ...] | None
-    rate: bool | None  # the law's calls (trajik._kernels.laws.law_calls)
-    general: bool | None
+    general: bool | None  # (trajik._kernels.laws.general_inverse)
     rk4: bool
     t: NDArray[np.float64]  # (at least k + 2,) the time grid (s)
     ref: tuple[NDArray[np.float64], ...]  # (x_d, xd_d, xdd_d) rows of the step
@@ -238,15 +237,15 @@ def run_step(args, k):
     2`` when the step failed on its way to ``k + 1`` (``FLAGS[k + 1]``). A failed step leaves
     ``q`` and ``qd`` as they were.
     """
-    (chain, identity, square, task, scheme, red, rate, general, rk4, t, ref, q, qd, band_arrays,
-     limits, err_tol2, outputs, FLAGS, work, sample, stages) = args
+    (chain, identity, square, task, scheme, red, general, rk4, t, ref, q, qd, band_arrays, limits,
+     err_tol2, outputs, FLAGS, work, sample, stages) = args
     for rows in ref:
         for i in range(rows.shape[0]):
             for j in range(rows.shape[1]):
                 if not np.isfinite(rows[i, j]):
                     return -1
     FLAGS[k + 1] = 0  # (what an earlier run left there would read as this step's failure)
-    done = _run(chain, identity, square, task, scheme, red, rate, general, rk4, t[:k + 2], k,
+    done = _run(chain, identity, square, task, scheme, red, general, rk4, t[:k + 2], k,
                 k + 1, ref, q, qd, band_arrays, limits, err_tol2, outputs, FLAGS, work, sample,
                 stages, None)
     if done == k + 1 and FLAGS[k + 1] != 0:
