@@ -23,9 +23,12 @@ from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 from types import TracebackType
-from typing import IO, Any
+from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
+
+if TYPE_CHECKING:  # (typing only: the cases import trajik when they run)
+    from trajik.results import JointTrajectory
 
 __all__ = ["CASES", "DEMO_CASES", "CompileProgress", "WarmupCase", "cache_dir", "case_named",
            "default_jobs", "is_warm", "warm"]
@@ -81,8 +84,8 @@ def _pose() -> object:
     return track(robot, pose, q0=q0, dt=0.002, task=Task.pose())
 
 
-def _irb6(method: str, t_start: float = 2.95) -> Callable[[], object]:
-    def run() -> object:
+def _irb6(method: str, t_start: float = 2.95) -> Callable[[], JointTrajectory]:
+    def run() -> JointTrajectory:
         from trajik.demos.irb6 import solve_example27
 
         # a window of 0.1 s (around the crossing at t0 = 3 s by default)
@@ -94,9 +97,8 @@ def _irb6_dls() -> object:
     # the damped inverse on the chart (the demo's "dls" method, and the singularity analysis's
     # prediction run), and the task map over a batch of states (the analysis's Jacobians)
     from trajik import presets
-    from trajik.demos.irb6 import solve_example27
 
-    traj = solve_example27("dls", t_start=2.95, t_end=3.05)
+    traj = _irb6("dls")()
     presets.irb6_chart().jacobian(presets.irb6_on_track(), traj.q)
     return traj
 
@@ -116,7 +118,8 @@ def _irb6_passage() -> object:
     ref = TaskReference(np.zeros((1, task.nx)), np.zeros((1, task.m)), np.zeros((1, task.m)))
     sampled = Sampled(dt * np.arange(n, dtype=np.float64), dt, task, ref, "rk4")
     band = Band(2.0, np.full(task.m, 50.0), np.array([[dt, dt]]), PASSAGE)
-    return integrate(chain, Scheme("inverse", K=50.0), sampled, q0, np.zeros(6), band=band)
+    return integrate(chain, Scheme("inverse", K=50.0), sampled, q0, np.zeros(chain.dof),
+                     band=band)
 
 
 def _panda(objectives: bool) -> Callable[[], object]:

@@ -149,9 +149,8 @@ def general_inverse(inv: int, transpose: bool, redundancy: bool, m: int, dof: in
     factorisation for sigma solves already (:func:`_apply_factored_inverse` and the inverses of
     :func:`~trajik._kernels.linalg.apply_inverse` are compiled). None for the exact inverse of a
     square Jacobian, a transpose law and redundancy resolution (which inverts by itself): Numba
-    then compiles none of them (a quarter of the PUMA loop's compile; see ARCHITECTURE.md,
-    "Compile only what a run uses"). First- and second-order laws share a kind: the PUMA demo
-    runs both.
+    then compiles none of them (see ARCHITECTURE.md, "Compile only what a run uses"). First-
+    and second-order laws share a kind: the PUMA demo runs both.
 
     >>> general_inverse(EXACT, transpose=False, redundancy=False, m=3, dof=3) is None
     True
