@@ -273,16 +273,20 @@ def test_singular_start_found_by_the_solver_is_exit_2(tmp_path, capsys):
     assert line.startswith(f"trajik: {s}: run.q0: the task Jacobian is singular")
 
 
-def test_bad_scenarios_are_each_reported_and_the_others_run(tmp_path, capsys):
-    good = write(tmp_path, "good.toml", SMALL)
-    bad1 = write(tmp_path, "bad1.toml", SMALL.replace("Kp = 100", "Kp = 0"))
-    bad2 = write(tmp_path, "bad2.toml", SMALL.replace("dt = 0.005", "dt = -1"))
-    missing = tmp_path / "missing.toml"
-    out = tmp_path / "r"
+def test_bad_scenarios_are_each_reported_and_the_others_run(tmp_path, capsys, monkeypatch):
+    # relative paths: a long temporary directory (pytest-xdist's) would shorten the echoed value
+    monkeypatch.chdir(tmp_path)
+    here = Path()
+    good = write(here, "good.toml", SMALL)
+    bad1 = write(here, "bad1.toml", SMALL.replace("Kp = 100", "Kp = 0"))
+    bad2 = write(here, "bad2.toml", SMALL.replace("dt = 0.005", "dt = -1"))
+    missing = here / "missing.toml"
+    out = here / "r"
     assert main(["run", str(good), str(bad1), str(bad2), str(missing), "--out", str(out),
                  "--jobs", "1"]) == 2
     captured = capsys.readouterr()
-    errors = [line for line in captured.err.splitlines() if line.startswith("trajik: /")]
+    errors = [line for line in captured.err.splitlines()
+              if line.startswith(("trajik: bad", "trajik: missing"))]
     assert errors == [f"trajik: {bad1}: scheme.Kp: gains must be positive (got 0; expected a "
                       "number > 0 or 3 values)",
                       f"trajik: {bad2}: run.dt: must be positive (got -1; expected a number > 0)",
@@ -459,15 +463,22 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_finished_runs(tmp_path):
     import signal
     import time
 
+    n = 8
     paths = [write(tmp_path, f"s{k}.toml", SMALL.replace("length = 0.2", f"length = 0.{k + 1}"))
-             for k in range(8)]
+             for k in range(n)]
     out = tmp_path / "runs"
     env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
-    proc = subprocess.Popen([sys.executable, "-m", "trajik.cli", "run", *map(str, paths),
-                             "--out", str(out), "--jobs", "2"], env=env, text=True,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    # Ctrl-C as a terminal delivers it: a child inherits an ignored SIGINT, and its block in the
+    # calling thread, from whatever ran before in this process (under pytest-xdist the signal
+    # once never arrived); the shim clears both, then becomes trajik.
+    shim = ("import os, signal, sys; signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT}); "
+            "signal.signal(signal.SIGINT, signal.SIG_DFL); "
+            "os.execv(sys.executable, [sys.executable, *sys.argv[1:]])")
+    proc = subprocess.Popen([sys.executable, "-c", shim, "-m", "trajik.cli", "run",
+                             *map(str, paths), "--out", str(out), "--jobs", "2"], env=env,
+                            text=True, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     deadline = time.monotonic() + 240
-    while not any((out / f"s{k}").exists() for k in range(8)):
+    while not any((out / f"s{k}").exists() for k in range(n)):
         assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
         time.sleep(0.05)
     proc.send_signal(signal.SIGINT)
@@ -478,11 +489,11 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_finished_runs(tmp_path):
     status = {r[0]: r[1] for r in rows}
     assert "cancelled" in status.values()
     kept = sorted(p.name for p in out.iterdir() if p.is_dir())
-    assert kept == sorted(n for n, st in status.items() if st != "cancelled")
+    assert kept == sorted(k for k, st in status.items() if st != "cancelled"), (status, kept)
     for name in kept:  # every directory there is complete
         assert {"trajectory.csv", "trajectory.npz", "summary.json", "errors.png",
                 "report.html"} <= {p.name for p in (out / name).iterdir()}, name
     assert not [p for p in out.iterdir() if p.name.endswith(".partial")]
     # and a resumed run finishes the rest
     assert main(["run", *map(str, paths), "--out", str(out), "--resume", "--jobs", "1"]) in (0, 1)
-    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == [f"s{k}" for k in range(8)]
+    assert sorted(p.name for p in out.iterdir() if p.is_dir()) == sorted(f"s{k}" for k in range(n))
