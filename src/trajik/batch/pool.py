@@ -100,10 +100,10 @@ def warm_kernels() -> None:
 
 
 def warm_figures() -> None:
-    """Import matplotlib on its Agg backend (about a second) once, not in a worker's first job."""
-    from trajik.results.plots import pyplot
+    """Import matplotlib and its Agg canvas (about a second) once, not in a worker's first job."""
+    from trajik.results.plots import new_figure
 
-    pyplot()
+    new_figure(1.0, 1.0)
 
 
 def init_worker(ignore_sigint: bool = True, figures: bool = False,

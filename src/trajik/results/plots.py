@@ -21,8 +21,8 @@ from numpy.typing import ArrayLike
 from trajik._files import atomic_open
 from trajik.results.trajectory import JointTrajectory
 
-__all__ = ["TITLE_Y", "margins", "plot_errors", "plot_joints", "plot_limits", "plot_sigma",
-           "pyplot", "save_figure"]
+__all__ = ["TITLE_Y", "margins", "new_figure", "plot_errors", "plot_joints", "plot_limits",
+           "plot_sigma", "save_figure"]
 
 #: Height of every axes title (fraction of the axes, just above its top edge). A fixed height:
 #: matplotlib's automatic one measures the axes' tick labels once more per title to lift it over
@@ -30,14 +30,23 @@ __all__ = ["TITLE_Y", "margins", "plot_errors", "plot_joints", "plot_limits", "p
 TITLE_Y = 1.0
 
 
-def pyplot() -> Any:
-    """``matplotlib.pyplot`` on the non-interactive Agg backend (imported on first use)."""
-    import matplotlib
+def new_figure(width: float, height: float) -> Any:
+    """A matplotlib ``Figure`` of ``width`` x ``height`` inches, drawn to PNG by Agg.
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    Outside ``pyplot``: no backend is chosen or changed for the caller, no global registry
+    holds the figure (nothing to close; safe in a worker's threads), and ``pyplot`` itself is
+    never imported. matplotlib is imported on first use.
 
-    return plt
+    >>> fig = new_figure(2.0, 1.0)
+    >>> [float(v) for v in fig.get_size_inches()]
+    [2.0, 1.0]
+    """
+    from matplotlib.backends import backend_agg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(width, height))
+    backend_agg.FigureCanvasAgg(fig)
+    return fig
 
 
 def margins(fig: Any, left: float = 0.75, right: float = 0.2, bottom: float = 0.55,
@@ -53,24 +62,21 @@ def margins(fig: Any, left: float = 0.75, right: float = 0.2, bottom: float = 0.
 
 
 def save_figure(fig: Any, path: str | Path, overwrite: bool) -> Path:
-    """Save ``fig`` to ``path`` as PNG, atomically (a file there needs ``overwrite``); close it.
+    """Save ``fig`` to ``path`` as PNG, atomically (a file there needs ``overwrite``).
 
     The layout is the figure's own (see :func:`margins`): saving draws it once.
     """
     p = Path(path)
-    try:
-        with atomic_open(p, "wb", overwrite=overwrite) as fh:
-            fig.savefig(fh, format="png", dpi=110)
-    finally:
-        pyplot().close(fig)
+    with atomic_open(p, "wb", overwrite=overwrite) as fh:
+        fig.savefig(fh, format="png", dpi=110)
     return p
 
 
 def plot_errors(traj: JointTrajectory, path: str | Path, overwrite: bool = False,
                 title: str | None = None) -> Path:
     """Task error norms ``||e||`` and ``||edot||`` against time, to ``path``."""
-    plt = pyplot()
-    fig, axes = plt.subplots(2, 1, figsize=(7, 5.5), sharex=True)
+    fig = new_figure(7, 5.5)
+    axes = fig.subplots(2, 1, sharex=True)
     for ax, values, label in ((axes[0], traj.error_norm, "||e||"),
                               (axes[1], traj.error_rate_norm, "||edot||")):
         ax.plot(traj.t, values, lw=1.2)
@@ -86,10 +92,9 @@ def plot_errors(traj: JointTrajectory, path: str | Path, overwrite: bool = False
 def plot_joints(traj: JointTrajectory, path: str | Path, joints: Sequence[int] | None = None,
                 overwrite: bool = False, title: str | None = None) -> Path:
     """Positions, velocities and accelerations of ``joints`` (indices; all by default)."""
-    plt = pyplot()
     idx = list(range(traj.dof)) if joints is None else list(joints)
-    fig, axes = plt.subplots(3, len(idx), figsize=(2.6 * len(idx) + 1, 6.5), squeeze=False,
-                             sharex=True)
+    fig = new_figure(2.6 * len(idx) + 1, 6.5)
+    axes = fig.subplots(3, len(idx), squeeze=False, sharex=True)
     rows = ((traj.q, ""), (traj.qd, "'"), (traj.qdd, "''"))
     for c, j in enumerate(idx):
         name = traj.coordinates[j]
@@ -110,8 +115,8 @@ def plot_joints(traj: JointTrajectory, path: str | Path, joints: Sequence[int] |
 
 def plot_sigma(traj: JointTrajectory, path: str | Path, overwrite: bool = False) -> Path:
     """Smallest singular value of the task Jacobian against time."""
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7, 3))
+    fig = new_figure(7, 3)
+    ax = fig.subplots()
     ax.plot(traj.t, traj.sigma, lw=1.2)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("sigma_min(J)")
@@ -128,15 +133,14 @@ def plot_limits(traj: JointTrajectory, lower: ArrayLike, upper: ArrayLike,
     drawn when the run enforced its limits (``traj.task_scale``), is the factor the task was
     scaled by over time (1: whole).
     """
-    plt = pyplot()
     lower = np.asarray(lower, dtype=float)
     upper = np.asarray(upper, dtype=float)
     n = traj.dof
     panels = n + (1 if traj.task_scale is not None else 0)
     cols = min(4, panels)
     rows = -(-panels // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(3.0 * cols + 1, 2.4 * rows), squeeze=False,
-                             sharex=True)
+    fig = new_figure(3.0 * cols + 1, 2.4 * rows)
+    axes = fig.subplots(rows, cols, squeeze=False, sharex=True)
     flat = [ax for row in axes for ax in row]
     for j in range(n):
         ax = flat[j]

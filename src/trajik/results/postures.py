@@ -14,7 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from trajik.exceptions import InvalidInput
 from trajik.models import Chain
-from trajik.results.plots import TITLE_Y, pyplot, save_figure
+from trajik.results.plots import TITLE_Y, new_figure, save_figure
 from trajik.results.trajectory import JointTrajectory
 
 __all__ = ["plot_postures", "posture_points"]
@@ -110,12 +110,16 @@ def plot_postures(
     a, b = plane
     pts = posture_points(chain, traj.q[idx])
     tool = np.asarray(chain.fk(traj.q))[:, :3, 3]
-    plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7.5, 6))
+    from matplotlib import colormaps
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+
+    fig = new_figure(7.5, 6)
+    ax = fig.subplots()
     for name, seg in _guides(chain, traj.q):
         ax.plot(seg[:, a], seg[:, b], color="0.6", lw=6, solid_capstyle="butt", zorder=0,
                 label=f"guide of {name} (prismatic)")
-    cmap = plt.get_cmap("viridis")
+    cmap = colormaps["viridis"]
     span = max(float(traj.t[-1] - traj.t[0]), 1e-300)
     for k, i in enumerate(idx):
         colour = cmap(float(traj.t[i] - traj.t[0]) / span)
@@ -125,7 +129,7 @@ def plot_postures(
         tgt = np.asarray(target, dtype=float)
         ax.plot(tgt[:, a], tgt[:, b], "--", color="tab:red", lw=1.2, zorder=4,
                 label="task path")
-    mappable = plt.cm.ScalarMappable(cmap=cmap, norm=plt.Normalize(traj.t[0], traj.t[-1]))
+    mappable = ScalarMappable(cmap=cmap, norm=Normalize(traj.t[0], traj.t[-1]))
     fig.colorbar(mappable, ax=ax, label="t [s]")
     ax.set_xlabel(f"{_AXIS_NAMES[a]} [m]")
     ax.set_ylabel(f"{_AXIS_NAMES[b]} [m]")

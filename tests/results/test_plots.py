@@ -1,0 +1,75 @@
+"""trajik.results.plots: each figure written whole, at its size, and outside pyplot."""
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from trajik import presets
+from trajik.exceptions import InvalidInput
+from trajik.references import Line, PathReference, Sinusoidal
+from trajik.results.plots import plot_errors, plot_joints, plot_limits, plot_sigma
+from trajik.schemes import Scheme
+from trajik.tracking import track
+
+SRC = Path(__file__).resolve().parents[2] / "src"
+DPI = 110  # save_figure's
+
+
+@pytest.fixture(scope="module")
+def traj():
+    arm = presets.puma560_arm()
+    p0 = arm.fk(np.zeros(3))[:3, 3]
+    ref = PathReference(Line(p0, p0 + np.array([0.0, 0.1, -0.1])), Sinusoidal(), duration=0.2)
+    return arm, track(arm, ref, Scheme("resolved-acceleration", Kp=100.0, Kd=20.0),
+                      q0=np.zeros(3), dt=0.005)
+
+
+def test_each_figure_is_a_png_of_its_size_and_never_overwrites(tmp_path, traj):
+    arm, run = traj
+    sizes = {  # inches, as each function lays its panels out
+        "errors": ((7, 5.5), lambda p: plot_errors(run, p)),
+        "joints": ((2.6 * 2 + 1, 6.5), lambda p: plot_joints(run, p, joints=[0, 2])),
+        "sigma": ((7, 3), lambda p: plot_sigma(run, p)),
+        "limits": ((3.0 * 3 + 1, 2.4), lambda p: plot_limits(run, arm.limits.lower,
+                                                             arm.limits.upper, p)),
+    }
+    for name, ((w, h), draw) in sizes.items():
+        path = draw(tmp_path / f"{name}.png")
+        with Image.open(path) as im:
+            assert im.format == "PNG" and im.size == (round(w * DPI), round(h * DPI)), name
+            pixels = np.asarray(im.convert("L"))
+        assert pixels.min() < 100 < pixels.max(), name  # something dark drawn on white
+        before = path.read_bytes()
+        with pytest.raises(InvalidInput, match="exists and would be overwritten"):
+            draw(path)
+        assert path.read_bytes() == before, name
+
+
+def test_drawing_never_imports_pyplot_or_picks_a_backend(tmp_path):
+    # a library must not touch the caller's pyplot state: no figure registered, no backend set
+    code = f"""
+import sys, numpy as np
+from trajik import presets
+from trajik.references import ConstantVector
+from trajik.tracking import track
+from trajik.results.plots import plot_errors
+arm = presets.puma560_arm()
+run = track(arm, ConstantVector(arm.fk(np.zeros(3))[:3, 3], t_end=0.01), q0=np.zeros(3),
+            dt=0.005)
+plot_errors(run, {str(tmp_path / "e.png")!r})
+import matplotlib
+print("matplotlib.pyplot" in sys.modules, matplotlib.rcParams._get_backend_or_none())
+"""
+    path = os.pathsep.join(filter(None, [str(SRC), os.environ.get("PYTHONPATH")]))
+    env = {**os.environ, "PYTHONPATH": path}
+    env.pop("MPLBACKEND", None)
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         timeout=300, check=False)
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.stdout.split() == ["False", "None"]
+    assert (tmp_path / "e.png").stat().st_size > 0
