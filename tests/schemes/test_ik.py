@@ -85,3 +85,11 @@ def test_bad_settings_name_themselves(key, value):
 def test_a_bad_guess_names_q_guess():
     with pytest.raises(InvalidInput, match="q_guess"):
         solve_ik(presets.panda(), Task(), np.zeros(3), np.zeros(6))
+
+
+@pytest.mark.parametrize("target", [[True, True, ""], ["0.4", "0", "0.4"], [0.4, 0.0],
+                                    [0.4, np.nan, 0.4], [[0.4, 0.0, 0.4]], None])
+def test_a_bad_target_names_x_target(target):
+    # found by the fuzz suite's slow tier: a string cell ended in numpy's ValueError
+    with pytest.raises(InvalidInput, match=r"^x_target(\[\d+\])?: "):
+        solve_ik(presets.puma560_arm(), Task.position_only(), target, np.zeros(3))

@@ -132,10 +132,7 @@ def solve_ik(chain: Chain, task: Task, x_target: ArrayLike, q_guess: ArrayLike, 
     (True, True, True)
     """
     _check_settings(tol, max_iterations, damping, seeds)
-    target = np.asarray(x_target, dtype=float)
-    if target.shape != (task.nx,) or not np.all(np.isfinite(target)):
-        raise InvalidInput("x_target", "must be a finite task value", got=target.shape,
-                           expected=f"({task.nx},)")
+    target = validation.array(x_target, "x_target", shape=(task.nx,))
     guess = chain.check_q(q_guess, "q_guess")
     if not within_limits:
         return _descend(chain, task, target, guess, tol, max_iterations, damping, None)
