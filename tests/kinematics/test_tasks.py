@@ -99,3 +99,26 @@ def test_euler_reference_reaching_gimbal_lock_is_an_error():
     ref = PoseFromParts(ConstantVector(np.zeros(3), t_end=1.0), ConstantOrientation(np.eye(3)))
     with pytest.raises(InvalidReference, match="gimbal lock"):
         task.adapt(ref.sample(np.linspace(0, 1, 5)))
+
+
+@pytest.mark.parametrize(("build", "field"), [
+    (lambda: Task.chart("xy", [["a", 0.0, 0.0]]), "task.joint_rows"),
+    (lambda: Task.chart("xy", [[1.0, 0.0], [0.0]]), "task.joint_rows"),
+    (lambda: Task(position="xy", joint_rows=[[1.0, np.inf, 0.0]]), r"task.joint_rows\[0\]\[1\]"),
+    (lambda: Task.chart("xy", [[1.0, 0.0, 0.0]], ["x"]), "task.joint_offset"),
+])
+def test_a_bad_chart_names_its_field(build, field):
+    # a string or ragged row was numpy's ValueError before the task could name it
+    with pytest.raises(InvalidTask, match=rf"^{field}: "):
+        build()
+
+
+@pytest.mark.parametrize("x_ref", [["a", 0.0, 0.0], [0.4, 0.0], [0.4, np.nan, 0.4],
+                                   np.zeros((2, 3))])
+def test_a_bad_reference_value_names_x_ref(x_ref):
+    arm = presets.puma560_arm()
+    with pytest.raises(InvalidTask, match=r"^x_ref(\[\d+\])?: "):
+        Task.position_only().evaluate(arm, np.zeros(3), x_ref=x_ref)
+    # one per configuration is right for a batch
+    state = Task.position_only().evaluate(arm, np.zeros((2, 3)), x_ref=np.ones((2, 3)))
+    np.testing.assert_allclose(state.e, 1.0 - state.x)

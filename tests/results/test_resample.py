@@ -62,3 +62,15 @@ def test_coarse_times_keep_the_end():
     np.testing.assert_allclose(coarse_times(t, 0.25), [0.0, 0.25, 0.5, 0.75, 1.0])
     with pytest.raises(InvalidInput, match="dt"):
         coarse_times(t, 0.0)
+
+
+@pytest.mark.parametrize(("args", "field"), [
+    ((["a", 1.0], None, None), "t"),
+    (([0.0, 1.0], np.array([[np.nan], [0.0]]), None), r"q\[0\]\[0\]"),
+    (([0.0, 1.0], None, [np.inf]), r"t_new\[0\]"),
+])
+def test_non_numbers_and_non_finite_samples_are_named(args, field):
+    t, q, t_new = args
+    zeros = np.zeros((2, 1))
+    with pytest.raises(InvalidInput, match=rf"^{field}: "):
+        hermite5(t, zeros if q is None else q, zeros, zeros, [0.5] if t_new is None else t_new)

@@ -16,6 +16,7 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik._kernels import references as _kr
 from trajik._kernels import tasks as _kt
 from trajik._kernels.batch import task_batch
@@ -114,13 +115,16 @@ class Task:
             raise InvalidTask("task.sequence", "only meaningful with orientation='euler'",
                               got=self.sequence)
         if self.joint_rows is not None:
-            A = np.atleast_2d(np.array(self.joint_rows, dtype=float))  # a private copy
-            if A.ndim != 2 or not np.all(np.isfinite(A)):
+            # (real numbers only, named: a string or ragged row is the user's, not numpy's error)
+            A = np.atleast_2d(validation.array(self.joint_rows, "task.joint_rows", copy=True,
+                                               error=InvalidTask))  # a private copy
+            if A.ndim != 2:
                 raise InvalidTask("task.joint_rows", "must be a finite (r, dof) matrix",
                                   got=self.joint_rows)
             b = (np.zeros(A.shape[0]) if self.joint_offset is None
-                 else np.array(self.joint_offset, dtype=float).reshape(-1))
-            if b.shape != (A.shape[0],) or not np.all(np.isfinite(b)):
+                 else validation.array(self.joint_offset, "task.joint_offset", copy=True,
+                                       error=InvalidTask).reshape(-1))
+            if b.shape != (A.shape[0],):
                 raise InvalidTask("task.joint_offset", "one finite value per joint row",
                                   got=self.joint_offset, expected=f"({A.shape[0]},)")
             object.__setattr__(self, "joint_rows", A)
@@ -153,10 +157,10 @@ class Task:
     def chart(cls, position: str, joint_rows: ArrayLike, joint_offset: ArrayLike | None = None,
               name: str = "chart") -> Task:
         """Position rows plus task coordinates affine in the joints (a custom chart)."""
-        return cls(position=position, joint_rows=np.asarray(joint_rows, dtype=float),
-                   joint_offset=None if joint_offset is None else np.asarray(joint_offset,
-                                                                             dtype=float),
-                   name=name)
+        rows = validation.array(joint_rows, "task.joint_rows", error=InvalidTask)
+        offset = (None if joint_offset is None
+                  else validation.array(joint_offset, "task.joint_offset", error=InvalidTask))
+        return cls(position=position, joint_rows=rows, joint_offset=offset, name=name)
 
     # -- structure ---------------------------------------------------------------------------
     @property
@@ -241,8 +245,15 @@ class Task:
             raise InvalidTask("qd", "must have the same shape as q", got=QD.shape)
         P = chain.packed
         T = self.packed(chain.dof)
-        XR = np.zeros((Q.shape[0], self.nx)) if x_ref is None else np.broadcast_to(
-            np.asarray(x_ref, dtype=float), (Q.shape[0], self.nx)).copy()
+        if x_ref is None:
+            XR = np.zeros((Q.shape[0], self.nx))
+        else:
+            xr = validation.array(x_ref, "x_ref", error=InvalidTask)
+            if xr.shape not in ((self.nx,), (Q.shape[0], self.nx)):
+                raise InvalidTask("x_ref", "one task value, or one per configuration",
+                                  got=xr.shape, expected=f"({self.nx},) or ({Q.shape[0]}, "
+                                  f"{self.nx})")
+            XR = np.broadcast_to(xr, (Q.shape[0], self.nx)).copy()
         X, E, JT, DR, DT = task_batch(P, T, Q, QD, np.ascontiguousarray(XR))
         if x_ref is None:
             E = np.zeros_like(E)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik.exceptions import InvalidInput
 
 __all__ = ["coarse_times", "hermite5"]
@@ -43,7 +44,8 @@ def hermite5(t: ArrayLike, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, t_new: A
     Raises
     ------
     InvalidInput
-        Times not strictly increasing, shapes that disagree, or ``t_new`` outside the span.
+        Times not strictly increasing, shapes that disagree, a non-finite or non-numeric entry,
+        or ``t_new`` outside the span.
 
     Examples
     --------
@@ -54,9 +56,9 @@ def hermite5(t: ArrayLike, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, t_new: A
     >>> [float(v[0, 0]) for v in hermite5(t, q, qd, qdd, [0.5])]
     [0.125, 0.75, 3.0]
     """
-    T = np.asarray(t, dtype=float)
-    Q, QD, QDD = (np.asarray(a, dtype=float) for a in (q, qd, qdd))
-    S = np.atleast_1d(np.asarray(t_new, dtype=float))
+    T = validation.array(t, "t")
+    Q, QD, QDD = (validation.array(a, name) for a, name in ((q, "q"), (qd, "qd"), (qdd, "qdd")))
+    S = np.atleast_1d(validation.array(t_new, "t_new"))
     if T.ndim != 1 or T.size < 2 or not np.all(np.diff(T) > 0):
         raise InvalidInput("t", "must be at least two strictly increasing times", got=T.shape)
     for name, arr in (("q", Q), ("qd", QD), ("qdd", QDD)):
