@@ -26,6 +26,7 @@ import numpy as np
 from numba import njit
 
 from trajik._kernels.borrow import borrowed
+from trajik._kernels.internal import internal
 
 REVOLUTE = 0
 PRISMATIC = 1
@@ -42,7 +43,7 @@ def joint_values(coupling, offset, q, theta):
         theta[i] = s
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def joint_rates(coupling, qd, thetad):
     """Write ``thetad = C qd`` into ``thetad`` (nj,)."""
     nj, dof = coupling.shape
@@ -114,7 +115,7 @@ def _compose_motion(R, p, axis, i, kind, value):
         R[r, 2] = b0 * m02 + b1 * m12 + b2 * m22
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def _row_times(b0, b1, b2, m00, m01, m02, m10, m11, m12, m20, m21, m22):
     # the row vector (b0, b1, b2) times the 3x3 matrix m
     return (b0 * m00 + b1 * m10 + b2 * m20, b0 * m01 + b1 * m11 + b2 * m21,
@@ -169,7 +170,7 @@ def sincos(x):
     return -cs, sn
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def _axis_angle(x, y, z, s, c):
     # rotation about the unit axis (x, y, z) by the angle of sine s and cosine c, row-major
     v = 1.0 - c
@@ -289,7 +290,7 @@ def jacobian_theta_into(kind, z, o, p, Jt):
                 Jt[3 + r, i] = z[i, r]
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def apply_coupling_into(Jt, coupling, J):
     """``J = Jt C`` for (6, nj) ``Jt`` and (nj, dof) ``C``."""
     nj, dof = coupling.shape
@@ -375,7 +376,7 @@ def _column_rate(prismatic, z, o, p, wv, i, vx, vy, vz):
             zd0, zd1, zd2)
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def drift_theta_into(kind, z, o, p, thetad, Jdt, drift):
     """Time derivative of the joint-variable Jacobian and the drift ``Jdot thetad``.
 
@@ -403,7 +404,7 @@ def drift_theta_into(kind, z, o, p, thetad, Jdt, drift):
             drift[r] += c[r] * thetad[i]
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def drift_only_into(kind, z, o, p, thetad, wv, drift):
     """The drift ``Jdot_theta thetad`` (6,) alone, equal to :func:`drift_theta_into`'s.
 
@@ -433,7 +434,7 @@ def drift_only_into(kind, z, o, p, thetad, wv, drift):
     drift[5] = d5
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def evaluate_into(fixed, axis, kind, coupling, offset, q, qd, want_drift,
                   theta, thetad, z, o, R, p, Jt, J, Jdt, Jd, drift):
     """Everything a scheme needs at one sample, written into caller-owned buffers.
@@ -464,7 +465,7 @@ def is_identity(coupling):
     return True
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def jacobian_into(fixed, axis, kind, coupling, offset, identity, q, theta, z, o, R, p, Jt, J):
     """Tool pose ``R, p`` and geometric Jacobian ``J`` (6, dof) at ``q``.
 
@@ -485,7 +486,7 @@ def jacobian_into(fixed, axis, kind, coupling, offset, identity, q, theta, z, o,
     apply_coupling_into(Jt, coupling, J)
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def tool_state_into(fixed, axis, kind, coupling, offset, identity, q, qd, want_drift,
                     theta, thetad, z, o, wv, R, p, Jt, J, drift):
     """The integration loop's per-sample kinematics: pose, Jacobian and drift, no ``Jdot``.
@@ -519,7 +520,7 @@ def pack_flat(fixed: np.ndarray, axis: np.ndarray, coupling: np.ndarray,
                            coupling.ravel(), offset.ravel()])
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def unpack_flat(flat):
     """Views ``fixed, axis, coupling, offset`` of a :func:`pack_flat` array."""
     nj = int(flat[0])
@@ -635,7 +636,7 @@ def fk_batch(fixed, axis, kind, coupling, offset, Q):
     return out
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def _fk_batch(chain, Q, out, theta, z, o, R, p):
     # the loop of fk_batch, over borrowed arrays (fk_batch and its caller own them)
     fixed, axis, kind, coupling, offset = borrowed(chain)
@@ -663,7 +664,7 @@ def jacobian_batch(fixed, axis, kind, coupling, offset, Q):
     return out
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def _jacobian_batch(chain, Q, out, theta, z, o, R, p, Jt):
     # the loop of jacobian_batch, over borrowed arrays (see _fk_batch)
     fixed, axis, kind, coupling, offset = borrowed(chain)
@@ -689,7 +690,7 @@ def drift_batch(fixed, axis, kind, coupling, offset, Q, QD):
     return drifts, jdots
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def _drift_batch(chain, Q, QD, drifts, jdots, theta, thetad, z, o, R, p, Jdt):
     # the loop of drift_batch, over borrowed arrays (see _fk_batch)
     fixed, axis, kind, coupling, offset = borrowed(chain)

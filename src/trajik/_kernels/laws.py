@@ -44,6 +44,7 @@ from trajik._kernels.flags import (
     FLAG_TASK_SCALED,
     FLAG_VELOCITY_LIMIT,
 )
+from trajik._kernels.internal import internal
 from trajik._kernels.linalg import (
     DLS_ADAPTIVE,
     EXACT,
@@ -195,7 +196,7 @@ def _singular_and_factor_sized(square, Jt, m, dof, sv, svp, predict, G, LU, piv,
     return sized
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def _singular_and_factor(Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag, solve, rhs, out):
     """Smallest singular value, manipulability and determinant of the task Jacobian.
 
@@ -222,7 +223,7 @@ def _singular_and_factor(Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag, sol
                                        out)
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def _square_singular_and_factor(Jt, m, sv, svp, predict, LU, piv, y, rdiag, solve, rhs, out):
     # _singular_and_factor of a square Jacobian (m x m)
     for a in range(m):
@@ -238,7 +239,7 @@ def _square_singular_and_factor(Jt, m, sv, svp, predict, LU, piv, y, rdiag, solv
     return square_singular(Jt, m, LU, piv, sv, svp, y, rdiag, predict), abs(det), det, solve
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=False)
+@internal(fastmath={"contract"}, forceinline=False)
 def _gram_singular_and_factor(Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag):
     # _singular_and_factor of a non-square Jacobian (a call: kept out of the inlined path)
     k = gram_into(Jt, m, dof, G)
@@ -248,7 +249,7 @@ def _gram_singular_and_factor(Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag
     return gram_singular(G, k, LU, piv, sv, svp, y, rdiag, predict), np.sqrt(abs(det)), det
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def _apply_factored_inverse(Jt, m, dof, inv, lam2, det, rhs, out, G, LU, piv, y):
     """``out = J^# rhs`` reusing the factors :func:`_singular_and_factor` left in ``LU``.
 
@@ -271,7 +272,7 @@ def _apply_factored_inverse(Jt, m, dof, inv, lam2, det, rhs, out, G, LU, piv, y)
     return apply_inverse(Jt, m, dof, inv, lam2, rhs, out, G, LU, piv, y)
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=False)
+@internal(fastmath={"contract"}, forceinline=False)
 def _first_order_qdd(chain, identity, task, general, inv, transpose, K, lam2, q, xref, vref, aref,
                      w, x, e):
     """``w.qdd = J^# (xdd_d + K edot - Jdot qd)``: a first-order inverse law's acceleration.
@@ -344,7 +345,7 @@ def law_rhs(law, m, dof, Jt, dr, qd, e, edot, vref, aref, K, Kp, Kd, rhs):
             rhs[a] = aref[a] - dr[a] + Kd[a] * edot[a] + Kp[a] * e[a]
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def evaluate_law(chain, identity, square, task, scheme, red, general, q, qd, xref, vref, aref,
                  w, x, e, edot, predict):
     """Evaluate the law at the state ``q, qd``. Returns ``(flags, sigma, manip, detT, detJ)``.

@@ -19,6 +19,8 @@ import numpy as np
 from numba import njit, types
 from numba.extending import overload
 
+from trajik._kernels.internal import internal
+
 EXACT = 0
 PINV = 1
 DLS = 2
@@ -28,7 +30,7 @@ TINY = 1e-300
 RELATIVE_PIVOT = 1e-14
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def _pivot_tolerance(A, k):
     # the pivot below which the leading k x k block of A counts as singular (see lu_factor)
     scale = 0.0
@@ -38,7 +40,7 @@ def _pivot_tolerance(A, k):
     return max(RELATIVE_PIVOT * scale, TINY)
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def _eliminate(A, k, piv, c, tol, det):
     # Column c of lu_factor: pick its pivot (into piv[c]), swap it up, eliminate below it.
     # Returns (det times the pivot, with the swap's sign; False when the pivot is below tol).
@@ -144,7 +146,7 @@ def _lu_factor_unrolled_impl(A, k, piv):
     return _lu_loop
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def lu_solve(LU, k, piv, b):
     """Solve with a factorisation from :func:`lu_factor`, overwriting ``b`` (k,)."""
     for c in range(k):
@@ -167,7 +169,7 @@ def lu_solve(LU, k, piv, b):
         b[r] = s * (1.0 / LU[r, r])
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def gram_into(J, m, n, G):
     """``G = J J^T`` (m x m) when m <= n, else ``J^T J`` (n x n); return its size."""
     if m <= n:
@@ -189,7 +191,7 @@ def gram_into(J, m, n, G):
     return n
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=False)
+@internal(fastmath={"contract"}, forceinline=False)
 def _eigvec_start(G, k, v):
     # v = the eigenvector of the smallest eigenvalue of G (k x k) unless v already holds a vector
     nv = 0.0
@@ -201,7 +203,7 @@ def _eigvec_start(G, k, v):
             v[a] = vecs[a, 0]
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=False)
+@internal(fastmath={"contract"}, forceinline=False)
 def init_singular_vector(J, m, n, G, v):
     """Start ``v`` at the smallest eigenvector of J's Gram matrix (into ``G``) unless it holds one.
 
@@ -228,7 +230,7 @@ INVERSE_STEPS = 2
 SETTLED_CHANGE = 1e-16
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def _start_vector(v, vp, k, predict):
     # With predict, v <- 2 v - vp (the linear extrapolation from the two previous samples) and
     # vp <- the old v. An unstarted vp (zeros) gives 2 v, the same direction.
@@ -239,7 +241,7 @@ def _start_vector(v, vp, k, predict):
             v[a] = t
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def _normalise_change(y, k, v):
     # v = y / |y|; returns |y / |y| - v|^2 (v before), or -1 when y vanished or overflowed
     ny = 0.0
@@ -257,7 +259,7 @@ def _normalise_change(y, k, v):
     return d2
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def _lu_apply_inverse_transposed(LU, k, piv, rdiag, b):
     # b <- A^-T b for P A = L U (A^T = U^T L^T P), with rdiag = 1 / diag(U), as lu_solve
     for r in range(k):
@@ -278,7 +280,7 @@ def _lu_apply_inverse_transposed(LU, k, piv, rdiag, b):
             b[p] = tmp
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def _inverse_iteration(LU, k, piv, v, vp, y, rdiag, predict, square):
     # Up to INVERSE_STEPS steps on v with the factors in LU: of G itself, or (square) of J,
     # applying G^-1 = J^-T J^-1. False when the iterate vanished or overflowed.
@@ -299,7 +301,7 @@ def _inverse_iteration(LU, k, piv, v, vp, y, rdiag, predict, square):
     return True
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def gram_singular(G, k, LU, piv, v, vp, y, rdiag, predict):
     """Smallest singular value of J from ``LU`` = :func:`lu_factor` of its Gram matrix ``G``.
 
@@ -320,7 +322,7 @@ def gram_singular(G, k, LU, piv, v, vp, y, rdiag, predict):
     return np.sqrt(max(lam, 0.0))
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def square_singular(J, k, LU, piv, v, vp, y, rdiag, predict):
     """Smallest singular value of a square ``J`` from ``LU`` = :func:`lu_factor` of ``J`` itself.
 
@@ -340,7 +342,7 @@ def square_singular(J, k, LU, piv, v, vp, y, rdiag, predict):
     return np.sqrt(lam)
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=False)
+@internal(fastmath={"contract"}, forceinline=False)
 def smallest_singular(G, k, v, LU, piv, y):
     """Smallest singular value of J from its Gram matrix ``G`` by one warm-started inverse step.
 
@@ -358,7 +360,7 @@ def smallest_singular(G, k, v, LU, piv, y):
     return gram_singular(G, k, LU, piv, v, v, y, np.empty(k), False), manip
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def gram_solve(J, m, n, LU, piv, y, rhs, out):
     """``out (n,) = J^# rhs`` from ``LU``, the factors of ``J J^T (+ lam2 I)`` or ``J^T J (+ ...)``.
 
@@ -383,7 +385,7 @@ def gram_solve(J, m, n, LU, piv, y, rhs, out):
         lu_solve(LU, n, piv, out)
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def factor_gram(G, k, damp, LU, piv):
     """``LU`` = :func:`lu_factor` of ``G + damp I`` (k x k); returns the determinant."""
     for a in range(k):
@@ -393,7 +395,7 @@ def factor_gram(G, k, damp, LU, piv):
     return lu_factor(LU, k, piv)
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=False)
+@internal(fastmath={"contract"}, forceinline=False)
 def apply_inverse(J, m, n, mode, lam2, rhs, out, G, LU, piv, y):
     """``out (n,) = J^# rhs`` for the generalised inverse ``mode``; return False when singular.
 

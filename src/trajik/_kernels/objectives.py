@@ -34,6 +34,7 @@ from numba import njit, types
 
 from trajik._kernels import chain as _kc
 from trajik._kernels import linalg as _la
+from trajik._kernels.internal import internal
 
 POSTURE = 0
 JOINT_LIMITS = 1
@@ -44,7 +45,7 @@ CUSTOM = 3
 CUSTOM_SIGNATURE = types.void(types.float64[::1], types.float64[::1])
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def _cross_into(a0, a1, a2, b0, b1, b2, out, r0, c):
     # out[r0:r0 + 3, c] = a x b
     out[r0, c] = a1 * b2 - a2 * b1
@@ -52,7 +53,7 @@ def _cross_into(a0, a1, a2, b0, b1, b2, out, r0, c):
     out[r0 + 2, c] = a0 * b1 - a1 * b0
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def jacobian_theta_derivatives_into(kind, z, o, p, Jt, dJt):
     """``dJt[i] = dJ_theta / dtheta_i`` (6, nj) for every joint ``i``.
 
@@ -134,7 +135,7 @@ def task_jacobian_derivatives_into(kind, z, o, p, Jt, coupling, rows, A, dJt, J,
             J[nr + a, c] = A[a, c]
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def manipulability_gradient_into(kind, z, o, p, Jt, coupling, rows, A, out, work):
     """``out = grad w(q)`` (dof,) of ``w = sqrt(det(J_task J_task^T))``; return ``w``.
 
@@ -170,7 +171,7 @@ def manipulability_gradient_into(kind, z, o, p, Jt, coupling, rows, A, out, work
     return w
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def _custom_into(custom, q, gain, out, g):
     # out += gain grad(q) from the user's compiled function (None: pruned at compile time)
     if custom is not None:
@@ -181,7 +182,7 @@ def _custom_into(custom, q, gain, out, g):
             out[c] += gain * g[c]
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def objective_gradient_into(kind, z, o, p, Jt, coupling, q, rows, A, kinds, params, custom, out,
                             work):
     """``out = sum_k gain_k grad H_k(q)`` (dof,) over the packed objectives.

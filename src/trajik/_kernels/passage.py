@@ -18,6 +18,7 @@ import numpy as np
 from numba import njit
 
 from trajik._kernels.chain import evaluate_into
+from trajik._kernels.internal import internal
 from trajik._kernels.tasks import task_dims, task_eval
 
 PASSAGE, REDUCED = 0, 1  # the band's modes (see passage_velocity)
@@ -26,7 +27,7 @@ NO_REAL_ROOT = 1  # the quadratic had no real root: the vertex -B/A was taken
 OTHER_ROOT_FINITE = 2  # a fold: the other root (the "bounce" branch) is finite
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def _task_drift(chain_fixed, chain_axis, chain_kind, coupling, offset,
                 pos_rows, orient, iseq, rev, A, b, q, a, xref,
                 W_theta, W_thetad, W_z, W_o, W_R, W_p, W_Jt, W_J, W_Jdt, W_Jd, W_drift,
@@ -101,7 +102,7 @@ def entry_null_acceleration(ur, sigma, alpha_sing, qd_p, qa, qb, c):
     return -((qa * alpha + 2.0 * qb) * alpha + c) / sigma
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def passage_velocity(chain_fixed, chain_axis, chain_kind, coupling, offset,
                      pos_rows, orient, iseq, rev, A, b, K, q, xref, vref, aref,
                      u_prev, v_prev, have_prev, mode, qd_prev, out, info,

@@ -31,6 +31,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from trajik._kernels.internal import internal
 from trajik._kernels.linalg import factor_gram, lu_solve
 from trajik._kernels.objectives import objective_gradient_into
 
@@ -44,7 +45,7 @@ _MARGIN = 1e-10
 SCRATCH_ROWS = 8
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def _factor(Jt, r0, m, dof, d, lam2, G, LU, piv):
     # LU of G = J D J^T + lam2 I for the rows r0..r0+m-1 of Jt; returns the determinant
     for a in range(m):
@@ -57,7 +58,7 @@ def _factor(Jt, r0, m, dof, d, lam2, G, LU, piv):
     return factor_gram(G, m, lam2, LU, piv)
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def _apply(Jt, r0, m, dof, d, LU, piv, rhs, y, out):
     # out = D J^T (J D J^T + lam2 I)^-1 rhs, from the factors of _factor
     for a in range(m):
@@ -70,7 +71,7 @@ def _apply(Jt, r0, m, dof, d, LU, piv, rhs, y, out):
         out[j] = d[j] * s
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def _project_into(Jt, r0, m, dof, d, LU, piv, u, y, Ju, out):
     # out = u - J# J u  (the part of u the task rows r0.. do not see, with D-weighting)
     for a in range(m):
@@ -83,7 +84,7 @@ def _project_into(Jt, r0, m, dof, d, LU, piv, u, y, Ju, out):
         out[j] = u[j] - out[j]
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def _scale_and_critical(dof, d, a, b, u, lo, hi):
     """Largest task scale ``s`` in [0, 1] keeping ``s a + b`` in bounds, and the joint to saturate.
 
@@ -184,7 +185,7 @@ def resolve_into(Jt, r0, m, dof, rhs, lam2, winv, un0, enforce, lo, hi, out, G, 
     return True, 1.0, nsat  # (not reached: nfree < m ends the loop first)
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def joint_bounds_into(second, held, h, q, qd, prev, qmin, qmax, vmax, amax, lo, hi):
     """Bounds ``[lo, hi]`` (dof,) of the next output that keep every limit at every sample.
 
@@ -244,7 +245,7 @@ def joint_bounds_into(second, held, h, q, qd, prev, qmin, qmax, vmax, amax, lo, 
             hi[j] = c
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def redundancy_into(kind, coupling, z, o, p, Jt6, q, qd, second, transpose, Jt, m, dof, lam2,
                     rhs, red, w):
     """The law's output ``w.out`` with objectives, weights, priority and limits (see above).

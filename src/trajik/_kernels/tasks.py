@@ -21,6 +21,7 @@ import numpy as np
 from numba import njit
 
 from trajik._kernels.borrow import borrowed
+from trajik._kernels.internal import internal
 from trajik._kernels.linalg import lu_factor, lu_solve
 
 NONE = 0
@@ -28,7 +29,7 @@ MATRIX = 1
 EULER = 2
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def _quat_scaled(r00, r01, r02, r10, r11, r12, r20, r21, r22):
     # Shepperd's method without its square root and divisions: each branch's quaternion times
     # 4 times its largest component (the branch's s = 2 sqrt(...)), a positive multiple of the
@@ -59,7 +60,7 @@ def _quat_scaled(r00, r01, r02, r10, r11, r12, r20, r21, r22):
     return w, x, y, z
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def quat_from_entries(r00, r01, r02, r10, r11, r12, r20, r21, r22):
     """Unit quaternion ``(w, x, y, z)`` of the rotation matrix with these entries, ``w >= 0``.
 
@@ -70,14 +71,14 @@ def quat_from_entries(r00, r01, r02, r10, r11, r12, r20, r21, r22):
     return w / n, x / n, y / n, z / n
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def quat_from_matrix(R):
     """Unit quaternion ``(w, x, y, z)`` of a rotation matrix (Shepperd's method), ``w >= 0``."""
     return quat_from_entries(R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1], R[1, 2],
                              R[2, 0], R[2, 1], R[2, 2])
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def rotation_log_entries(r00, r01, r02, r10, r11, r12, r20, r21, r22):
     """Rotation vector (axis · angle, rad) of the rotation with these entries, robust near 0, pi.
 
@@ -96,27 +97,27 @@ def rotation_log_entries(r00, r01, r02, r10, r11, r12, r20, r21, r22):
     return f * x, f * y, f * z
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def rotation_log(R, out):
     """Rotation vector (axis · angle, rad) of ``R`` into ``out`` (3,), robust near 0 and pi."""
     out[0], out[1], out[2] = rotation_log_entries(R[0, 0], R[0, 1], R[0, 2], R[1, 0], R[1, 1],
                                                   R[1, 2], R[2, 0], R[2, 1], R[2, 2])
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def wrap_angle(a):
     """``a`` wrapped to ``(-pi, pi]``."""
     return a - 2.0 * np.pi * np.floor((a + np.pi) / (2.0 * np.pi)) if (a <= -np.pi or a > np.pi) \
         else a
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def _component(i, x, y, z):
     # the i-th of (x, y, z)
     return x if i == 0 else (y if i == 1 else z)
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def euler_intrinsic(R, iseq, ang):
     """Intrinsic Euler angles of ``R`` for axes ``iseq`` into ``ang`` (3,).
 
@@ -166,7 +167,7 @@ def euler_intrinsic(R, iseq, ang):
     ang[2] = wrap_angle(e0)
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def _axis_rotate(axis, angle, v0, v1, v2):
     # R_axis(angle) v
     c = np.cos(angle)
@@ -178,7 +179,7 @@ def _axis_rotate(axis, angle, v0, v1, v2):
     return c * v0 - s * v1, s * v0 + c * v1, v2
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def euler_rate_matrix(iseq, ang, T):
     """``T`` (3, 3) with ``omega_world = T(ang) ang_dot`` for intrinsic angles ``ang``."""
     # column 1: e_A
@@ -195,7 +196,7 @@ def euler_rate_matrix(iseq, ang, T):
     T[0, 2], T[1, 2], T[2, 2] = _axis_rotate(iseq[0], ang[0], t0, t1, t2)
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def euler_rate_drift(iseq, T, angd, out):
     """``Tdot(ang, ang_dot) ang_dot`` (3,) for intrinsic angles, ``T`` from euler_rate_matrix."""
     # dc2 = (e_A a1') x c2 ; dc3 = (e_A a1' + c2 a2') x c3
@@ -231,7 +232,7 @@ def task_dims(pos_rows, orient, A):
 TASK_SCRATCH = (10, 3)  # shape of task_eval_into's float scratch (the Euler branch uses it)
 
 
-@njit(cache=True, fastmath={"contract"})
+@internal(fastmath={"contract"})
 def task_eval(pos_rows, orient, iseq, rev, A, b, R, p, J, drift, q, qd, xref, want_drift,
               x, e, Jt, dr):
     """Task value ``x`` (nx,), error ``e = x_d - x`` (m,), Jacobian ``Jt`` (m, dof), drift (m,).
@@ -245,7 +246,7 @@ def task_eval(pos_rows, orient, iseq, rev, A, b, R, p, J, drift, q, qd, xref, wa
                           np.empty(3, dtype=np.int64))
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=False)
+@internal(fastmath={"contract"}, forceinline=False)
 def _euler_rows(iseq, rev, R, J, drift, qd, xref, want_drift, k, x, e, Jt, dr, tw, tpiv):
     """The Euler-angle rows ``k .. k + 2`` of :func:`task_eval_into`; returns ``|det T|``.
 
@@ -299,7 +300,7 @@ def _euler_rows(iseq, rev, R, J, drift, qd, xref, want_drift, k, x, e, Jt, dr, t
     return detT
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def task_eval_into(pos_rows, orient, iseq, rev, A, b, R, p, J, drift, q, qd, xref, want_drift,
                    x, e, Jt, dr, tw, tpiv):
     """:func:`task_eval` with caller-owned scratch: allocation-free.
