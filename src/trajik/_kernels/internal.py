@@ -4,8 +4,8 @@ Numba gives every compiled function a CPython wrapper, which unboxes each argume
 Python object: for a kernel of twenty array arguments, more code to generate and optimise than
 the kernel's own body, in every kind of loop that reaches it. A kernel that no Python code
 calls never runs that wrapper. :func:`internal` compiles it without one (measured: the PUMA
-demo's loop compiled cold in 40-44 s against 43-49 s, back to back on this 2-core machine;
-58 s against 45 s with the other core busy).
+demo's loop compiled cold in 42.0 s against 45.4 s, medians of three back-to-back pairs, each
+a fresh process and cache, on this 2-core machine).
 
 Called from Python anyway, such a kernel would jump through a missing wrapper and crash the
 process; :class:`InternalDispatcher` refuses the call with a ``TypeError`` instead. Tests and
