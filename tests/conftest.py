@@ -1,7 +1,21 @@
+import os
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from trajik import presets
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+
+
+def source_env(**extra):
+    """``os.environ`` for a subprocess that imports these sources (``src/``) first.
+
+    Not an installed copy: its kernels are cached apart, and would all compile again.
+    """
+    path = os.pathsep.join(filter(None, [str(SRC), os.environ.get("PYTHONPATH")]))
+    return {**os.environ, "PYTHONPATH": path, **extra}
 
 
 @pytest.fixture

@@ -1,7 +1,6 @@
 """The ``trajik`` command line, in-process (``main([...])``) plus one console-entry smoke test."""
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -9,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from tests.conftest import source_env
 from trajik import __version__, demos
 from trajik.cli import main
 
@@ -57,7 +57,7 @@ def test_version(capsys):
 
 
 def test_console_entry_smoke():
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    env = source_env()
     proc = subprocess.run([sys.executable, "-m", "trajik.cli", "--version"], capture_output=True,
                           text=True, env=env, timeout=120, check=False)
     assert proc.returncode == 0, proc.stderr
@@ -68,7 +68,7 @@ def test_console_entry_exits_at_once_with_everything_printed(capsys):
     # run() leaves by os._exit: what main() printed to a pipe must still arrive, with its code
     assert main(["robots"]) == 0
     printed = capsys.readouterr().out
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
+    env = source_env()
     proc = subprocess.run([sys.executable, "-m", "trajik.cli", "robots"], capture_output=True,
                           text=True, env=env, timeout=120, check=False)
     assert (proc.returncode, proc.stdout) == (0, printed)
@@ -467,10 +467,11 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_finished_runs(tmp_path):
     paths = [write(tmp_path, f"s{k}.toml", SMALL.replace("length = 0.2", f"length = 0.{k + 1}"))
              for k in range(n)]
     out = tmp_path / "runs"
-    env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
-    # Ctrl-C as a terminal delivers it: a child inherits an ignored SIGINT, and its block in the
-    # calling thread, from whatever ran before in this process (under pytest-xdist the signal
-    # once never arrived); the shim clears both, then becomes trajik.
+    env = source_env()
+    # Ctrl-C as a terminal delivers it: a child inherits an ignored or blocked SIGINT from the
+    # process that starts it, whatever ran there before. Under pytest-xdist the signal twice
+    # never arrived (the cause was not found); the shim unblocks it and restores its default
+    # action, then becomes trajik.
     shim = ("import os, signal, sys; signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT}); "
             "signal.signal(signal.SIGINT, signal.SIG_DFL); "
             "os.execv(sys.executable, [sys.executable, *sys.argv[1:]])")

@@ -1,14 +1,13 @@
 """trajik.warmup: the kinds of run compiled ahead, their markers, and the progress line."""
 
 import io
-import os
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 from numba import njit
 
+from tests.conftest import source_env
 from trajik import warmup
 from trajik.cli import main
 from trajik.exceptions import InvalidInput
@@ -125,11 +124,7 @@ def test_the_demo_cases_cover_every_kernel_the_demo_runs(tmp_path):
     import subprocess
     import sys
 
-    # these sources (not an installed copy, whose kernels are cached apart: compiled again)
-    src = Path(__file__).resolve().parents[1] / "src"
-    path = os.pathsep.join(filter(None, [str(src), os.environ.get("PYTHONPATH")]))
-    env = {**os.environ, "PYTHONPATH": path}
-    proc = subprocess.run([sys.executable, "-c", _DEMO_COVERAGE, str(tmp_path)], env=env,
+    proc = subprocess.run([sys.executable, "-c", _DEMO_COVERAGE, str(tmp_path)], env=source_env(),
                           capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert json.loads(proc.stdout.strip().splitlines()[-1]) == []

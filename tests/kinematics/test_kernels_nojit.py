@@ -6,13 +6,13 @@ read when Numba is imported.
 """
 
 import json
-import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
+
+from tests.conftest import source_env
 
 SCRIPT = r"""
 import json, sys
@@ -46,10 +46,7 @@ json.dump(out, sys.stdout)
 
 
 def _run(disable_jit: bool) -> dict:
-    env = dict(os.environ)
-    src = str(Path(__file__).resolve().parents[2] / "src")
-    env["PYTHONPATH"] = os.pathsep.join([src, *filter(None, [env.get("PYTHONPATH")])])
-    env["NUMBA_DISABLE_JIT"] = "1" if disable_jit else "0"
+    env = source_env(NUMBA_DISABLE_JIT="1" if disable_jit else "0")
     res = subprocess.run([sys.executable, "-c", SCRIPT], env=env, capture_output=True, text=True,
                          timeout=600, check=True)
     return json.loads(res.stdout)

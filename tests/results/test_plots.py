@@ -1,14 +1,13 @@
 """trajik.results.plots: each figure written whole, at its size, and outside pyplot."""
 
-import os
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 from PIL import Image
 
+from tests.conftest import source_env
 from trajik import presets
 from trajik.exceptions import InvalidInput
 from trajik.references import Line, PathReference, Sinusoidal
@@ -16,7 +15,6 @@ from trajik.results.plots import plot_errors, plot_joints, plot_limits, plot_sig
 from trajik.schemes import Scheme
 from trajik.tracking import track
 
-SRC = Path(__file__).resolve().parents[2] / "src"
 DPI = 110  # save_figure's
 
 
@@ -65,8 +63,7 @@ plot_errors(run, {str(tmp_path / "e.png")!r})
 import matplotlib
 print("matplotlib.pyplot" in sys.modules, matplotlib.rcParams._get_backend_or_none())
 """
-    path = os.pathsep.join(filter(None, [str(SRC), os.environ.get("PYTHONPATH")]))
-    env = {**os.environ, "PYTHONPATH": path}
+    env = source_env()
     env.pop("MPLBACKEND", None)
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          timeout=300, check=False)
