@@ -268,6 +268,11 @@ def test_singular_start_found_by_the_solver_is_exit_2(tmp_path, capsys):
     text = SMALL.replace("start = [0.4521, -0.15005, 0.4318]", 'start = "fk(q0)"').replace(
         "q0 = [0, 0, 0]", "q0 = [0, 0, -1.5238184104468135]")
     s = write(tmp_path, "stretched.toml", text)
+    # the same kind of loop compiled first: on a cold cache a run of over a second also prints
+    # its progress lines (a lone error line is this test's point, not the compile)
+    assert main(["run", str(write(tmp_path, "warm.toml", SMALL)), "--out",
+                 str(tmp_path / "warm")]) == 0
+    capsys.readouterr()
     assert main(["run", str(s), "--out", str(tmp_path / "runs")]) == 2
     line = one_error_line(capsys.readouterr().err)
     assert line.startswith(f"trajik: {s}: run.q0: the task Jacobian is singular")
