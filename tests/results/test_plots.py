@@ -70,3 +70,11 @@ print("matplotlib.pyplot" in sys.modules, matplotlib.rcParams._get_backend_or_no
     assert out.returncode == 0, out.stderr[-3000:]
     assert out.stdout.split() == ["False", "None"]
     assert (tmp_path / "e.png").stat().st_size > 0
+
+
+def test_bad_limit_bands_are_named(tmp_path, traj):
+    arm, run = traj
+    for lower, field in ((["a", 0.0, 0.0], "lower"), (np.zeros(2), "lower")):
+        with pytest.raises(InvalidInput, match=rf"^{field}: "):
+            plot_limits(run, lower, arm.limits.upper, tmp_path / "limits.png")
+    assert not (tmp_path / "limits.png").exists()

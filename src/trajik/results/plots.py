@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from trajik import validation
 from trajik._files import atomic_open
 from trajik.results.trajectory import JointTrajectory
 
@@ -133,9 +134,9 @@ def plot_limits(traj: JointTrajectory, lower: ArrayLike, upper: ArrayLike,
     drawn when the run enforced its limits (``traj.task_scale``), is the factor the task was
     scaled by over time (1: whole).
     """
-    lower = np.asarray(lower, dtype=float)
-    upper = np.asarray(upper, dtype=float)
     n = traj.dof
+    lower = validation.array(lower, "lower", shape=(n,), finite=False)  # (infinite: no band)
+    upper = validation.array(upper, "upper", shape=(n,), finite=False)
     panels = n + (1 if traj.task_scale is not None else 0)
     cols = min(4, panels)
     rows = -(-panels // cols)

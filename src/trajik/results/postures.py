@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik.exceptions import InvalidInput
 from trajik.models import Chain
 from trajik.results.plots import TITLE_Y, new_figure, save_figure
@@ -126,7 +127,7 @@ def plot_postures(
         ax.plot(pts[k, :, a], pts[k, :, b], "-o", color=colour, lw=1.4, ms=3.0, zorder=2)
     ax.plot(tool[:, a], tool[:, b], color="k", lw=1.0, zorder=3, label="tool path")
     if target is not None:
-        tgt = np.asarray(target, dtype=float)
+        tgt = validation.array(target, "target", shape=(None, 3), finite=False)  # (NaN: a gap)
         ax.plot(tgt[:, a], tgt[:, b], "--", color="tab:red", lw=1.2, zorder=4,
                 label="task path")
     mappable = ScalarMappable(cmap=cmap, norm=Normalize(traj.t[0], traj.t[-1]))
