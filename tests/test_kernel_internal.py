@@ -1,10 +1,12 @@
 """Kernels compiled for other kernels only (trajik._kernels.internal)."""
 
+import numpy as np
 import pytest
 from numba import njit
+from numba.core.registry import CPUDispatcher
 
 from trajik._kernels import chain, linalg, tasks
-from trajik._kernels.internal import InternalDispatcher, internal
+from trajik._kernels.internal import InternalCompiler, InternalDispatcher, internal
 
 jit_only = pytest.mark.skipif(not hasattr(linalg.gram_into, "py_func"),
                               reason="NUMBA_DISABLE_JIT=1: kernels are plain functions")
@@ -38,3 +40,25 @@ def test_the_kernels_that_only_kernels_call_are_internal_and_cached():
         assert kernel._cache.__class__.__name__ == "FunctionCache"  # (cache=True)
     for kernel in (chain.fk_one, tasks.task_dims):
         assert not isinstance(kernel, InternalDispatcher), kernel
+
+
+def _saxpy(a, x, y):
+    out = np.empty_like(x)
+    for i in range(x.size):
+        out[i] = a * x[i] + y[i]
+    return out
+
+
+@jit_only
+def test_the_internal_pipeline_gives_the_module_the_cheap_passes_and_still_computes():
+    # a dispatcher of that pipeline, with a Python entry (no cache) so the machine code of the
+    # cheaply optimised module itself runs here: it must compute what the function says
+    kernel = CPUDispatcher(py_func=_saxpy, locals={}, targetoptions={"nopython": True},
+                           pipeline_class=InternalCompiler)
+    x, y = np.arange(5.0), np.full(5, 0.5)
+    np.testing.assert_array_equal(kernel(2.0, x, y), 2.0 * x + 0.5)
+    library = next(iter(kernel.overloads.values())).library
+    assert library._optimize_final_module.__qualname__.startswith("InternalCompiler")
+    plain = njit(_saxpy)
+    plain(2.0, x, y)
+    assert "_optimize_final_module" not in vars(next(iter(plain.overloads.values())).library)

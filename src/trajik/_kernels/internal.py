@@ -7,6 +7,15 @@ calls never runs that wrapper. :func:`internal` compiles it without one (measure
 demo's loop compiled cold in 42.0 s against 45.4 s, medians of three back-to-back pairs, each
 a fresh process and cache, on this 2-core machine).
 
+Nor does its own machine code ever run: a caller links the kernel's LLVM module into its own,
+optimises the whole again and runs that. So :class:`InternalCompiler` gives the kernel's module
+only LLVM's cheap passes (the inliner and the clean-ups that reference-count pruning needs, as
+Numba runs them first for every module) and leaves the full optimisation to the caller, which
+runs it anyway. Numba otherwise optimises each level of a call tree in full, and again in every
+module above it (measured: the PUMA loop's cold compile, in process, 24.3-24.6 s against
+27.8-27.9 s; the time in module passes of the internal kernels' modules 0.3-0.4 s against
+2.7-3.3 s).
+
 Called from Python anyway, such a kernel would jump through a missing wrapper and crash the
 process; :class:`InternalDispatcher` refuses the call with a ``TypeError`` instead. Tests and
 debugging reach the Python source as ``kernel.py_func``. Under ``NUMBA_DISABLE_JIT=1`` the
@@ -19,9 +28,40 @@ from collections.abc import Callable
 from typing import Any, NoReturn
 
 from numba.core import config
+from numba.core.compiler import Compiler
 from numba.core.registry import CPUDispatcher
 
-__all__ = ["InternalDispatcher", "internal"]
+__all__ = ["InternalCompiler", "InternalDispatcher", "internal"]
+
+
+def _cheap_module_passes(library: Any) -> None:
+    # Numba's own first stage of CPUCodeLibrary._optimize_final_module, without the full
+    # pipeline that follows it there: the caller's module runs that over this code again
+    codegen = library._codegen
+    passes, builder = codegen._module_pass_manager(
+        loop_vectorize=codegen._loopvect, slp_vectorize=False, opt=codegen._opt_level,
+        cost="cheap")
+    passes.run(library._final_module, builder)
+    if not config.LLVM_REFPRUNE_PASS:  # type: ignore[attr-defined]
+        from numba.core.codegen import remove_redundant_nrt_refct
+
+        library._final_module = remove_redundant_nrt_refct(library._final_module)
+
+
+class InternalCompiler(Compiler):
+    """Numba's pipeline, into a code library whose module gets the cheap passes only.
+
+    The library is created here as Numba's lowering would create it (same name, object code
+    cached), and its final-module optimisation is :func:`_cheap_module_passes`.
+    """
+
+    def compile_extra(self, func: Callable[..., Any]) -> Any:
+        if self.state.library is None:  # (None from a dispatcher's compile: lowering's case)
+            library = self.state.targetctx.codegen().create_library(func.__qualname__)
+            library.enable_object_caching()
+            library._optimize_final_module = lambda: _cheap_module_passes(library)
+            self.state.library = library
+        return super().compile_extra(func)
 
 
 class InternalDispatcher(CPUDispatcher):
@@ -45,7 +85,8 @@ def internal(**options: Any) -> Callable[[Callable[..., Any]], Any]:
         if config.DISABLE_JIT:  # type: ignore[attr-defined]
             return func
         dispatcher = InternalDispatcher(py_func=func, locals={}, targetoptions={
-            "nopython": True, "no_cpython_wrapper": True, **options})
+            "nopython": True, "no_cpython_wrapper": True, **options},
+            pipeline_class=InternalCompiler)
         dispatcher.enable_caching()
         return dispatcher
 
