@@ -1,5 +1,7 @@
 """The disk cache of FormulaReference's functions: the same numbers as SymPy's, or SymPy again."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -63,3 +65,17 @@ def test_refused_formulas_are_not_kept(cache):
     with pytest.raises(InvalidReference, match="not finite"):
         FormulaReference(["1/0 + t"], t_end=1.0)
     assert not list(cache.iterdir())
+
+
+def test_the_cache_keeps_the_entries_used_last(cache, monkeypatch):
+    monkeypatch.setattr(_formula_cache, "MAX_ENTRIES", 3)
+    formulas = ["t**2", "t**3", "t**4"]
+    entries = [_formula_cache._path(_formula_cache._key([f])) for f in formulas]
+    for age, (f, entry) in enumerate(zip(formulas, entries, strict=True)):
+        FormulaReference([f], t_end=1.0)
+        os.utime(entry, (1e9 + age, 1e9 + age))  # a second apart, oldest first
+    formula._compile.cache_clear()
+    FormulaReference(["t**2"], t_end=1.0)  # a hit: now the one used last
+    FormulaReference(["t**5"], t_end=1.0)  # a fourth entry: the one used longest ago goes
+    assert set(cache.iterdir()) == {entries[0], entries[2],
+                                    _formula_cache._path(_formula_cache._key(["t**5"]))}

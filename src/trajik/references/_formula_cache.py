@@ -9,9 +9,11 @@ versions and the sources of this module and of :mod:`trajik.references.formula`,
 again from there: the same code, hence the same numbers, bit for bit.
 
 Only formulas that compiled (and so passed every check of :mod:`~trajik.references.formula`)
-are stored. A missing, unreadable or unwritable cache costs the SymPy route, nothing else. The
-cache is trusted as Numba's beside it is (which loads pickles): it lives where only its user
-writes.
+are stored. The cache keeps the :data:`MAX_ENTRIES` entries used last (a hit refreshes an
+entry's time; a store drops the oldest beyond the bound), so that a sweep over many formulas
+(a batch whose scenarios each write their own numbers into a formula) cannot fill a disk. A
+missing, unreadable or unwritable cache costs the SymPy route, nothing else. The cache is
+trusted as Numba's beside it is (which loads pickles): it lives where only its user writes.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import hashlib
 import importlib
 import inspect
 import json
+import os
 from collections.abc import Callable, Iterator, Sequence
 from functools import cache
 from importlib import metadata
@@ -28,8 +31,10 @@ from pathlib import Path
 from types import CodeType, ModuleType
 from typing import Any
 
-__all__ = ["load", "store"]
+__all__ = ["MAX_ENTRIES", "load", "store"]
 
+#: Entries kept (each a few kB): the formulas of this many references, the ones used last.
+MAX_ENTRIES = 1000
 _FORMAT = 1
 #: Where the names a printed function uses may come from (numpy first: its ``abs`` is not Python's).
 _HOMES = ("numpy", "builtins", "math", "functools")
@@ -99,13 +104,34 @@ def store(expressions: Sequence[str], functions: Sequence[Callable[..., Any]]) -
             json.dump({"key": key, "functions": entries}, fh)
     except (OSError, ValueError):  # (an unwritable cache: the next process asks SymPy again)
         return
+    _prune(path.parent)
+
+
+def _prune(directory: Path, keep: int | None = None) -> None:
+    """Remove all but the ``keep`` (:data:`MAX_ENTRIES`) entries of ``directory`` used last."""
+    keep = MAX_ENTRIES if keep is None else keep
+    try:
+        entries = list(directory.glob("*.json"))
+        if len(entries) <= keep:
+            return
+        times = {}
+        for entry in entries:
+            try:
+                times[entry] = entry.stat().st_mtime
+            except OSError:  # (another process pruned it meanwhile)
+                continue
+        for entry in sorted(times, key=times.__getitem__)[:max(len(times) - keep, 0)]:
+            entry.unlink(missing_ok=True)
+    except OSError:  # (a cache that cannot be listed or changed costs space, nothing else)
+        return
 
 
 def load(expressions: Sequence[str]) -> tuple[Callable[..., Any], ...] | None:
     """The functions kept for ``expressions``, compiled again; None when there are none."""
     key = _key(expressions)
+    path = _path(key)
     try:
-        data = json.loads(_path(key).read_text(encoding="utf-8"))
+        data = json.loads(path.read_text(encoding="utf-8"))
         if data["key"] != key:
             return None
         out = []
@@ -119,4 +145,8 @@ def load(expressions: Sequence[str]) -> tuple[Callable[..., Any], ...] | None:
     except (OSError, ValueError, KeyError, TypeError, AttributeError, ImportError,
             SyntaxError):
         return None  # none kept, or not readable as kept: SymPy again
+    try:
+        os.utime(path)  # (used now: the last entry a prune removes)
+    except OSError:
+        pass
     return tuple(out)
