@@ -24,7 +24,8 @@ from __future__ import annotations
 import numpy as np
 from numba import types
 from numba.core import cgutils
-from numba.extending import intrinsic, overload
+from numba.core.imputils import lower_builtin
+from numba.extending import type_callable
 
 
 def kernel_ready(a):
@@ -59,35 +60,42 @@ def _borrow_value(context, builder, aryty, value):
     return dst._getvalue()
 
 
-@intrinsic
-def _borrow_array(typingctx, arr):
-    def codegen(context, builder, sig, args):
-        return _borrow_value(context, builder, sig.args[0], args[0])
-
-    return arr(arr), codegen
-
-
-@intrinsic
-def _borrow_tuple(typingctx, tup):
-    def codegen(context, builder, sig, args):
-        out = args[0]
-        for i, ty in enumerate(sig.args[0]):
-            if isinstance(ty, types.Array):  # (scalar members pass as they are)
-                item = builder.extract_value(args[0], i)
-                out = builder.insert_value(out, _borrow_value(context, builder, ty, item), i)
-        return out
-
-    return tup(tup), codegen
+def _borrowable(a):
+    # an array, None, or a tuple of arrays, scalars, None and first-class functions
+    if isinstance(a, (types.Array, types.NoneType)):
+        return True
+    return isinstance(a, types.BaseTuple) and all(
+        isinstance(t, (types.Array, types.Boolean, types.Integer, types.Float, types.NoneType,
+                       types.FunctionType)) for t in a)
 
 
-@overload(borrowed)
-def _borrowed_impl(a):  # the typing function takes borrowed's (unannotated) signature
-    if isinstance(a, types.Array):
-        return lambda a: _borrow_array(a)
-    if isinstance(a, types.BaseTuple) and all(
-            isinstance(t, (types.Array, types.Boolean, types.Integer, types.Float,
-                           types.NoneType, types.FunctionType)) for t in a):
-        return lambda a: _borrow_tuple(a)
-    if isinstance(a, types.NoneType):
-        return lambda a: a
-    return None
+# Typed and lowered directly (Numba's low-level extension API), not as an @overload: an
+# overload's implementation is a small function that Numba compiles through its whole pipeline
+# once per argument type, and the loop borrows a dozen types (measured: 11 such compiles, 1.7 s
+# of the PUMA loop's cold compile).
+@type_callable(borrowed)
+def _type_borrowed(context):
+    def typer(a):
+        return a if _borrowable(a) else None
+
+    return typer
+
+
+@lower_builtin(borrowed, types.Array)
+def _lower_borrowed_array(context, builder, sig, args):
+    return _borrow_value(context, builder, sig.args[0], args[0])
+
+
+@lower_builtin(borrowed, types.BaseTuple)
+def _lower_borrowed_tuple(context, builder, sig, args):
+    out = args[0]
+    for i, ty in enumerate(sig.args[0]):
+        if isinstance(ty, types.Array):  # (scalar members pass as they are)
+            item = builder.extract_value(args[0], i)
+            out = builder.insert_value(out, _borrow_value(context, builder, ty, item), i)
+    return out
+
+
+@lower_builtin(borrowed, types.NoneType)
+def _lower_borrowed_none(context, builder, sig, args):
+    return args[0]
