@@ -5,11 +5,13 @@ import sys
 import numpy as np
 import pytest
 from numba import njit, types
-from numba.core import cgutils
+from numba.core import cgutils, config
 from numba.core.errors import TypingError
 from numba.extending import intrinsic
 
 from trajik._kernels.borrow import borrowed, kernel_ready
+
+pytestmark = pytest.mark.skipif(config.DISABLE_JIT, reason="NUMBA_DISABLE_JIT=1: nothing to borrow")
 
 
 @njit
