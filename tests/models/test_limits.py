@@ -5,7 +5,7 @@ import pytest
 
 from trajik import presets
 from trajik.exceptions import InvalidModel, OutsideLimits
-from trajik.models import JointLimits
+from trajik.models import JointLimits, LinearLimit
 
 NAMES = ("a", "b", "c")
 
@@ -67,3 +67,36 @@ def test_the_issues_panda_start_is_inside_and_a_stretched_elbow_is_not():
 def test_check_inside_names_a_malformed_configuration():
     with pytest.raises(InvalidModel, match="q0"):
         JointLimits.unlimited(NAMES).check_inside([0.0, 1.0])
+
+
+@pytest.mark.parametrize("lower, upper, field, problem", [
+    (["0.5", -1.0, -1.0], [1.0] * 3, "limits.lower", "must be numeric, not strings"),
+    ([-1.0] * 3, [1j, 1.0, 1.0], "limits.upper", "must be real numbers, not complex"),
+    ([True, False, False], [1.0] * 3, "limits.lower", "must be numeric, not bools"),
+    ([np.inf, -1.0, -1.0], [np.inf, 1.0, 1.0], "limits[a]", "an infinite bound must be"),
+    ([-1.0, -np.inf, -1.0], [1.0, -np.inf, 1.0], "limits[b]", "an infinite bound must be"),
+])
+def test_malformed_bounds_are_named_not_a_numpy_error(lower, upper, field, problem):
+    with pytest.raises(InvalidModel) as info:
+        JointLimits(lower, upper, NAMES)
+    assert info.value.field == field and problem in info.value.problem
+
+
+def test_names_must_be_distinct_strings_and_linear_limits_linear_limits():
+    with pytest.raises(InvalidModel, match=r"limits\.names: must be a sequence of strings"):
+        JointLimits([-1.0], [1.0], "a")  # not the letters of a string
+    with pytest.raises(InvalidModel, match=r"limits\.names: are not distinct.*got 'a'"):
+        JointLimits([-1.0, -1.0], [1.0, 1.0], ("a", "a"))
+    with pytest.raises(InvalidModel, match=r"limits\.linear\[0\]: must be a LinearLimit"):
+        JointLimits([-1.0], [1.0], ("a",), linear=[(1.0, 0.0, 1.0)])
+
+
+@pytest.mark.parametrize("lower, field, problem", [
+    ("0.1", "limits.linear[q1-q2].lower", "must be a number, not a string"),
+    (1j, "limits.linear[q1-q2].lower", "must be a real number"),
+    (np.inf, "limits.linear[q1-q2]", "an infinite bound must be"),
+])
+def test_a_linear_limits_bounds_are_numbers(lower, field, problem):
+    with pytest.raises(InvalidModel) as info:
+        LinearLimit("q1-q2", np.array([1.0, -1.0]), lower, np.inf)
+    assert info.value.field == field and problem in info.value.problem

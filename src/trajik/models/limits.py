@@ -42,7 +42,13 @@ class LinearLimit:
         c = validation.array(self.coefficients, f"limits.linear[{self.name}].coefficients",
                              shape=(None,), error=InvalidModel)
         object.__setattr__(self, "coefficients", c)
-        _check_bounds(f"limits.linear[{self.name}]", self.lower, self.upper)
+        where = f"limits.linear[{self.name}]"
+        # a quoted or complex bound is named here, not a TypeError in the comparison below
+        lower = validation.real(self.lower, f"{where}.lower", finite=False, error=InvalidModel)
+        upper = validation.real(self.upper, f"{where}.upper", finite=False, error=InvalidModel)
+        object.__setattr__(self, "lower", lower)
+        object.__setattr__(self, "upper", upper)
+        _check_bounds(where, lower, upper)
 
 
 class LimitViolation(NamedTuple):
@@ -73,6 +79,11 @@ def _check_bounds(field_name: str, lower: float, upper: float) -> None:
             field_name, "lower bound exceeds upper bound", got=(lower, upper),
             expected="lower <= upper",
         )
+    if lower == np.inf or upper == -np.inf:
+        # [inf, inf] passes the test above, yet no finite value is inside it
+        raise InvalidModel(field_name, "an infinite bound must be -inf below or +inf above",
+                           got=(lower, upper), expected="lower < inf and upper > -inf "
+                           "(-inf, inf: no limit)")
 
 
 def _rate_limit(value: ArrayLike, label: str, unit: str,
@@ -125,23 +136,35 @@ class JointLimits:
     acceleration: NDArray[np.float64] | None = field(default=None)
 
     def __post_init__(self) -> None:
-        n = len(self.names)
-        # private read-only copies: the limits are frozen, and their packing is kept
-        lo = np.array(self.lower, dtype=float)
-        hi = np.array(self.upper, dtype=float)
+        names = self.names
+        if isinstance(names, str) or not all(isinstance(k, str) for k in names):
+            # a bare string would be taken letter by letter as the names
+            raise InvalidModel("limits.names", "must be a sequence of strings, one per "
+                               "coordinate", got=names, expected='e.g. ("q1", "q2")')
+        if len(set(names)) != len(names):
+            twice = next(k for k in names if names.count(k) > 1)
+            raise InvalidModel("limits.names", "are not distinct: reports could not tell "
+                               "the coordinates apart", got=twice, expected="distinct names")
+        object.__setattr__(self, "names", tuple(names))
+        n = len(names)
+        # private read-only copies (the limits are frozen, and their packing is kept); infinite
+        # bounds allowed (none), NaN not
+        lo, hi = (validation.array(value, f"limits.{label}", shape=(n,), copy=True, finite=False,
+                                   error=InvalidModel)
+                  for label, value in (("lower", self.lower), ("upper", self.upper)))
         for label, arr in (("lower", lo), ("upper", hi)):
-            if arr.shape != (n,):
-                raise InvalidModel(f"limits.{label}", "has the wrong length",
-                                   got=arr.shape, expected=f"({n},) one per coordinate")
             if np.any(np.isnan(arr)):
                 raise InvalidModel(f"limits.{label}", "must not contain NaN", got=arr.tolist())
         for i in range(n):
-            _check_bounds(f"limits[{self.names[i]}]", float(lo[i]), float(hi[i]))
-        lo.setflags(write=False)
-        hi.setflags(write=False)
+            _check_bounds(f"limits[{names[i]}]", float(lo[i]), float(hi[i]))
         object.__setattr__(self, "lower", lo)
         object.__setattr__(self, "upper", hi)
-        for lim in self.linear:
+        object.__setattr__(self, "linear", tuple(self.linear))
+        for k, lim in enumerate(self.linear):
+            if not isinstance(lim, LinearLimit):
+                raise InvalidModel(f"limits.linear[{k}]", "must be a LinearLimit",
+                                   got=lim, expected="LinearLimit(name, coefficients, lower, "
+                                   "upper)")
             if lim.coefficients.shape != (n,):
                 raise InvalidModel(f"limits.linear[{lim.name}].coefficients",
                                    "has the wrong length", got=lim.coefficients.shape,
