@@ -131,3 +131,9 @@ def test_degrees_only_at_the_edge():
     a = dh_chain(a=[1.0], d=[0], alpha=[90.0], degrees=True)
     b = dh_chain(a=[1.0], d=[0], alpha=[np.pi / 2])
     np.testing.assert_allclose(a.fk([0.3]), b.fk([0.3]))
+
+
+def test_a_huge_axis_is_normalised_not_overflowed_to_zero():
+    # np.linalg.norm((1e308, 1e308, 0)) is inf: the axis divided by it was (0, 0, 0) silently
+    np.testing.assert_allclose(Joint("j", axis=[1e308, 1e308, 0.0]).axis,
+                               [np.sqrt(0.5), np.sqrt(0.5), 0.0])

@@ -8,6 +8,7 @@ described exactly.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, Literal
@@ -70,7 +71,9 @@ class Joint:
         object.__setattr__(self, "origin", validation.transform(self.origin, f"{where}.origin",
                                                                 error=InvalidModel))
         a = validation.array(self.axis, f"{where}.axis", shape=(3,), error=InvalidModel)
-        norm = float(np.linalg.norm(a))
+        # math.hypot does not overflow: np.linalg.norm of (1e308, 1e308, 0) is inf, and the
+        # axis divided by it was silently (0, 0, 0)
+        norm = math.hypot(*a.tolist())
         if norm < 1e-12:
             raise InvalidModel(f"{where}.axis", "must be a non-zero vector", got=a.tolist())
         object.__setattr__(self, "axis", a / norm)
