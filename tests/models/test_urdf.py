@@ -247,6 +247,29 @@ REFUSED = {
                         "defined twice"),
     "duplicate link": (_robot(AB, links="aab"), {}, "urdf.link[a]", "defined twice"),
     "not a robot": ("<model/>", {}, "urdf", "root element must be <robot>"),
+    "infinite lower bound": (
+        _robot(AB, _joint("j2", "b", "c", inner='<limit lower="inf" upper="inf"/>')),
+        {}, "urdf.joint[j2].limit", r"an infinite bound must be -inf below"),
+    "infinite mimic multiplier": (
+        _robot(AB, _joint("j2", "b", "c", inner='<mimic joint="j1" multiplier="inf"/>')),
+        {}, "urdf.joint[j2].mimic.multiplier", "must be finite"),
+    "infinite mimic offset": (
+        _robot(AB, _joint("j2", "b", "c", inner='<mimic joint="j1" offset="-inf"/>')),
+        {}, "urdf.joint[j2].mimic.offset", "must be finite"),
+    "mimic of a joint above the base": (
+        _robot(AB, _joint("j2", "b", "c", inner='<mimic joint="j1"/>')), {"base_link": "b"},
+        "urdf.joint[j2].mimic.joint", r"not between 'b' and 'c'.*a base_link above 'j1'"),
+    "xacro expression left in": (
+        _robot(AB, _joint("j2", "b", "c", inner='<axis xyz="0 0 ${sign}"/>')), {},
+        "urdf.joint[j2].axis", r"3 finite numbers.*expand the file with `xacro` first"),
+    "xacro expression in a limit": (
+        _robot(AB, _joint("j2", "b", "c", inner='<limit lower="${-pi}" upper="1"/>')), {},
+        "urdf.joint[j2].limit.lower", r"must be a number.*xacro"),
+    "xacro macros": (
+        '<robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="r">'
+        '<xacro:include filename="arm.xacro"/><xacro:arm prefix=""/></robot>', {},
+        "urdf", r"is a xacro file.*<xacro:include>.*xacro robot.urdf.xacro > robot.urdf"),
+    "empty source": ("", {}, "urdf.source", "is empty"),
     "tool not a rigid transform": (_robot(AB, BC), {"tool": 2 * np.eye(4)}, "urdf.tool",
                                    "orthonormal"),
 }
@@ -311,3 +334,9 @@ def test_a_negative_effort_is_named_and_velocity_becomes_the_speed_limit():
     assert chain_from_urdf(xml.format(effort=3)).limits.velocity.tolist() == [1.5]
     with pytest.raises(InvalidModel, match=r"urdf\.joint\[j\]\.limit\.effort: must not be neg"):
         chain_from_urdf(xml.format(effort=-3))
+
+
+def test_a_huge_axis_is_a_direction_like_any_other():
+    chain = chain_from_urdf(_robot(_joint("j1", "a", "b", inner='<axis xyz="1e308 1e308 0"/>'),
+                                   links="ab"))
+    np.testing.assert_allclose(chain.joints[0].axis, [np.sqrt(0.5), np.sqrt(0.5), 0.0])

@@ -23,6 +23,7 @@ URDF conventions used here:
 
 from __future__ import annotations
 
+import math
 import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -43,6 +44,7 @@ __all__ = ["chain_from_urdf"]
 _MOVING = ("revolute", "continuous", "prismatic")
 _SUPPORTED = (*_MOVING, "fixed")
 _MULTI_DOF = ("floating", "planar")  # valid URDF, but not a joint of a serial chain
+_XACRO_NS = "{http://www.ros.org/wiki/xacro}"
 
 
 class _Mimic(NamedTuple):
@@ -132,6 +134,9 @@ def chain_from_urdf(
 
 # -- reading --------------------------------------------------------------------------------------
 def _parse(source: str | os.PathLike[str]) -> ET.Element:
+    if isinstance(source, str) and not source.strip():  # Path("") is ".", a directory
+        raise InvalidModel("urdf.source", "is empty", got=source,
+                           expected="a path to a URDF file or the XML text")
     try:
         # a byte-order mark before the XML text is no reason to take it for a file name
         if isinstance(source, str) and source.lstrip("\ufeff \t\r\n").startswith("<"):
@@ -154,6 +159,11 @@ def _parse(source: str | os.PathLike[str]) -> ET.Element:
                            got=str(source)) from None
     if root.tag != "robot":
         raise InvalidModel("urdf", "the root element must be <robot>", got=f"<{root.tag}>")
+    xacro = next((el.tag for el in root.iter() if str(el.tag).startswith(_XACRO_NS)), None)
+    if xacro is not None:
+        raise InvalidModel("urdf", "is a xacro file, not URDF: its macros are not expanded",
+                           got=f"<xacro:{xacro[len(_XACRO_NS):]}>",
+                           expected="the URDF that `xacro robot.urdf.xacro > robot.urdf` writes")
     return root
 
 
@@ -182,21 +192,34 @@ def _floats(
     except ValueError:
         values = np.array([])
     if values.shape != (n,) or not np.all(np.isfinite(values)):
-        raise InvalidModel(field, f"must be {n} finite numbers separated by spaces", got=text)
+        raise InvalidModel(field, f"must be {n} finite numbers separated by spaces", got=text,
+                           **_xacro_hint(text))
     return values
 
 
-def _attr_float(el: ET.Element, attr: str, field: str, default: float) -> float:
+def _attr_float(el: ET.Element, attr: str, field: str, default: float,
+                finite: bool = False) -> float:
     text = el.get(attr)
     if text is None:
         return default
     try:
         value = float(text)
     except ValueError:
-        raise InvalidModel(f"{field}.{attr}", "must be a number", got=text) from None
+        raise InvalidModel(f"{field}.{attr}", "must be a number", got=text,
+                           **_xacro_hint(text)) from None
     if np.isnan(value):
         raise InvalidModel(f"{field}.{attr}", "must not be NaN", got=text)
+    if finite and np.isinf(value):
+        raise InvalidModel(f"{field}.{attr}", "must be finite", got=text)
     return value
+
+
+def _xacro_hint(text: str) -> dict[str, str]:
+    # "${pi/2}" or "$(arg x)" left in a value: the file was not run through xacro
+    if "${" in text or "$(" in text:
+        return {"expected": "numbers, not a xacro expression: expand the file with `xacro` "
+                "first"}
+    return {}
 
 
 def _link_ref(el: ET.Element, tag: str, field: str, links: list[str]) -> str:
@@ -232,7 +255,7 @@ def _read_joint(el: ET.Element, k: int, links: list[str]) -> _UrdfJoint:
     axis_el = el.find("axis")
     axis = _floats(None if axis_el is None else axis_el.get("xyz"), 3, f"{field}.axis",
                    (1.0, 0.0, 0.0))
-    if kind in _MOVING and float(np.linalg.norm(axis)) < 1e-12:
+    if kind in _MOVING and math.hypot(*axis.tolist()) < 1e-12:  # (no overflow, as Joint)
         raise InvalidModel(f"{field}.axis", "must be a non-zero vector", got=axis.tolist())
 
     lower, upper, velocity = -np.inf, np.inf, np.inf
@@ -245,6 +268,9 @@ def _read_joint(el: ET.Element, k: int, links: list[str]) -> _UrdfJoint:
             if lower > upper:
                 raise InvalidModel(where, "lower bound exceeds upper bound", got=(lower, upper),
                                    expected="lower <= upper")
+            if lower == np.inf or upper == -np.inf:  # no joint value is inside [inf, inf]
+                raise InvalidModel(where, "an infinite bound must be -inf below or +inf above",
+                                   got=(lower, upper), expected="lower < inf and upper > -inf")
         velocity = _attr_float(limit_el, "velocity", where, np.inf)
         if velocity <= 0:
             raise InvalidModel(f"{where}.velocity", "must be positive", got=velocity,
@@ -262,8 +288,10 @@ def _read_joint(el: ET.Element, k: int, links: list[str]) -> _UrdfJoint:
         if not master:
             raise InvalidModel(f"{field}.mimic.joint", "is missing",
                                expected='<mimic joint="..."/>')
-        mimic = _Mimic(master, _attr_float(mimic_el, "multiplier", f"{field}.mimic", 1.0),
-                       _attr_float(mimic_el, "offset", f"{field}.mimic", 0.0))
+        # (an infinite multiplier or offset would surface as chain.coupling, not named here)
+        mimic = _Mimic(master,
+                       _attr_float(mimic_el, "multiplier", f"{field}.mimic", 1.0, finite=True),
+                       _attr_float(mimic_el, "offset", f"{field}.mimic", 0.0, finite=True))
     return _UrdfJoint(name, kind, parent, child, rpy_transform(xyz, rpy), axis, lower, upper,
                       velocity, mimic)
 
@@ -396,7 +424,8 @@ def _build(path: list[_UrdfJoint], by_name: dict[str, _UrdfJoint], tool: NDArray
             raise InvalidModel(f"urdf.joint[{uj.name}].mimic.joint",
                                f"mimics joint {m!r}, which is not between {base!r} and {tip!r}",
                                got=uj.mimic.joint if uj.mimic else m,
-                               expected="one of " + ", ".join(coords))
+                               expected="one of " + ", ".join(coords) if coords else
+                               f"a joint on the path: a base_link above {m!r}")
         if (by_name[m].type == "prismatic") != (uj.type == "prismatic"):
             raise InvalidModel(f"urdf.joint[{uj.name}].mimic.joint",
                                "a mimic joint must be of the same kind (revolute or prismatic) "
