@@ -113,6 +113,33 @@ def test_writes_refuse_links_directories_and_existing_files(tmp_path, traj):
         traj.to_csv(outside / "x.csv")
 
 
+@pytest.mark.parametrize("write", [
+    lambda traj, p: traj.to_csv(p, overwrite="no"),
+    lambda traj, p: traj.to_npz(p, overwrite="false"),
+    lambda traj, p: traj.write_summary(p, overwrite=0),
+])
+def test_a_truthy_overwrite_is_no_yes(tmp_path, traj, write):
+    # overwrite="no" is a non-empty string: taken for True it replaced the file
+    keep = tmp_path / "mine.dat"
+    keep.write_text("keep me")
+    with pytest.raises(InvalidInput, match=r"^overwrite: must be True or False, not "):
+        write(traj, keep)
+    assert keep.read_text() == "keep me"
+
+
+def test_a_run_directory_claim_wants_a_real_overwrite_flag(tmp_path):
+    (tmp_path / "old.txt").write_text("keep me")
+    with pytest.raises(InvalidInput, match=r"^overwrite: must be True or False, not a string"):
+        _files.claim_directory(tmp_path, ["old.txt"], overwrite="no", field="--out")
+    assert (tmp_path / "old.txt").read_text() == "keep me"
+
+
+def test_csv_degrees_is_a_bool(tmp_path, traj):
+    with pytest.raises(InvalidInput, match=r"^degrees: must be True or False, not a string"):
+        traj.to_csv(tmp_path / "t.csv", degrees="yes")
+    assert not (tmp_path / "t.csv").exists()
+
+
 def test_to_npz_checks_and_returns_the_file_it_writes(tmp_path, traj):
     written = traj.to_npz(tmp_path / "run")
     assert written == tmp_path / "run.npz" and written.is_file()

@@ -219,3 +219,13 @@ def test_guard_samples_states_the_memory_it_would_need():
     assert "would need 20 GB of memory" in str(info.value)
     with pytest.raises(InvalidInput, match=r"gives 1e\+300 samples, which would need 1e\+294 GB"):
         validation.guard_samples(10**300, 1000, "t_end")
+
+
+@pytest.mark.parametrize("value, kind", [("no", "a string"), (1, "a number"),
+                                         (0.0, "a number"), (None, "NoneType")])
+def test_flag_takes_only_true_or_false(value, kind):
+    assert validation.flag(np.bool_(False), "overwrite") is False
+    with pytest.raises(InvalidInput) as info:
+        validation.flag(value, "overwrite")
+    assert info.value.field == "overwrite"
+    assert info.value.problem == f"must be True or False, not {kind}"

@@ -23,6 +23,7 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import IO, Any
 
+from trajik import validation
 from trajik.exceptions import InvalidInput
 
 __all__ = ["MANIFEST", "MAX_INPUT_BYTES", "add_to_manifest", "atomic_open", "check_target",
@@ -92,6 +93,7 @@ def read_text(path: str | Path, name: str, *, max_bytes: int = MAX_INPUT_BYTES,
 # -- writing ------------------------------------------------------------------------------------
 def check_target(path: str | Path, overwrite: bool, name: str = "path") -> Path:
     """``path`` as a Path if :func:`atomic_open` may write it (see there), else the error."""
+    overwrite = validation.flag(overwrite, "overwrite")  # "no" is truthy: never a yes
     p = Path(path)
     if p.is_symlink():
         raise InvalidInput(name, "is a symbolic link; trajik does not write through links",
@@ -303,6 +305,7 @@ def claim_directory(directory: str | Path, names: Iterable[str], *, overwrite: b
     InvalidInput
         (``error``) naming ``field``; nothing has been removed then.
     """
+    overwrite = validation.flag(overwrite, "overwrite", error=error)
     d = Path(directory)
     for parent in (d, *d.parents):
         if parent.exists() and not parent.is_dir():

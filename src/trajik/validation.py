@@ -33,6 +33,7 @@ __all__ = [
     "MIN_STEP_S",
     "ROTATION_TOL",
     "array",
+    "flag",
     "gain",
     "guard_samples",
     "real",
@@ -89,7 +90,29 @@ def _kind_text(value: Any) -> str:
         return "a string"
     if isinstance(value, (complex, np.complexfloating)):
         return "a complex number"
+    if isinstance(value, numbers.Real):
+        return "a number"
     return type(value).__name__
+
+
+def flag(value: Any, name: str, *, error: type[InvalidInput] = InvalidInput) -> bool:
+    """``value`` as a bool: ``True``/``False`` (or a NumPy bool), nothing merely truthy.
+
+    ``overwrite="no"`` is a non-empty string, so truthy: taken as it stands it would replace
+    the file the caller meant to keep.
+
+    Examples
+    --------
+    >>> flag(np.bool_(True), "overwrite")
+    True
+    >>> flag("no", "overwrite")
+    Traceback (most recent call last):
+    ...
+    trajik.exceptions.InvalidInput: overwrite: must be True or False, not a string (got 'no')
+    """
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    raise error(name, f"must be True or False, not {_kind_text(value)}", got=value)
 
 
 def real(value: Any, name: str, *, positive: bool = False, nonnegative: bool = False,

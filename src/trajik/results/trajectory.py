@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik._files import atomic_open, check_target, read_bytes
 from trajik.exceptions import InvalidInput
 from trajik.results.events import Event
@@ -127,6 +128,7 @@ class JointTrajectory:
 
         SI units (s, rad, m); with ``degrees``, revolute coordinates in deg, deg/s, deg/s².
         """
+        degrees = validation.flag(degrees, "degrees")
         p = Path(path)
         scale = np.where(np.asarray(self.prismatic, dtype=bool), 1.0,
                          np.rad2deg(1.0) if degrees else 1.0)
