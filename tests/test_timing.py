@@ -123,6 +123,8 @@ def test_the_original_timing_is_never_beaten_by_a_slower_one(fast):
     ({"velocity": 1.0, "acceleration": "robot"}, "acceleration"),  # the PUMA has none
     ({"velocity": "robot", "acceleration": 1.0}, "velocity"),
     ({"velocity": 1.0, "acceleration": 1.0, "dt": 0.0}, "dt"),
+    ({"velocity": 1.0, "acceleration": 1.0, "dt": "0.01"}, "dt: must be a number, not a string"),
+    ({"velocity": 1.0, "acceleration": 1.0, "dt": 1e-8}, r"dt: gives \d+ samples"),  # MemoryError
 ])
 def test_infeasible_limits_are_refused_by_name(fast, kwargs, field):
     with pytest.raises(InvalidInput, match=f"^{field}"):

@@ -32,6 +32,7 @@ from typing import TYPE_CHECKING, Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik.exceptions import InvalidInput
 from trajik.kinematics.measures import manipulability, smallest_singular_value
 from trajik.kinematics.tasks import Task
@@ -188,7 +189,7 @@ def retime(traj: JointTrajectory, chain: Chain, reference: Any = None, *,
     while True:
         attempt += 1
         warp = _warp(traj, moving, v_in, a_in, toppra)
-        t_new, s, sd, sdd = _sampled(warp, step, float(traj.t[0]))
+        t_new, s, sd, sdd = _sampled(warp, step, float(traj.t[0]), traj.dof)
         q, qd, qdd = _compose(traj, s, sd, sdd)
         ratio_v = np.abs(qd).max(axis=0) / vmax
         ratio_a = np.abs(qdd).max(axis=0) / amax
@@ -258,13 +259,7 @@ def _task_of(traj: JointTrajectory) -> Task:
 
 def _step(traj: JointTrajectory, dt: float | None) -> float:
     value = dt if dt is not None else traj.info.get("dt", float(traj.t[1] - traj.t[0]))
-    try:
-        step = float(value)
-    except (TypeError, ValueError):
-        raise InvalidInput("dt", "must be a number (s)", got=value) from None
-    if not np.isfinite(step) or step <= 0:
-        raise InvalidInput("dt", "must be a positive time step (s)", got=value)
-    return step
+    return validation.time_step(value, "dt")  # (a quoted "0.01" is refused, not converted)
 
 
 def _moving_stretches(traj: JointTrajectory, vmax: NDArray[np.float64],
@@ -339,10 +334,10 @@ def _warp(traj: JointTrajectory, moving: Sequence[tuple[int, int]], vmax: NDArra
     return _Warp(t0, np.concatenate(s0), np.concatenate(sd0), np.concatenate(sdd))
 
 
-def _sampled(warp: _Warp, dt: float, t_start: float
+def _sampled(warp: _Warp, dt: float, t_start: float, dof: int
              ) -> tuple[NDArray[np.float64], ...]:
     """New times ``t_start + k dt`` and the end, and ``s, sdot, sddot`` there."""
-    tau = coarse_times(np.array([0.0, float(warp.t0[-1])]), dt)
+    tau = coarse_times(np.array([0.0, float(warp.t0[-1])]), dt, dof=dof)
     s, sd, sdd = warp.at(tau)
     return t_start + tau, s, sd, sdd
 

@@ -74,3 +74,27 @@ def test_non_numbers_and_non_finite_samples_are_named(args, field):
     zeros = np.zeros((2, 1))
     with pytest.raises(InvalidInput, match=rf"^{field}: "):
         hermite5(t, zeros if q is None else q, zeros, zeros, [0.5] if t_new is None else t_new)
+
+
+@pytest.mark.parametrize(("dt", "problem"), [
+    ("0.01", "must be a number, not a string"),  # was converted
+    (True, "must be a number, not a bool"),  # was 1 s
+    (1e-12, "is too small for double precision"),  # was a MemoryError in np.arange
+])
+def test_coarse_times_refuse_what_is_no_time_step(dt, problem):
+    with pytest.raises(InvalidInput) as info:
+        coarse_times(np.array([0.0, 1.0]), dt)
+    assert info.value.field == "dt" and info.value.problem.startswith(problem)
+
+
+def test_coarse_times_refuse_a_grid_memory_does_not_hold():
+    with pytest.raises(InvalidInput, match=r"^dt: gives \d+ samples, which would need .* GB"):
+        coarse_times(np.array([0.0, 1e3]), 1e-5, dof=6)
+
+
+def test_shapes_that_would_broadcast_are_refused():
+    t, q = [0.0, 1.0], np.zeros((2, 1))
+    with pytest.raises(InvalidInput, match=r"^qd: must have the shape of q \(got \(2, 2\)"):
+        hermite5(t, q, np.zeros((2, 2)), q, [0.5])
+    with pytest.raises(InvalidInput, match=r"^t_new: must be a time or a 1-D array"):
+        hermite5(t, q, q, q, [[0.5]])

@@ -118,6 +118,14 @@ def test_names_and_bad_input(traj, tmp_path):
         traj.to_ros2_yaml(tmp_path / "x.yaml", goal=True, goal_tolerance=[0.1, 0.2])
     with pytest.raises(InvalidInput, match="path"):
         traj.to_ros2_yaml(tmp_path / "n.yaml")  # exists
+    with pytest.raises(InvalidInput, match=r"^names: must be a sequence of joint names, not "
+                       "one string"):
+        traj.to_ros2_yaml(tmp_path / "x.yaml", names="abc")  # was the joints a, b and c
+    with pytest.raises(InvalidInput, match=r"^goal_time_tolerance: must be a number, not a "
+                       "string"):
+        traj.to_ros2_yaml(tmp_path / "x.yaml", goal=True, goal_time_tolerance="1")
+    with pytest.raises(InvalidInput, match=r"^dt: is too small for double precision"):
+        traj.to_ros2_yaml(tmp_path / "x.yaml", dt=1e-12)  # was a MemoryError
     assert not (tmp_path / "x.yaml").exists()
 
 

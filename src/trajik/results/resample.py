@@ -65,6 +65,12 @@ def hermite5(t: ArrayLike, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, t_new: A
         if arr.ndim != 2 or arr.shape[0] != T.size:
             raise InvalidInput(name, "must have one row per sample time", got=arr.shape,
                                expected=f"({T.size}, dof)")
+        if arr.shape != Q.shape:  # numpy would broadcast a (N, 1) q against a (N, 2) qd
+            raise InvalidInput(name, "must have the shape of q", got=arr.shape,
+                               expected=f"{Q.shape}")
+    if S.ndim != 1:  # (a (1, 1) t_new gave (1, 1, dof) results)
+        raise InvalidInput("t_new", "must be a time or a 1-D array of times", got=S.shape,
+                           expected="shape (M,)")
     span = 1e-12 * max(1.0, abs(T[-1]))
     if S.size and (S.min() < T[0] - span or S.max() > T[-1] + span):
         raise InvalidInput("t_new", "must lie inside the sampled span",
@@ -94,23 +100,24 @@ def hermite5(t: ArrayLike, q: ArrayLike, qd: ArrayLike, qdd: ArrayLike, t_new: A
     return pos, vel, acc
 
 
-def coarse_times(t: NDArray[np.float64], dt: float, field: str = "dt") -> NDArray[np.float64]:
+def coarse_times(t: NDArray[np.float64], dt: float, field: str = "dt", *,
+                 dof: int = 1) -> NDArray[np.float64]:
     """``t[0] + k dt`` up to the last sample, which is always kept (s).
+
+    ``dof`` sizes the memory check: each new sample will carry ``q, qd, qdd`` of ``dof``
+    joints.
 
     Raises
     ------
     InvalidInput
-        Naming ``field`` when ``dt`` is not a positive number.
+        Naming ``field`` when ``dt`` is not a positive number (a quoted one included), or
+        gives more samples than memory holds (``dt = 1e-12`` on a 1 s trajectory).
     """
-    try:
-        step = float(dt)
-    except (TypeError, ValueError):
-        raise InvalidInput(field, "must be a number (s)", got=dt) from None
-    if not np.isfinite(step) or step <= 0:
-        raise InvalidInput(field, "must be a positive time step (s)", got=dt,
-                           expected="e.g. 0.01 for a 100 Hz controller")
     t0, t1 = float(t[0]), float(t[-1])
+    step = validation.time_step(dt, field, largest_time=max(abs(t0), abs(t1)))
     n = int(np.floor((t1 - t0) / step + 1e-9))
+    # refuse before np.arange allocates (dt = 1e-12 over 1 s was a MemoryError)
+    validation.guard_samples(n + 1, 8 * (1 + 3 * dof), field)
     grid = t0 + step * np.arange(n + 1, dtype=float)
     if t1 - grid[-1] > 1e-9 * max(1.0, step):
         grid = np.append(grid, t1)

@@ -16,6 +16,7 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from trajik import validation
 from trajik.exceptions import InvalidInput
 from trajik.results.resample import coarse_times, hermite5
 
@@ -74,7 +75,7 @@ def controller_points(t: NDArray[np.float64], q: NDArray[np.float64],
         raise InvalidInput("names", f"must be {dof} distinct non-empty joint names",
                            got=list(chosen), expected="the controller's joint names")
     if dt is not None:
-        t_new = coarse_times(t, dt)
+        t_new = coarse_times(t, dt, dof=dof)
         q, qd, qdd = hermite5(t, q, qd, qdd, t_new)
         t = t_new
     for label, arr in (("q", q), ("qd", qd), ("qdd", qdd)):
@@ -97,6 +98,9 @@ def joint_names(coordinates: Sequence[str], dof: int,
                 names: Sequence[str] | None = None) -> tuple[str, ...]:
     """``names`` if given, else the chain's coordinate names, else ``joint1..n``."""
     if names is not None:
+        if isinstance(names, str):  # tuple("ab") would be the joints 'a' and 'b'
+            raise InvalidInput("names", "must be a sequence of joint names, not one string",
+                               got=names, expected=f"{dof} names, e.g. {list(coordinates)}")
         return tuple(names)
     return tuple(coordinates) or tuple(f"joint{i + 1}" for i in range(dof))
 
@@ -161,8 +165,8 @@ def goal_yaml(p: ControllerPoints, *, path_tolerance: float | ArrayLike = 0.0,
     names = p.joint_names
     path_tol = _tolerances(path_tolerance, names, "path_tolerance")
     goal_tol = _tolerances(goal_tolerance, names, "goal_tolerance")
-    slack = float(goal_time_tolerance)
-    if not np.isfinite(slack) or slack < 0:
+    slack = validation.real(goal_time_tolerance, "goal_time_tolerance")
+    if slack < 0:
         raise InvalidInput("goal_time_tolerance", "must be a non-negative time (s)",
                            got=goal_time_tolerance)
     lines = ["trajectory:", *_trajectory_lines(p, frame_id, "  ")]
