@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from trajik import Tolerances, Tracker, presets, track
-from trajik.exceptions import InvalidInput, InvalidScheme, SingularityError
+from trajik.exceptions import InvalidInput, InvalidScheme, InvalidTask, SingularityError
 from trajik.integration import sample_reference
 from trajik.kinematics import Task
 from trajik.references import Hold, HoldPose, Line, PathReference, PoseFromParts, Sinusoidal, Slerp
@@ -114,6 +114,12 @@ def test_bad_input_is_named():
         tracker.step(np.zeros(3), [0.0, np.nan, 0.0])
     with pytest.raises(InvalidInput, match="^x_d: must be real numbers"):
         tracker.step(np.zeros(3, dtype=complex), np.zeros(3))
+    with pytest.raises(InvalidInput, match=r"^x_d: must be a rectangular array"):
+        tracker.step([[0.0], [0.0, 0.0]], np.zeros(3))  # ragged: was numpy's ValueError
+    with pytest.raises(InvalidInput, match=r"^xd_d: must be numeric, not bools"):
+        tracker.step(np.zeros(3), np.zeros(3, dtype=bool))
+    with pytest.raises(InvalidTask, match=r"^task: is not a Task"):
+        Tracker(arm, q0=np.zeros(3), dt=0.002, task="position")  # was an AttributeError
     with pytest.raises(InvalidScheme, match="^dt: must be a number, not a bool"):
         Tracker(arm, q0=np.zeros(3), dt=True)
     with pytest.raises(InvalidScheme, match="^integrator: unknown"):

@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from trajik import presets
-from trajik.exceptions import InvalidInput, TrajikError
+from trajik.exceptions import InvalidInput, InvalidTask, TrajikError
+from trajik.kinematics import Task
 from trajik.references import Hold, Line, PathReference, Sinusoidal
 from trajik.schemes import Scheme
 from trajik.tracking import track
@@ -62,6 +63,15 @@ def test_track_refuses_wrong_types_naming_them(args, field):
     with pytest.raises(TrajikError) as info:
         track(call["chain"], call["reference"], call["scheme"], q0=Q0, dt=0.01)
     assert field in str(info.value).split(":")[0]
+
+
+@pytest.mark.parametrize("task", ["position", 3, Task])
+def test_a_task_must_be_a_task_object(task):
+    # a name or the class itself was an AttributeError/TypeError inside the sampling
+    arm, ref = _line()
+    with pytest.raises(InvalidTask) as info:
+        track(arm, ref, task=task, q0=Q0, dt=0.01)
+    assert info.value.field == "task" and info.value.problem == "is not a Task"
 
 
 def test_a_user_reference_must_return_every_row_it_is_asked_for():

@@ -25,6 +25,7 @@ from trajik.exceptions import (
     InvalidInput,
     InvalidReference,
     InvalidScheme,
+    InvalidTask,
     SingularityError,
     StartMismatch,
 )
@@ -35,8 +36,8 @@ from trajik.results.trajectory import JointTrajectory
 from trajik.schemes.scheme import Scheme
 
 __all__ = ["INTEGRATORS", "Band", "Sampled", "Tolerances", "build_result", "check_limited_start",
-           "check_start", "default_task", "integrate", "output_buffers", "run_settings",
-           "sample_reference", "saturation_events", "solve_grid", "time_grid"]
+           "check_start", "check_task", "default_task", "integrate", "output_buffers",
+           "run_settings", "sample_reference", "saturation_events", "solve_grid", "time_grid"]
 
 # Whether the compiled loop has run in this process (its first call compiles it or loads it from
 # Numba's cache, which the timings should say).
@@ -130,6 +131,18 @@ def run_settings(chain: Any, scheme: Any, tolerances: Any
     return chain, scheme, tolerances
 
 
+def check_task(task: Any) -> Task | None:
+    """``task`` when it is a :class:`~trajik.Task` or None, else an error naming ``task``.
+
+    A task name where the object belongs (``task="position"``) was an AttributeError deep in
+    the sampling.
+    """
+    if task is None or isinstance(task, Task):
+        return task
+    raise InvalidTask("task", "is not a Task", got=repr(task)[:40],
+                      expected="a trajik.Task, e.g. Task.position_only() or Task.pose()")
+
+
 class Sampled(NamedTuple):
     """A reference laid on a time grid ``t`` (N,) of step ``dt``.
 
@@ -215,6 +228,7 @@ def sample_reference(reference: Any, task: Task | None, dt: float, t_start: floa
     if integrator not in INTEGRATORS:
         raise InvalidScheme("integrator", "unknown integrator", got=integrator,
                             expected="'euler' or 'rk4'")
+    task = check_task(task)
     if not callable(getattr(reference, "sample", None)):
         raise InvalidReference("reference", "is not a reference (no sample(t) method)",
                                got=type(reference).__name__,

@@ -26,6 +26,7 @@ from trajik.integration import (
     Tolerances,
     build_result,
     check_limited_start,
+    check_task,
     output_buffers,
     run_settings,
 )
@@ -95,6 +96,7 @@ class Tracker:
             raise InvalidScheme("integrator", "unknown integrator", got=integrator,
                                 expected="'euler' or 'rk4'")
         self.chain, self.scheme = chain, scheme
+        task = check_task(task)
         self.task = Task.position_only() if task is None else task
         self.dt = validation.time_step(dt, "dt", error=InvalidScheme)
         self.integrator = integrator
@@ -268,7 +270,10 @@ class Tracker:
 
     def _fill_checked(self, dst: NDArray[np.float64], value: ArrayLike | None, name: str
                       ) -> None:
-        # any other input: converted, or refused with its name
+        # any other input: converted, or refused with its name (ragged lists, whose np.shape
+        # raises, and bools included)
+        if value is not None:
+            value = validation.array(value, name, finite=False)
         if value is not None and np.shape(value) == dst.shape:
             _copy(dst, value, name)
         elif name == "x_d" and value is not None:
