@@ -99,6 +99,11 @@ TAIL = "".join(f"{0.1 * i},{i}\n" for i in range(3, 8))  # rows after the first 
         ("t,t\n0,1\n", {}, ["header", "duplicate"]),
         ("\n\n", {}, ["empty"]),
         ("t\n" + "".join(f"{i}\n" for i in range(8)), {}, ["no value columns"]),
+        ("t;x\n" + GOOD_ROWS.replace(",", ";"), {},
+         ["time_column", "separated by ';', not by commas", "comma-separated"]),
+        ("t\tx\n" + GOOD_ROWS.replace(",", "\t"), {}, ["separated by '\\t'"]),
+        ("t,x,y\n" + "".join(f"{0.1 * i},{i},{i}\n" for i in range(8)), {"columns": "xy"},
+         ["columns: must be a list of column names, not one string", "['xy']"]),
     ],
 )
 def test_bad_csv(tmp_path, text, kwargs, fragments):

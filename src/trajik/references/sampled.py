@@ -363,12 +363,19 @@ def _select(
 ) -> tuple[list[int], list[str], tuple[bool, ...]]:
     """Indices of the time and value columns, the value columns' names, their degree flags."""
     if time_column not in header:
+        # one header cell holding the names and a ';' or a tab: the file is not comma-separated
+        other = next((sep for sep in (";", "\t", "|") if len(header) == 1 and sep in header[0]),
+                     None)
         raise InvalidReference(
             f"{file.name}: time_column",
-            "not in the header",
+            "not in the header" + (f": the file is separated by {other!r}, not by commas"
+                                   if other else ""),
             got=time_column,
-            expected=f"one of {header}",
+            expected="a comma-separated file (t,x,y...)" if other else f"one of {header}",
         )
+    if isinstance(columns, str):  # list("xy") would be the columns 'x' and 'y'
+        raise InvalidReference(f"{file.name}: columns", "must be a list of column names, not "
+                               "one string", got=columns, expected=f"e.g. [{columns!r}]")
     wanted = [c for c in header if c != time_column] if columns is None else list(columns)
     missing = [c for c in wanted if c not in header]
     if missing:
