@@ -327,6 +327,17 @@ def test_euler_task_takes_the_sequence():
     assert s.task == Task.euler("ZYX")
 
 
+@pytest.mark.parametrize("task", [{"type": "position", "axes": "xx"},
+                                  {"type": "pose", "axes": "xw"},
+                                  {"type": "chart", "axes": "zz", "rows": [[1, 0, 0]]}])
+def test_bad_axes_are_named_by_their_key(task):
+    # the library's field is Task.position: it was reported as task.position
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(doc(task=task))
+    assert info.value.field == "task.axes"
+    assert str(info.value).startswith("task.axes: must list distinct axes among x, y, z")
+
+
 # -- [reference] ----------------------------------------------------------------------------------
 def test_arc_through_three_points_and_by_centre_agree():
     p0, center = [0.4521, -0.15005, 0.4318], [0.3521, -0.15005, 0.4318]

@@ -45,7 +45,7 @@ def build_task(task: Table, dof: int, default_type: str) -> Task:
     kind = task.string("type", default_type, choices=TASK_TYPES)
     task.allow(TASK_KEYS[kind], f"a {kind!r} task")
     axes = task.string("axes", "xyz")
-    with library_errors("task", "task"):
+    with library_errors("task", "task", _AXES_KEY):
         if kind == "position":
             return Task.position_only(axes)
         if kind == "pose":
@@ -54,6 +54,10 @@ def build_task(task: Table, dof: int, default_type: str) -> Task:
         if kind == "euler":
             return Task.euler(task.string("sequence"), position=axes)
     return _chart(task, axes, dof)
+
+
+# Task's field is ``position``; the scenario's key for it is ``task.axes``
+_AXES_KEY = {"task.position": "axes"}
 
 
 def _chart(task: Table, axes: str, dof: int) -> Task:
@@ -67,7 +71,7 @@ def _chart(task: Table, axes: str, dof: int) -> Task:
         chart = CHARTS[name]()
         if axes != chart.position:
             assert chart.joint_rows is not None
-            with library_errors("task"):
+            with library_errors("task", aliases=_AXES_KEY):
                 chart = Task.chart(axes, chart.joint_rows, chart.joint_offset, name=chart.name)
         return chart
     rows = task.matrix("rows", (None, dof))
@@ -75,5 +79,5 @@ def _chart(task: Table, axes: str, dof: int) -> Task:
         rows.shape[0])
     if task.boolean("degrees", False):
         offset = np.deg2rad(offset)
-    with library_errors("task"):
+    with library_errors("task", aliases=_AXES_KEY):
         return Task.chart(axes, rows, offset, name="chart")
