@@ -268,6 +268,23 @@ def test_coupled_dh_with_linear_limit_equals_the_irb6_preset(rng):
     assert chain.limits.lower[0] == 0.0 and chain.limits.upper[0] == 1.5  # metres untouched
 
 
+@pytest.mark.parametrize("linear, field, problem", [
+    ({"name": "a", "coefficients": [1, 1, 0], "lower": float("inf"), "upper": float("inf")},
+     "robot.limits.linear[0]", "an infinite bound must be"),  # was ...linear[0].limits.linear[a]
+    ({"name": "q2", "coefficients": [1, 1, 0], "lower": -1, "upper": 1},
+     "robot.limits.linear[q2]", "has the name of another limit"),
+])
+def test_a_bad_linear_limit_is_named_once(linear, field, problem):
+    with pytest.raises(ScenarioError) as info:
+        parse_scenario(doc(robot={"limits": {"linear": [linear]}}))
+    assert info.value.field == field and info.value.problem.startswith(problem)
+
+
+def test_an_empty_urdf_path_is_not_the_scenario_directory():
+    with pytest.raises(ScenarioError, match=r"^robot\.urdf: must not be empty"):
+        parse_scenario(doc(robot={"preset": None, "urdf": ""}), base_dir=EXAMPLES)
+
+
 def test_urdf_robot_is_resolved_against_the_scenario_directory(rng):
     d = doc(robot={"preset": None, "urdf": "puma560.urdf", "tip_link": "link6"},
             task={"type": "pose"}, reference={"start": "fk(q0)", "orientation": {

@@ -91,6 +91,15 @@ def test_names_must_be_distinct_strings_and_linear_limits_linear_limits():
         JointLimits([-1.0], [1.0], ("a",), linear=[(1.0, 0.0, 1.0)])
 
 
+def test_a_linear_limit_needs_a_name_of_its_own():
+    # limit_names name the slack columns and the events: two limits of one name are ambiguous
+    with pytest.raises(InvalidModel, match=r"^limits\.linear\[b\]: has the name of another"):
+        JointLimits([-1.0] * 3, [1.0] * 3, NAMES, (LinearLimit("b", [1.0, 1.0, 0.0], -1, 1),))
+    twice = (LinearLimit("s", [1.0, 1.0, 0.0], -1, 1), LinearLimit("s", [0.0, 1.0, 1.0], -1, 1))
+    with pytest.raises(InvalidModel, match=r"^limits\.linear\[s\]: has the name of another"):
+        JointLimits([-1.0] * 3, [1.0] * 3, NAMES, twice)
+
+
 @pytest.mark.parametrize("lower, field, problem", [
     ("0.1", "limits.linear[q1-q2].lower", "must be a number, not a string"),
     (1j, "limits.linear[q1-q2].lower", "must be a real number"),

@@ -165,6 +165,11 @@ class JointLimits:
                 raise InvalidModel(f"limits.linear[{k}]", "must be a LinearLimit",
                                    got=lim, expected="LinearLimit(name, coefficients, lower, "
                                    "upper)")
+            if lim.name in names or any(o.name == lim.name for o in self.linear[:k]):
+                # the slack columns and events are named by limit_names: one name, two limits
+                raise InvalidModel(f"limits.linear[{lim.name}]", "has the name of another "
+                                   "limit", got=lim.name,
+                                   expected="a name no coordinate or other limit has")
             if lim.coefficients.shape != (n,):
                 raise InvalidModel(f"limits.linear[{lim.name}].coefficients",
                                    "has the wrong length", got=lim.coefficients.shape,

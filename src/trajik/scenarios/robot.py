@@ -84,7 +84,11 @@ def _from_urdf(robot: Table, base_dir: Path) -> Chain:
     except ImportError:  # pragma: no cover - the loader ships with trajik
         raise ScenarioError("robot.urdf", "URDF models are not available in this version of "
                             "trajik", expected="preset or dh") from None
-    path = base_dir / robot.string("urdf")
+    given = robot.string("urdf")
+    if not given.strip():  # base_dir / "" is the scenario's directory
+        raise ScenarioError("robot.urdf", "must not be empty", got=given,
+                            expected="a URDF file, relative to the scenario file")
+    path = base_dir / given
     links = {k: robot.string(k) for k in ("base_link", "tip_link") if k in robot}
     with library_errors("robot", "robot.urdf", aliases={"urdf.source": "urdf"}):
         return chain_from_urdf(path, base_link=links.get("base_link"),
@@ -189,7 +193,8 @@ def _linear_limits(table: Table, chain: Chain, degrees: bool) -> tuple[LinearLim
         if lo > hi:
             raise ScenarioError(lim.key("upper"), "is below lower", got=hi,
                                 expected=f">= {lo:g}")
-        with library_errors(lim.path):
+        # the library names the limit limits.linear[<name>]: here that is this table itself
+        with library_errors(lim.path, aliases={f"limits.linear[{name}]": ""}):
             out.append(LinearLimit(name, coeff, lo * scale, hi * scale))
     return tuple(out)
 
