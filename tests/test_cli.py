@@ -372,6 +372,13 @@ def test_plot_needs_a_run_directory(tmp_path, capsys):
     capsys.readouterr()
     assert main(["plot", str(tmp_path / "runs" / "s"), "--figures", "errors,postcards"]) == 2
     assert "--figures: unknown figure (got 'postcards'" in one_error_line(capsys.readouterr().err)
+    # the list is read as run reads it: spaces and empty items dropped; naming none is refused
+    assert main(["plot", str(tmp_path / "runs" / "s"), "--figures", " errors,,joints ",
+                 "--force"]) == 0
+    assert "redrew errors.png, joints.png" in capsys.readouterr().out
+    for nothing in ("none", ","):
+        assert main(["plot", str(tmp_path / "runs" / "s"), "--figures", nothing]) == 2
+        assert "--figures: names no figure to draw" in one_error_line(capsys.readouterr().err)
 
 
 # -- batches (issue 15) ---------------------------------------------------------------------------

@@ -138,3 +138,7 @@ def test_a_trajectory_at_rest_is_refused(fast):
                                 qdd=np.zeros_like(fast.qdd))
     with pytest.raises(InvalidInput, match="does not move"):
         retime(still, ARM, velocity=1.0, acceleration=1.0)
+    # rest is relative to the limits, and the message says so: limits of 1e300 make any
+    # motion a rest
+    with pytest.raises(InvalidInput, match="stay below 1e-06 of the limits"):
+        retime(fast, ARM, velocity=1e300, acceleration=1e300)

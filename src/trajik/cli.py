@@ -427,7 +427,14 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     from trajik.scenarios import redraw
     from trajik.scenarios.settings import DEFAULT_FIGURES
 
-    names = tuple(args.figures.split(",")) if args.figures else DEFAULT_FIGURES
+    # the names parsed as run --figures parses them (spaces and empty items dropped)
+    names = _figures(args.figures)
+    if names is None:
+        names = DEFAULT_FIGURES
+    elif not names:
+        raise InvalidInput("--figures", "names no figure to draw", got=args.figures,
+                           expected="comma-separated names, e.g. errors,joints (or omit it: "
+                           "all)")
     files = redraw(args.directory, names, out=args.out, report=args.report,
                    overwrite=args.force)
     where = args.out or args.directory

@@ -273,8 +273,10 @@ def _moving_stretches(traj: JointTrajectory, vmax: NDArray[np.float64],
     out = [(max(a - 1, 0), min(b + 1, len(busy) - 1)) for a, b in runs(busy)]
     out = [(a, b) for a, b in out if b > a]
     if not out:
-        raise InvalidInput("traj", "does not move: its joints stay at rest",
-                           expected="a trajectory with motion to re-time")
+        # (at rest is relative to the limits: with limits of 1e300 every motion is at rest)
+        raise InvalidInput("traj", "does not move: its joint speeds and accelerations stay "
+                           f"below {REST_FRACTION:g} of the limits", expected="a trajectory "
+                           "with motion to re-time, and limits of the joints' own scale")
     return out
 
 

@@ -31,7 +31,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit, types
+from numba import types
 from numba.extending import overload
 from numpy.typing import NDArray
 
@@ -312,7 +312,7 @@ def _first_order_qdd(chain, identity, task, general, inv, transpose, K, lam2, q,
         lu_solve(w.LU, m, w.piv, w.qdd)
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@internal(fastmath={"contract"}, forceinline=True)
 def law_rhs(law, m, dof, Jt, dr, qd, e, edot, vref, aref, K, Kp, Kd, rhs):
     """The task-space right-hand side ``rhs`` (m,) of the law with code ``law``.
 
