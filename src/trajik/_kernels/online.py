@@ -29,6 +29,7 @@ from numba.extending import intrinsic
 from numba.np.arrayobj import populate_array
 from numpy.typing import NDArray
 
+from trajik._kernels.flags import DIVERGE_RATE
 from trajik._kernels.loop import _run
 
 __all__ = ["Packed", "StepArgs", "entry_point", "pack", "run_step", "step", "unpack"]
@@ -235,7 +236,9 @@ def run_step(args, k):
     Returns ``k + 1`` when the step succeeded; ``-1`` when a reference value is not finite
     (nothing is run); ``k`` when the law failed at sample ``k`` (``FLAGS[k]`` says why), ``k +
     2`` when the step failed on its way to ``k + 1`` (``FLAGS[k + 1]``). A failed step leaves
-    ``q`` and ``qd`` as they were.
+    ``q`` and ``qd`` as they were. A second-order law whose new velocity state exceeds
+    ``DIVERGE_RATE`` fails the step (``k + 2``), as :func:`~trajik._kernels.loop._run` would
+    fail the next.
     """
     (chain, identity, square, task, scheme, red, general, rk4, t, ref, q, qd, band_arrays, limits,
      err_tol2, outputs, FLAGS, work, sample, stages) = args
@@ -248,9 +251,17 @@ def run_step(args, k):
     done = _run(chain, identity, square, task, scheme, red, general, rk4, t[:k + 2], k,
                 k + 1, ref, q, qd, band_arrays, limits, err_tol2, outputs, FLAGS, work, sample,
                 stages, None)
-    if done == k + 1 and FLAGS[k + 1] != 0:
+    failed = done == k + 1 and FLAGS[k + 1] != 0
+    if done == k + 1 and scheme[2]:
+        # A second-order law's velocity state past sample k at a speed the loop calls diverged:
+        # track stops at sample k + 1, but here the acceleration of sample k would already be
+        # handed to a controller. This step fails instead (FLAGS[k + 1] stays 0: the speed).
+        for j in range(qd.shape[0]):
+            if not abs(qd[j]) <= DIVERGE_RATE:
+                failed = True
+    if failed:
         # the state went past sample k and failed there (an RK4 stage on a singularity, a
-        # jump): back to the state of sample k, as recorded
+        # jump, a diverged speed): back to the state of sample k, as recorded
         Q, QD = outputs[0], outputs[1]
         for j in range(q.shape[0]):
             q[j] = Q[k, j]
