@@ -111,12 +111,12 @@ def test_a_step_to_a_diverged_speed_raises_before_its_acceleration_is_handed_out
     arm = presets.puma560_arm()
     tracker = Tracker(arm, q0=np.zeros(3), dt=0.002)
     x0 = arm.fk(np.zeros(3))[:3, 3]
-    q, qd, _ = tracker.step(x0, np.zeros(3))
+    q, _, _ = tracker.step(x0, np.zeros(3))
     with pytest.raises(SingularityError, match="joint speeds exceeded 1e\\+06"):
         tracker.step(x0 + 1e300, np.zeros(3))
     assert tracker.t == pytest.approx(0.002)
     np.testing.assert_array_equal(tracker.q, q)  # (at rest: the state of the first step)
-    q2, qd2, qdd2 = tracker.step(x0, np.zeros(3))  # and it goes on from there
+    q2, _, qdd2 = tracker.step(x0, np.zeros(3))  # and it goes on from there
     np.testing.assert_array_equal(q2, q)
     assert np.all(np.abs(qdd2) < 1e-6)
 
