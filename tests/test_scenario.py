@@ -534,7 +534,9 @@ BAD = [
     (doc(scheme={"law": "resolved-accel"}), "scheme.law", "did you mean 'resolved-acceleration'"),
     (doc(robot={"preset": "puma"}), "robot.preset", "expected one of 'puma560'"),
     (doc(reference={"durration": 0.5}), "reference.durration", "did you mean 'duration'?"),
-    (doc(reference={"start": [1, 2]}), "reference.start", "wrong length (got 2; expected"),
+    (doc(reference={"start": [1, 2]}), "reference.start",
+     "wrong length (got 2; expected [x, y, z] in m: a point has three coordinates even for a "
+     "task on fewer axes"),
     (doc(reference={"duration": "0.5"}), "reference.duration", "must be a number, not a string"),
     (doc(reference={"type": "spline"}), "reference.type", "expected one of 'line'"),
     (doc(reference={"hold_until": 0.2}), "reference.hold_until", "before the reference's end"),

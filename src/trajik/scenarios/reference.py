@@ -141,6 +141,12 @@ def _point_value(value: Any, field: str, start: _Start) -> NDArray[np.float64]:
     if isinstance(value, str):
         raise ScenarioError(field, "unknown point", got=value,
                             expected=f"[x, y, z] in m or {FK_Q0!r}")
+    if isinstance(value, list) and len(value) in (1, 2):
+        # a planar robot's user writes [x, y] for a task on axes "xy"
+        raise ScenarioError(field, "has the wrong length", got=len(value),
+                            expected="[x, y, z] in m: a point has three coordinates even for a "
+                            "task on fewer axes (those it does not track take any value, "
+                            "e.g. 0)")
     return as_vector(value, field, 3)
 
 
