@@ -440,7 +440,8 @@ def test_secondary_is_followed_where_the_primary_leaves_room():
 
 def test_bad_redundancy_settings_are_named():
     arm, ref = _panda_line(length=0.1)
-    with pytest.raises(InvalidScheme, match="scheme.inverse.*inverse='pinv'"):
+    with pytest.raises(InvalidScheme, match="scheme.inverse: 'exact' needs a square task "
+                       "Jacobian.*generalised inverse.*'pinv', 'dls' or 'dls-adaptive'"):
         track(arm, ref, Scheme("inverse"), q0=PANDA_Q0, dt=0.002, task=Task.position_only())
     with pytest.raises(InvalidScheme, match="objectives.*no null space"):
         Scheme("inverse", objectives=[JointLimitAvoidance(1.0)]).redundancy(

@@ -37,7 +37,7 @@ def _check_until(until: float, t_end: float, field_name: str) -> float:
             field_name,
             "is before the reference's end",
             got=value,
-            expected=f">= reference.t_end = {t_end!r}",
+            expected=f">= the reference's end, {t_end!r} s",
         )
     return value
 

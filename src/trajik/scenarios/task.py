@@ -45,6 +45,9 @@ def build_task(task: Table, dof: int, default_type: str) -> Task:
     kind = task.string("type", default_type, choices=TASK_TYPES)
     task.allow(TASK_KEYS[kind], f"a {kind!r} task")
     axes = task.string("axes", "xyz")
+    if not axes.strip():  # (the library would say "task: has no coordinates", naming no key)
+        raise ScenarioError(task.key("axes"), "names no axis", got=axes,
+                            expected="letters of 'xyz', e.g. 'xy' (or leave it out: 'xyz')")
     with library_errors("task", "task", _AXES_KEY):
         if kind == "position":
             return Task.position_only(axes)

@@ -358,7 +358,7 @@ class Scheme:
         if self.inverse == "exact" and m != dof and law.inverts:
             raise InvalidScheme("scheme.inverse", f"'exact' needs a square task Jacobian but "
                                 f"the task has {m} coordinates for {dof} joints (a redundant "
-                                "task: pass Scheme(..., inverse='pinv'))",
+                                "task needs a generalised inverse)",
                                 expected="'pinv', 'dls' or 'dls-adaptive'")
         off = RedundancyArrays(False, False, np.ones(dof), np.zeros(0, dtype=np.int64),
                                np.zeros(0), np.zeros(0, dtype=np.int64), np.zeros((0, dof)),
