@@ -159,7 +159,21 @@ def _warm_demo(names: list[str], quiet: bool) -> None:
         print(f"trajik: first run: compiling the demo's kernels on {min(jobs, len(cases))} "
               f"processes (later runs skip this)\ntrajik: kernel cache: {warmup.cache_dir()}",
               file=sys.stderr, flush=True)
+    # this process only waits meanwhile: it pays the first figure's set-up now (matplotlib's
+    # import and fonts), not after the compile
+    figures = threading.Thread(target=_prepare_figures, name="trajik-figures", daemon=True)
+    figures.start()
     warmup.warm(cases, jobs=jobs, progress=None if quiet else sys.stderr)
+    figures.join()
+
+
+def _prepare_figures() -> None:
+    from trajik.results.plots import prepare
+
+    try:
+        prepare()
+    except Exception:  # (only a head start: the demo's own figures report any real failure)
+        return
 
 
 def _cmd_warmup(args: argparse.Namespace) -> int:

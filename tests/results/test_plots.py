@@ -60,6 +60,8 @@ arm = presets.puma560_arm()
 run = track(arm, ConstantVector(arm.fk(np.zeros(3))[:3, 3], t_end=0.01), q0=np.zeros(3),
             dt=0.005)
 plot_errors(run, {str(tmp_path / "e.png")!r})
+from trajik.results.plots import prepare
+prepare()  # (the first figure's set-up, as trajik demo runs it while kernels compile)
 import matplotlib
 print("matplotlib.pyplot" in sys.modules, matplotlib.rcParams._get_backend_or_none())
 """
@@ -70,6 +72,7 @@ print("matplotlib.pyplot" in sys.modules, matplotlib.rcParams._get_backend_or_no
     assert out.returncode == 0, out.stderr[-3000:]
     assert out.stdout.split() == ["False", "None"]
     assert (tmp_path / "e.png").stat().st_size > 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["e.png"]  # prepare() wrote nothing
 
 
 def test_bad_limit_bands_are_named(tmp_path, traj):

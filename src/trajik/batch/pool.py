@@ -100,10 +100,10 @@ def warm_kernels() -> None:
 
 
 def warm_figures() -> None:
-    """Import matplotlib and its Agg canvas (about a second) once, not in a worker's first job."""
-    from trajik.results.plots import new_figure
+    """Pay the first figure's set-up at a worker's start (:func:`.plots.prepare`)."""
+    from trajik.results.plots import prepare
 
-    new_figure(1.0, 1.0)
+    prepare()
 
 
 def init_worker(ignore_sigint: bool = True, figures: bool = False,

@@ -23,7 +23,7 @@ from trajik._files import atomic_open
 from trajik.results.trajectory import JointTrajectory
 
 __all__ = ["TITLE_Y", "margins", "new_figure", "plot_errors", "plot_joints", "plot_limits",
-           "plot_sigma", "save_figure"]
+           "plot_sigma", "prepare", "save_figure"]
 
 #: Height of every axes title (fraction of the axes, just above its top edge). A fixed height:
 #: matplotlib's automatic one measures the axes' tick labels once more per title to lift it over
@@ -48,6 +48,24 @@ def new_figure(width: float, height: float) -> Any:
     fig = Figure(figsize=(width, height))
     backend_agg.FigureCanvasAgg(fig)
     return fig
+
+
+def prepare() -> None:
+    """Import matplotlib and draw a titled line once, to memory: what a first figure pays.
+
+    About 0.35 s here (the import, Agg's font loading and its text layout; on a machine where
+    matplotlib never ran, its font list is built too), spent while there is nothing else to do:
+    a worker's start, or ``trajik demo`` waiting for its kernels to compile. The figure is drawn
+    to a buffer and dropped.
+    """
+    import io
+
+    fig = new_figure(1.0, 1.0)
+    ax = fig.subplots()
+    ax.plot([0.0, 1.0], [0.0, 1.0])
+    ax.set_title("t", y=TITLE_Y)
+    ax.set_xlabel("t [s]")
+    fig.savefig(io.BytesIO(), format="png", dpi=20)
 
 
 def margins(fig: Any, left: float = 0.75, right: float = 0.2, bottom: float = 0.55,
