@@ -41,8 +41,10 @@ def _plugin(distributed: Any, figures: bool, prime: Callable[[], object] | None)
         name = "trajik-warm-worker"
 
         def setup(self, worker: Any) -> None:
-            # dask's nanny owns the worker's signals; only threads and kernels are ours
-            init_worker(ignore_sigint=False, figures=figures, prime=prime)
+            # dask's nanny owns the worker's signals and lifetime (a worker started without a
+            # nanny may outlive its shell on purpose); only threads and kernels are ours
+            init_worker(ignore_sigint=False, figures=figures, prime=prime,
+                        exit_with_parent=False)
 
     return WarmWorker()
 

@@ -11,10 +11,12 @@ from __future__ import annotations
 import math
 import os
 import signal
+import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import (
     FIRST_COMPLETED,
+    BrokenExecutor,
     CancelledError,
     Executor,
     Future,
@@ -30,7 +32,7 @@ from trajik.batch.progress import Progress
 from trajik.exceptions import TrajikError
 
 __all__ = ["Attempt", "Interrupted", "attempt", "gather", "init_worker", "local_pool", "owned",
-           "warm", "warm_figures", "warm_kernels"]
+           "warm", "warm_figures", "warm_kernels", "watch_parent"]
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -107,7 +109,7 @@ def warm_figures() -> None:
 
 
 def init_worker(ignore_sigint: bool = True, figures: bool = False,
-                prime: Callable[[], object] | None = None) -> None:
+                prime: Callable[[], object] | None = None, exit_with_parent: bool = True) -> None:
     """Initialise a worker process once: one thread per library, kernels warm, SIGINT to parent.
 
     Parameters
@@ -120,7 +122,11 @@ def init_worker(ignore_sigint: bool = True, figures: bool = False,
     prime : callable, optional
         Run once more (a representative job, solved without writing): it loads the kernels the
         batch's jobs use beyond the tracking loop (its reference, its task, IK).
+    exit_with_parent : bool
+        Exit once the process that started this worker is gone (:func:`watch_parent`).
     """
+    if exit_with_parent:
+        watch_parent(os.getppid())
     os.environ.update(SINGLE_THREAD_ENV)
     try:  # threadpoolctl reaches BLAS pools already started (a forked worker inherits them)
         from threadpoolctl import threadpool_limits
@@ -131,6 +137,24 @@ def init_worker(ignore_sigint: bool = True, figures: bool = False,
     if ignore_sigint:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     warm(figures, prime)
+
+
+def watch_parent(parent: int, period_s: float = 0.5) -> threading.Thread:
+    """Exit this process within ``period_s`` once ``parent`` is no longer its parent.
+
+    A pool's worker otherwise outlives a parent that was killed (SIGKILL, the OOM killer): it
+    waits on its call queue for ever, an idle orphan holding its memory, or runs the jobs
+    already queued with no one to read their results. A job cut here leaves only its staging
+    directory (``.<name>.partial``), never one that looks finished.
+    """
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(period_s)
+        os._exit(1)
+
+    thread = threading.Thread(target=watch, name="trajik-watch-parent", daemon=True)
+    thread.start()
+    return thread
 
 
 def warm(figures: bool = False, prime: Callable[[], object] | None = None) -> None:
@@ -155,7 +179,12 @@ def local_pool(workers: int | None = None, figures: bool = False,
         raise ValueError("workers must be at least 1")
     warm(figures, prime)
     return ProcessPoolExecutor(max_workers=n, initializer=init_worker,
-                               initargs=(True, figures, prime))
+                               initargs=(True, figures, prime, True))
+
+
+#: Why a job failed when a worker process died (the pool then stops: every job it held fails).
+_DIED = "a worker process died while this job was queued or running (killed, out of memory?)"
+_NOT_RUN = "not run: a worker process died and the pool stopped taking jobs"
 
 
 def _result(fut: Future[Any]) -> Attempt[Any]:
@@ -163,6 +192,8 @@ def _result(fut: Future[Any]) -> Attempt[Any]:
         res = fut.result()
     except CancelledError:
         return Attempt(None, "cancelled", math.nan)
+    except BrokenExecutor:
+        return Attempt(None, _DIED, math.nan)
     except Exception as exc:  # the job could not reach a worker (pickling, a dead worker)
         return Attempt(None, f"could not run in a worker: {describe(exc)}", math.nan)
     return res if isinstance(res, Attempt) else Attempt(res, "", math.nan)
@@ -219,7 +250,14 @@ def gather(executor: Executor | None, fn: Callable[[T], R], items: Sequence[T],
     queue = iter(range(len(items)))
     try:
         for i in queue:
-            pending[executor.submit(attempt, fn, items[i])] = i
+            try:
+                pending[executor.submit(attempt, fn, items[i])] = i
+            except BrokenExecutor:
+                # a worker died (killed, out of memory): the pool takes no more jobs; those
+                # running fail below with the pool's reason, the others are not run
+                for k in (i, *queue):
+                    record(k, Attempt(None, _NOT_RUN, math.nan))
+                break
             if len(pending) < limit:
                 continue
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
