@@ -88,6 +88,41 @@ def test_out_that_is_a_file_or_below_one_is_one_line(tmp_path, capsys):
     assert f.read_text() == "x"
 
 
+def test_a_batch_into_a_file_or_over_a_users_batch_csv_is_one_line(tmp_path, capsys):
+    a, b = _scenario(tmp_path, name="a.toml"), _scenario(tmp_path, name="b.toml")
+    f = tmp_path / "file"
+    f.write_text("x")
+    # (was: both runs failed under output.directory, then a FileExistsError traceback)
+    assert main(["run", str(a), str(b), "--out", str(f), "--jobs", "1"]) == 2
+    assert _error_line(capsys.readouterr().err) == (
+        f"trajik: --out: is a file, not a directory (got '{f}'; expected a directory path)")
+    runs = tmp_path / "runs"
+    runs.mkdir()
+    (runs / "batch.csv").write_text("my own table")
+    for extra in ([], ["--force"]):
+        assert main(["run", str(a), str(b), "--out", str(runs), "--jobs", "1", *extra]) == 2
+        assert "--out: holds batch.csv, which trajik did not write" in \
+            _error_line(capsys.readouterr().err)
+        assert (runs / "batch.csv").read_text() == "my own table"
+        assert sorted(p.name for p in runs.iterdir()) == ["batch.csv"]  # nothing was run
+
+
+def test_resume_never_takes_a_directory_without_manifest_for_a_finished_run(tmp_path, capsys):
+    a, b = _scenario(tmp_path, name="a.toml"), _scenario(tmp_path, name="b.toml")
+    runs = tmp_path / "runs"
+    (runs / "a").mkdir(parents=True)
+    (runs / "a" / "notes.txt").write_text("mine")
+    # (was: 'a: skipped (finished earlier (ok))', exit 0, and a batch.csv that said so)
+    assert main(["run", str(a), str(b), "--out", str(runs), "--resume", "--jobs", "1"]) == 2
+    captured = capsys.readouterr()
+    assert f"a.toml: --out: holds no finished run (no {_files.MANIFEST}); nothing was " \
+        "overwritten" in _error_line(captured.err) and "b: ok" in captured.out
+    assert sorted(p.name for p in (runs / "a").iterdir()) == ["notes.txt"]
+    assert main(["run", str(a), str(b), "--out", str(runs), "--resume", "--force"]) == 0
+    assert "b: skipped" in capsys.readouterr().out
+    assert (runs / "a" / _files.MANIFEST).is_file() and (runs / "a" / "notes.txt").is_file()
+
+
 def test_plot_out_needs_force_and_replaces_only_trajiks_files(tmp_path, capsys):
     s = _scenario(tmp_path)
     runs = tmp_path / "runs"

@@ -252,6 +252,7 @@ def _figures(text: str | None) -> tuple[str, ...] | None:
 
 def _triage(args: argparse.Namespace, plan: list[Any]) -> list[Any]:
     """Refuse runs that would share a directory; skip (--resume) or refuse existing ones."""
+    from trajik._files import MANIFEST
     from trajik.batch.runs import RunJob, failed, finished, skipped
 
     seen: dict[Path, str] = {}
@@ -265,6 +266,7 @@ def _triage(args: argparse.Namespace, plan: list[Any]) -> list[Any]:
                                "names (or output.directory)")
         seen[key] = job.where
     triaged: list[Any] = []
+    field = "--out" if args.out is not None else "output.directory"
     for job in plan:
         out = Path(job.out) if isinstance(job, RunJob) else None
         if out is None or not (out.exists() and (not out.is_dir() or any(out.iterdir()))):
@@ -273,8 +275,12 @@ def _triage(args: argparse.Namespace, plan: list[Any]) -> list[Any]:
             triaged.append(skipped(job))
         elif args.force:
             triaged.append(job)
+        elif args.resume:  # files, but no manifest: not a run of trajik's, or one cut short
+            triaged.append(failed(job, InvalidInput(
+                field, f"holds no finished run (no {MANIFEST}); nothing was overwritten",
+                got=job.out, expected="--force to run it again there (files trajik did not "
+                "write are kept), or another directory")))
         else:
-            field = "--out" if args.out is not None else "output.directory"
             triaged.append(failed(job, InvalidInput(
                 field, "exists and is not empty; nothing was overwritten", got=job.out,
                 expected="a new directory, --force to replace its files, or --resume to keep "
@@ -319,11 +325,23 @@ def _executor(args: argparse.Namespace, jobs: list[Any]) -> Any:
 def _cmd_run(args: argparse.Namespace) -> int:
     from trajik.batch import Interrupted, Progress
     from trajik.batch.pool import gather
-    from trajik.batch.runs import RunJob, RunRecord, execute, failed, load, run_job
+    from trajik.batch.runs import (
+        BATCH_FILES,
+        RunJob,
+        RunRecord,
+        check_batch_directory,
+        execute,
+        failed,
+        load,
+        run_job,
+    )
 
     if args.jobs < 1:
         raise InvalidInput("--jobs", "must be at least 1", got=args.jobs)
     plan, summary_dir = _plan(args)
+    if summary_dir is not None:  # a file there, or a user's batch.csv: said before any run
+        check_batch_directory(summary_dir, "--out" if args.out is not None else
+                              "output.directory", BATCH_FILES if len(plan) > 1 else ())
     records: list[Any] = _triage(args, plan)
     todo = [i for i, job in enumerate(records) if isinstance(job, RunJob)]
     single = None

@@ -13,6 +13,7 @@ from trajik._files import MANIFEST
 from trajik.batch.runs import (
     RunJob,
     RunRecord,
+    check_batch_directory,
     finished,
     recordings,
     run_job,
@@ -159,3 +160,45 @@ def test_batch_summary_csv_and_html(tmp_path):
     assert page.count("<tr>") == 4 and "&quot;quoted&quot;" in page
     assert not math.isnan(records[0].seconds)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a", "batch.csv", "batch.html"]
+
+
+def test_finished_needs_the_manifest(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "notes.txt").write_text("the user's, or a run cut while its files moved in")
+    assert not finished(out)  # (any file was 'finished': --resume skipped it as ok)
+    (out / MANIFEST).symlink_to(tmp_path / "elsewhere.json")
+    assert not finished(out)
+    (out / MANIFEST).unlink()
+    (out / MANIFEST).write_text('{"files": {}}')
+    assert finished(out)
+
+
+def test_batch_summary_never_replaces_a_users_file(tmp_path):
+    records = [RunRecord("a", str(tmp_path / "a"), "ok", 0), RunRecord("b", "b", "failed", 2)]
+    write_batch_summary(tmp_path, records, title="first")  # trajik's own: replaced again
+    write_batch_summary(tmp_path, records, title="again")
+    assert "again · trajik" in (tmp_path / "batch.html").read_text()
+    for name in ("batch.csv", "batch.html"):
+        (tmp_path / name).write_text("the user's own")
+        with pytest.raises(InvalidInput, match=rf"^--out: holds {name}, which trajik did not "
+                           "write .*nothing was run"):
+            check_batch_directory(tmp_path)
+        with pytest.raises(InvalidInput, match=f"holds {name}"):
+            write_batch_summary(tmp_path, records, title="three")
+        assert (tmp_path / name).read_text() == "the user's own"
+        check_batch_directory(tmp_path, files=())  # one run writes no summary
+        (tmp_path / name).unlink()
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(InvalidInput, match=r"^--out: is a file, not a directory"):
+        check_batch_directory(tmp_path / "f")
+
+
+def test_batch_links_are_urls(tmp_path):
+    out = tmp_path / "x#2 ?&"
+    out.mkdir()
+    (out / "report.html").write_text("<html></html>")
+    write_batch_summary(tmp_path, [RunRecord("x#2", str(out), "ok", 0),
+                                   RunRecord("b", "b", "failed", 2)], title="t")
+    page = (tmp_path / "batch.html").read_text()
+    assert '<a href="x%232%20%3F%26/report.html">x#2</a>' in page  # (was a link to 'x')

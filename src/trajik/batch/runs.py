@@ -19,12 +19,13 @@ import shutil
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
+from urllib.parse import quote
 
 from trajik.exceptions import InvalidInput, TrajikError
 
-__all__ = ["BATCH_FILES", "RECORDING_SUFFIXES", "RunJob", "RunRecord", "execute", "failed",
-           "finished", "load", "prime", "recordings", "run_job", "skipped", "with_recording",
-           "write_batch_summary"]
+__all__ = ["BATCH_FILES", "RECORDING_SUFFIXES", "RunJob", "RunRecord", "check_batch_directory",
+           "execute", "failed", "finished", "load", "prime", "recordings", "run_job", "skipped",
+           "with_recording", "write_batch_summary"]
 
 #: Files of the batch itself, beside the run directories.
 BATCH_FILES = ("batch.csv", "batch.html")
@@ -240,8 +241,15 @@ def _publish(staging: Path, out: Path) -> None:
 
 
 def finished(out: Path) -> bool:
-    """True when ``out`` holds a run (published whole, so an existing one is complete)."""
-    return out.is_dir() and any(out.iterdir())
+    """True when ``out`` holds a finished run: its manifest, which a run writes last.
+
+    A directory with other files and no manifest is not one: the user's own, another tool's,
+    or an earlier run into it cut while its files were being moved in (``--force``).
+    """
+    from trajik._files import MANIFEST
+
+    marker = out / MANIFEST
+    return marker.is_file() and not marker.is_symlink()
 
 
 def skipped(job: RunJob) -> RunRecord:
@@ -306,21 +314,72 @@ def _cell(v: float, fmt: str = "{:.6g}") -> str:
     return "" if not math.isfinite(v) else fmt.format(v)
 
 
+#: What begins each batch file trajik writes (its header row; its page's title): another
+#: file of that name is the user's, and never replaced.
+_BATCH_MARKS = {BATCH_FILES[0]: ",".join(_COLUMNS) + "\n", BATCH_FILES[1]: " · trajik</title>"}
+
+
+def check_batch_directory(directory: Path, field: str = "--out",
+                          files: tuple[str, ...] = BATCH_FILES) -> None:
+    """Refuse ``directory`` for the batch summary before any run starts; nothing is changed.
+
+    It must be a directory (or not exist yet), and a ``batch.csv`` or ``batch.html`` already
+    there (of ``files``: those the batch will write) must be one trajik wrote: a user's file
+    of that name is never replaced, ``--force`` or not (``--force`` replaces a run's files).
+
+    Raises
+    ------
+    InvalidInput
+        Naming ``field``.
+    """
+    from trajik import _files
+
+    _files.claim_directory(directory, (), overwrite=True, field=field, clear=False)
+    for name in files:
+        p = directory / name
+        if not (p.exists() or p.is_symlink()):
+            continue
+        try:
+            with p.open("rb") as fh:
+                head = fh.read(4096).decode("utf-8", errors="replace")
+        except OSError:
+            head = ""
+        ours = (not p.is_symlink() and p.is_file() and
+                (head.startswith(_BATCH_MARKS[name]) if name.endswith(".csv")
+                 else _BATCH_MARKS[name] in head))
+        if not ours:
+            raise InvalidInput(field, f"holds {name}, which trajik did not write (the batch "
+                               "summary goes there); nothing was run", got=str(p),
+                               expected="another --out, or move that file away")
+
+
 def write_batch_summary(directory: Path, records: list[RunRecord], title: str) -> list[Path]:
     """``batch.csv`` and ``batch.html``: one row per run (status, errors, limit events, time).
 
     Written whole to a temporary name and renamed, so a reader never sees half a table.
+
+    Raises
+    ------
+    InvalidInput
+        Naming ``--out`` when the directory cannot be written, or holds a batch file trajik
+        did not write (:func:`check_batch_directory`).
     """
     from trajik.results.report import write_table_report
 
-    directory.mkdir(parents=True, exist_ok=True)
+    check_batch_directory(directory)
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InvalidInput("--out", f"cannot be created ({exc.strerror or exc})",
+                           got=str(directory)) from None
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(_COLUMNS)
     writer.writerows(_row(r) for r in records)
     csv_path = directory / BATCH_FILES[0]
     _write_atomic(csv_path, buffer.getvalue())
-    links = {i: os.path.relpath(Path(r.out) / "report.html", directory)
+    # a URL, not a path: a run named 'x#2' or 'a?b' links to its own report, not to 'x'
+    links = {i: quote(Path(os.path.relpath(Path(r.out) / "report.html", directory)).as_posix())
              for i, r in enumerate(records) if (Path(r.out) / "report.html").is_file()}
     html_path = directory / BATCH_FILES[1]
     tmp = html_path.with_name(f".{html_path.name}{_PARTIAL}")
@@ -333,6 +392,6 @@ def write_batch_summary(directory: Path, records: list[RunRecord], title: str) -
 def _write_atomic(path: Path, text: str) -> None:
     from trajik._files import atomic_open
 
-    with atomic_open(path, overwrite=True) as fh:
+    with atomic_open(path, overwrite=True, name="--out") as fh:
         fh.write(text)
 
