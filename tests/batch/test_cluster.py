@@ -95,3 +95,24 @@ def test_bad_cluster_addresses_are_named():
     with pytest.raises(InvalidInput, match=r"--dask: cannot reach the scheduler"):
         with dask_executor("tcp://127.0.0.1:9", timeout_s=2):
             pass
+
+
+@pytest.mark.parametrize(("address", "problem"), [
+    ("tcp://127.0.0.1:1", "cannot reach the scheduler: nothing listens there (connection "
+     "refused)"),
+    ("tcp://nosuch.invalid:8786", "cannot reach the scheduler: unknown host"),
+    ("tcp://127.0.0.1", "needs a host and a port"),  # (was dask's ValueError, a traceback)
+    ("tls://127.0.0.1:port", "needs a host and a port"),
+    ("tcp://:8786", "needs a host and a port"),
+])
+def test_an_address_without_a_scheduler_fails_at_once(address, problem):
+    import time
+
+    from trajik.batch.cluster import dask_executor
+
+    tic = time.monotonic()
+    with pytest.raises(InvalidInput) as info:
+        with dask_executor(address):  # (default timeout 30 s: a refused port waited it out)
+            pass
+    assert (info.value.field, info.value.problem) == ("--dask", problem)
+    assert time.monotonic() - tic < 10

@@ -10,10 +10,12 @@ first. What limits a multi-node cluster: ``docs/batch.md``.
 
 from __future__ import annotations
 
+import socket
 from collections.abc import Callable, Iterator
 from concurrent.futures import Executor
 from contextlib import contextmanager
 from typing import Any
+from urllib.parse import urlsplit
 
 from trajik.batch.pool import init_worker, warm
 from trajik.exceptions import InvalidInput
@@ -49,6 +51,34 @@ def _plugin(distributed: Any, figures: bool, prime: Callable[[], object] | None)
     return WarmWorker()
 
 
+def _probe(address: str, timeout_s: float) -> None:
+    """Refuse a scheduler address without a port, or (over TCP) where nothing listens, at once.
+
+    Dask's client retries a refused connection until its timeout (30 s of silence), and an
+    address without a port was a ``ValueError`` from deep inside it. A probe that times out
+    (a firewall dropping packets) is left to the client's own wait; ``ucx://`` is not probed.
+    """
+    try:
+        parts = urlsplit(address)
+        host, port = parts.hostname, parts.port
+    except ValueError:  # a port that is not a number, or out of range
+        host, port = None, None
+    if not host or port is None:
+        raise InvalidInput("--dask", "needs a host and a port", got=address, expected=_EXPECTED)
+    if address.startswith("ucx://"):
+        return
+    try:
+        socket.create_connection((host, port), timeout=timeout_s).close()
+    except (ConnectionRefusedError, socket.gaierror) as exc:
+        why = ("nothing listens there (connection refused)"
+               if isinstance(exc, ConnectionRefusedError) else "unknown host")
+        raise InvalidInput("--dask", f"cannot reach the scheduler: {why}", got=address,
+                           expected="the address a running dask scheduler prints, or "
+                           "'local'") from None
+    except OSError:  # a timeout, an unreachable network: the client tries, and says so
+        pass
+
+
 @contextmanager
 def dask_executor(address: str, workers: int | None = None, timeout_s: float = 30.0,
                   figures: bool = False,
@@ -82,6 +112,8 @@ def dask_executor(address: str, workers: int | None = None, timeout_s: float = 3
     """
     if address != "local" and not address.startswith(DASK_SCHEMES):
         raise InvalidInput("--dask", "unknown cluster", got=address, expected=_EXPECTED)
+    if address != "local" and not address.startswith("inproc://"):
+        _probe(address, min(timeout_s, 5.0))
     distributed = _distributed()
     # compile once here: the workers then load the kernels from the cache
     warm(prime=prime)
@@ -94,7 +126,7 @@ def dask_executor(address: str, workers: int | None = None, timeout_s: float = 3
             client = distributed.Client(cluster, timeout=timeout_s)
         else:
             client = distributed.Client(address, timeout=timeout_s)
-    except (OSError, TimeoutError) as exc:
+    except (OSError, TimeoutError, ValueError) as exc:  # (ValueError: an address dask refuses)
         if cluster is not None:
             cluster.close()
         raise InvalidInput("--dask", f"cannot reach the scheduler ({exc})", got=address,
