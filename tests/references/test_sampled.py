@@ -197,6 +197,9 @@ def test_parquet_gives_the_same_spline_as_the_csv_of_the_same_samples(tmp_path):
     assert from_pq.names == ("b", "yaw")
 
 
+NUMERIC = "integer or floating-point values (times as seconds, not timestamps)"
+
+
 @pytest.mark.parquet
 @pytest.mark.parametrize("columns, expected", [
     ({"t": [0.0, 0.1, 0.1, 0.3, 0.4, 0.5, 0.6], "x": [0.0] * 7},
@@ -204,7 +207,14 @@ def test_parquet_gives_the_same_spline_as_the_csv_of_the_same_samples(tmp_path):
     ({"t": [0.0, 0.1, 0.2, 0.3, 0.4, 0.5], "x": [0.0, 1.0, float("nan"), 0.0, 0.0, 0.0]},
      "s.parquet: row 3, column 'x': must be finite (got nan)"),
     ({"t": [0.0, 0.1, 0.2, 0.3, 0.4, 0.5], "x": ["a", "b", "c", "d", "e", "f"]},
-     "s.parquet: column 'x': not numeric (got 'string')"),
+     f"s.parquet: column 'x': not numeric (got 'string'; expected {NUMERIC})"),
+    # these were read as numbers: "0.5" as 0.5, True as 1, a timestamp as its count of ms
+    ({"t": [0.0, 0.1, 0.2, 0.3, 0.4, 0.5], "x": ["0", "1", "2", "3", "4", "5"]},
+     f"s.parquet: column 'x': not numeric (got 'string'; expected {NUMERIC})"),
+    ({"t": [0.0, 0.1, 0.2, 0.3, 0.4, 0.5], "x": [True, False] * 3},
+     f"s.parquet: column 'x': not numeric (got 'bool'; expected {NUMERIC})"),
+    ({"t": np.arange(6).astype("datetime64[ms]"), "x": [0.0] * 6},
+     f"s.parquet: column 't': not numeric (got 'timestamp[ms]'; expected {NUMERIC})"),
     ({"time": [0.0, 0.1, 0.2, 0.3, 0.4, 0.5], "x": [0.0] * 6},
      "s.parquet: time_column: not in the header (got 't'; expected one of ['time', 'x'])"),
 ])
@@ -213,6 +223,19 @@ def test_bad_parquet_names_the_row_and_column(tmp_path, columns, expected):
     with pytest.raises(InvalidReference) as info:
         SampledReference.from_parquet(path)
     assert str(info.value) == expected
+
+
+@pytest.mark.parquet
+def test_a_file_that_is_not_parquet_says_so(tmp_path):
+    whole = _parquet(tmp_path / "s.parquet", {"t": [0.0, 0.1, 0.2, 0.3], "x": [0.0] * 4})
+    (tmp_path / "cut.parquet").write_bytes(whole.read_bytes()[:-10])
+    (tmp_path / "csv.parquet").write_text("t,x\n0,1\n0.1,2\n")
+    for name in ("cut.parquet", "csv.parquet"):
+        with pytest.raises(InvalidReference) as info:  # (was pyarrow's "... '<Buffer>': ...")
+            SampledReference.from_parquet(tmp_path / name)
+        assert str(info.value) == (
+            f"path: is not a Parquet file (cut short, or of another format) (got "
+            f"'{tmp_path / name}'; expected a whole .parquet file, or a CSV file named .csv)")
 
 
 def test_parquet_without_pyarrow_says_which_extra(tmp_path, monkeypatch):

@@ -248,6 +248,13 @@ class SampledReference(VectorReference):
         index, wanted, in_degrees = _select(file, header, time_column, columns, degrees)
         data = np.empty((table.num_rows, len(index)))
         for j, col in enumerate(index):
+            kind = table.schema.field(col).type
+            if not _numeric_arrow(kind):
+                # a timestamp became its count of ms or ns, a bool 0/1, a string its number:
+                # silently other values than the recording meant
+                raise InvalidReference(f"{file.name}: column {header[col]!r}", "not numeric",
+                                       got=str(kind), expected="integer or floating-point "
+                                       "values (times as seconds, not timestamps)")
             try:
                 data[:, j] = np.asarray(table.column(col).to_numpy(zero_copy_only=False),
                                         dtype=np.float64)
@@ -419,6 +426,14 @@ def _check_table(file: Path, data: Array, names: list[str], where: list[str],
         )
 
 
+def _numeric_arrow(kind: Any) -> bool:
+    """True for an Arrow type whose values are the numbers themselves."""
+    import pyarrow as pa
+
+    return bool(pa.types.is_integer(kind) or pa.types.is_floating(kind)
+                or pa.types.is_decimal(kind))
+
+
 def _read_parquet(file: Path) -> Any:
     """The file as a ``pyarrow.Table`` (pyarrow imported here: it is an optional extra)."""
     try:
@@ -428,6 +443,10 @@ def _read_parquet(file: Path) -> Any:
         raise InvalidReference("path", "reading Parquet needs pyarrow", got=str(file),
                                expected='pip install "trajik[parquet]", or a CSV file') from None
     data = read_bytes(file, "path", error=InvalidReference)  # a regular file of sane size
+    if not (data[:4] == b"PAR1" and data[-4:] == b"PAR1"):  # (pyarrow: "... '<Buffer>' ...")
+        raise InvalidReference("path", "is not a Parquet file (cut short, or of another "
+                               "format)", got=str(file),
+                               expected="a whole .parquet file, or a CSV file named .csv")
     try:
         return pq.read_table(pa.BufferReader(data))
     except (OSError, ValueError) as exc:
