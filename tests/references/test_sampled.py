@@ -226,16 +226,17 @@ def test_bad_parquet_names_the_row_and_column(tmp_path, columns, expected):
 
 
 @pytest.mark.parquet
-def test_a_file_that_is_not_parquet_says_so(tmp_path):
+def test_a_file_that_is_not_parquet_says_so(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # (relative names: a long path is shortened in the message)
     whole = _parquet(tmp_path / "s.parquet", {"t": [0.0, 0.1, 0.2, 0.3], "x": [0.0] * 4})
     (tmp_path / "cut.parquet").write_bytes(whole.read_bytes()[:-10])
     (tmp_path / "csv.parquet").write_text("t,x\n0,1\n0.1,2\n")
     for name in ("cut.parquet", "csv.parquet"):
         with pytest.raises(InvalidReference) as info:  # (was pyarrow's "... '<Buffer>': ...")
-            SampledReference.from_parquet(tmp_path / name)
+            SampledReference.from_parquet(name)
         assert str(info.value) == (
             f"path: is not a Parquet file (cut short, or of another format) (got "
-            f"'{tmp_path / name}'; expected a whole .parquet file, or a CSV file named .csv)")
+            f"'{name}'; expected a whole .parquet file, or a CSV file named .csv)")
 
 
 def test_parquet_without_pyarrow_says_which_extra(tmp_path, monkeypatch):
