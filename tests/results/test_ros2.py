@@ -157,3 +157,36 @@ def test_a_one_message_bag_reads_back(traj, tmp_path):
     assert (msg.points[50].time_from_start.sec, msg.points[50].time_from_start.nanosec) == (
         0, 500_000_000)
     np.testing.assert_array_equal(msg.points[50].positions, traj.q[250])
+
+
+@pytest.mark.ros
+def test_an_interrupted_bag_leaves_nothing_and_the_next_write_works(traj, tmp_path,
+                                                                     monkeypatch):
+    pytest.importorskip("rosbags")
+    from rosbags.rosbag2 import Writer
+
+    real_write = Writer.write
+
+    def cut(self, *args, **kwargs):
+        raise KeyboardInterrupt  # (Ctrl-C while the message is written)
+
+    monkeypatch.setattr(Writer, "write", cut)
+    with pytest.raises(KeyboardInterrupt):
+        traj.to_ros2_bag(tmp_path / "bag", dt=0.01)
+    assert list(tmp_path.iterdir()) == []  # no bag, no staging directory
+    monkeypatch.setattr(Writer, "write", real_write)
+    bag = traj.to_ros2_bag(tmp_path / "bag", dt=0.01)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bag"]
+    assert any(p.suffix == ".mcap" for p in bag.iterdir())
+    with pytest.raises(InvalidInput, match="^path: exists and would be overwritten"):
+        traj.to_ros2_bag(tmp_path / "bag")
+
+
+@pytest.mark.ros
+def test_a_bag_below_a_file_or_in_no_directory_is_named(traj, tmp_path):
+    pytest.importorskip("rosbags")
+    (tmp_path / "afile").write_text("x")
+    with pytest.raises(InvalidInput, match="^path: is below .*afile, which is a file"):
+        traj.to_ros2_bag(tmp_path / "afile" / "bag")
+    with pytest.raises(InvalidInput, match="^path: is in a directory that does not exist"):
+        traj.to_ros2_bag(tmp_path / "missing" / "bag")

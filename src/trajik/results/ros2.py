@@ -9,6 +9,8 @@ when it has one, so that YAML 1.1 readers (PyYAML, ROS 2's own) read floats back
 
 from __future__ import annotations
 
+import os
+import shutil
 from collections.abc import Sequence
 from pathlib import Path
 from typing import NamedTuple
@@ -196,9 +198,18 @@ def write_bag(p: ControllerPoints, path: Path, topic: str = DEFAULT_TOPIC,
     except ImportError:
         raise InvalidInput("format", "a ROS 2 bag needs the rosbags package", got="ros2 bag",
                            expected='pip install "trajik[ros]"') from None
-    if path.exists():
+    if path.exists() or path.is_symlink():
         raise InvalidInput("path", "exists and would be overwritten", got=str(path),
                            expected="a new bag directory")
+    for parent in path.parents:  # (as for a file: below a file is named, not an OSError)
+        if parent.exists():
+            if not parent.is_dir():
+                raise InvalidInput("path", f"is below {parent}, which is a file", got=str(path),
+                                   expected="a bag directory in a directory")
+            break
+    if not path.parent.is_dir():
+        raise InvalidInput("path", "is in a directory that does not exist", got=str(path),
+                           expected="a bag directory in an existing directory")
     store = get_typestore(Stores.ROS2_HUMBLE)
     types = store.types
     msg = types["trajectory_msgs/msg/JointTrajectory"](
@@ -212,7 +223,19 @@ def write_bag(p: ControllerPoints, path: Path, topic: str = DEFAULT_TOPIC,
                 sec=int(p.sec[k]), nanosec=int(p.nanosec[k])))
             for k in range(len(p.sec))])
     msgtype = "trajectory_msgs/msg/JointTrajectory"
-    with Writer(path, version=8, storage_plugin=StoragePlugin.MCAP) as writer:
-        connection = writer.add_connection(topic, msgtype, typestore=store)
-        writer.write(connection, 0, store.serialize_cdr(msg, msgtype))
+    # Written into a hidden staging directory beside the bag and renamed at the end: an
+    # interrupted write leaves no bag directory that looks whole (and none that blocks the next
+    # write as "exists").
+    staging = path.parent / f".{path.name}.{os.getpid()}.partial"
+    try:
+        with Writer(staging, version=8, storage_plugin=StoragePlugin.MCAP) as writer:
+            connection = writer.add_connection(topic, msgtype, typestore=store)
+            writer.write(connection, 0, store.serialize_cdr(msg, msgtype))
+        os.rename(staging, path)  # (fails if a non-empty path appeared meanwhile: no merge)
+    except BaseException as exc:
+        shutil.rmtree(staging, ignore_errors=True)
+        if isinstance(exc, OSError):
+            raise InvalidInput("path", f"cannot be written ({exc.strerror or exc})",
+                               got=str(path)) from None
+        raise
     return path
