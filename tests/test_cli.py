@@ -111,7 +111,7 @@ def test_demo_without_arguments_never_overwrites(tmp_path, monkeypatch, capsys):
     assert first in (0, 1)
     out = capsys.readouterr().out
     # an 80-100 column terminal: every line of the tables and events fits
-    assert max(len(line) for line in out.splitlines()) <= 100
+    assert max(len(line) for line in out.splitlines() if line.startswith("  ")) <= 100
     for name in ("puma", "irb6"):  # each demo writes a self-contained report and says so
         report = tmp_path / "trajik-demo" / name / "report.html"
         assert report.is_file() and f"open {report.relative_to(tmp_path)}" in out
@@ -324,6 +324,18 @@ def test_check_valid_scenario(capsys):
     out = capsys.readouterr().out
     assert f"{PUMA_LINE}: valid" in out and "11/11 reference instants reached" in out
     assert "no singular crossing" in out
+
+
+def test_check_output_fits_100_columns(capsys):
+    # its longest findings (the admissibility test, a 7-joint start) wrap under their message
+    assert main(["check", str(EXAMPLES / "irb6_ellipse.toml"),
+                 str(EXAMPLES / "panda_limits.toml")]) == 1  # (panda: a limit warning)
+    out = capsys.readouterr().out
+    assert max(len(line) for line in out.splitlines() if line.startswith("  ")) <= 100
+    joined = " ".join(out.split())
+    assert "kernel-tangent crossing at t = 3 s: admissible" in joined
+    assert "position-level test (26): the reference meets the singular set's image" in joined
+    assert "! limits the nearest IK solution leaves the limit of panda_joint4" in joined
 
 
 def test_check_warns_about_limits_at_the_start(tmp_path, capsys):

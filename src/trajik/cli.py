@@ -430,6 +430,8 @@ def _word(a: Any) -> str:
 
 # -- check ----------------------------------------------------------------------------------------
 def _cmd_check(args: argparse.Namespace) -> int:
+    import textwrap
+
     from trajik.scenarios import check_scenario, load_scenario
 
     code = EXIT_OK
@@ -448,7 +450,10 @@ def _cmd_check(args: argparse.Namespace) -> int:
                    "valid, with warnings" if "warning" in levels else "valid")
         print(f"{path}: {verdict}")
         for f in findings:
-            print(f"  {f}")
+            # wrapped under the message's column: a finding can be 200 characters long
+            print(textwrap.fill(str(f), TABLE_WIDTH, initial_indent="  ",
+                                subsequent_indent=" " * 15, break_on_hyphens=False,
+                                break_long_words=False))
         code = max(code, EXIT_BAD_INPUT if "error" in levels else
                    EXIT_EVENTS if "warning" in levels else EXIT_OK)
     return code
