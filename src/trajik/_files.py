@@ -26,9 +26,9 @@ from typing import IO, Any
 from trajik import validation
 from trajik.exceptions import InvalidInput
 
-__all__ = ["MANIFEST", "MAX_INPUT_BYTES", "add_to_manifest", "atomic_open", "check_target",
-           "claim_directory", "read_bytes", "read_manifest", "read_text", "verify",
-           "write_manifest"]
+__all__ = ["MANIFEST", "MAX_INPUT_BYTES", "add_to_manifest", "atomic_open", "check_parent",
+           "check_target", "claim_directory", "read_bytes", "read_manifest", "read_text",
+           "verify", "write_manifest"]
 
 #: Largest input file (bytes) trajik reads: far above any scenario, URDF or sampled CSV.
 MAX_INPUT_BYTES = 256 * 2**20
@@ -91,8 +91,12 @@ def read_text(path: str | Path, name: str, *, max_bytes: int = MAX_INPUT_BYTES,
 
 
 # -- writing ------------------------------------------------------------------------------------
-def check_target(path: str | Path, overwrite: bool, name: str = "path") -> Path:
-    """``path`` as a Path if :func:`atomic_open` may write it (see there), else the error."""
+def check_target(path: str | Path, overwrite: bool, name: str = "path", *,
+                 parent_exists: bool = False) -> Path:
+    """``path`` as a Path if :func:`atomic_open` may write it (see there), else the error.
+
+    With ``parent_exists``, its directory must exist too (see :func:`check_parent`).
+    """
     overwrite = validation.flag(overwrite, "overwrite")  # "no" is truthy: never a yes
     p = Path(path)
     if p.is_symlink():
@@ -103,13 +107,21 @@ def check_target(path: str | Path, overwrite: bool, name: str = "path") -> Path:
     if p.exists() and not overwrite:
         raise InvalidInput(name, "exists and would be overwritten", got=str(p),
                            expected="a new path, or overwrite=True (--force on the CLI)")
-    for parent in p.parents:
+    check_parent(p, name, exists=parent_exists)
+    return p
+
+
+def check_parent(path: Path, name: str, *, exists: bool = False) -> None:
+    """Refuse ``path`` below a file (an OSError later) and, with ``exists``, in no directory."""
+    for parent in path.parents:
         if parent.exists():
             if not parent.is_dir():
-                raise InvalidInput(name, f"is below {parent}, which is a file", got=str(p),
+                raise InvalidInput(name, f"is below {parent}, which is a file", got=str(path),
                                    expected="a path in a directory")
             break
-    return p
+    if exists and not path.parent.is_dir():
+        raise InvalidInput(name, "is in a directory that does not exist", got=str(path),
+                           expected="a path in an existing directory")
 
 
 @contextlib.contextmanager
@@ -145,10 +157,7 @@ def atomic_open(path: str | Path, mode: str = "w", *, overwrite: bool = False,
     """
     if mode not in ("w", "wb"):
         raise ValueError(f"atomic_open writes only, mode 'w' or 'wb', not {mode!r}")
-    p = check_target(path, overwrite, name)
-    if not p.parent.is_dir():
-        raise InvalidInput(name, "is in a directory that does not exist", got=str(p),
-                           expected="a path in an existing directory")
+    p = check_target(path, overwrite, name, parent_exists=True)
     try:
         fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".part")
     except OSError as exc:

@@ -19,6 +19,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from trajik import validation
+from trajik._files import check_parent
 from trajik.exceptions import InvalidInput
 from trajik.results.resample import coarse_times, hermite5
 
@@ -201,15 +202,7 @@ def write_bag(p: ControllerPoints, path: Path, topic: str = DEFAULT_TOPIC,
     if path.exists() or path.is_symlink():
         raise InvalidInput("path", "exists and would be overwritten", got=str(path),
                            expected="a new bag directory")
-    for parent in path.parents:  # (as for a file: below a file is named, not an OSError)
-        if parent.exists():
-            if not parent.is_dir():
-                raise InvalidInput("path", f"is below {parent}, which is a file", got=str(path),
-                                   expected="a bag directory in a directory")
-            break
-    if not path.parent.is_dir():
-        raise InvalidInput("path", "is in a directory that does not exist", got=str(path),
-                           expected="a bag directory in an existing directory")
+    check_parent(path, "path", exists=True)  # (as for a file: named, not an OSError)
     store = get_typestore(Stores.ROS2_HUMBLE)
     types = store.types
     msg = types["trajectory_msgs/msg/JointTrajectory"](
