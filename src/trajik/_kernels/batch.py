@@ -7,10 +7,10 @@ map once per state, with calls rather than inlined code.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from trajik._kernels.borrow import borrowed, kernel_ready
 from trajik._kernels.chain import evaluate_into
+from trajik._kernels.jit import kernel
 from trajik._kernels.tasks import task_dims, task_eval
 
 
@@ -36,7 +36,7 @@ def task_batch(chain, task, Q, QD, XREF):
     return out
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def _task_batch(chain, pos_rows, orient, iseq, rev, A, b, Q, QD, XREF, outputs, scratch,
                 want_drift):
     """The loop of :func:`task_batch` (``outputs`` = its results, ``scratch`` its buffers).

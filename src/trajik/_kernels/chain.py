@@ -23,16 +23,16 @@ argument, more than the kinematics of a 6-joint arm.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from trajik._kernels.borrow import borrowed
 from trajik._kernels.internal import internal
+from trajik._kernels.jit import kernel
 
 REVOLUTE = 0
 PRISMATIC = 1
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def joint_values(coupling, offset, q, theta):
     """Write ``theta = C q + theta0`` into ``theta`` (nj,)."""
     nj, dof = coupling.shape
@@ -54,7 +54,7 @@ def joint_rates(coupling, qd, thetad):
         thetad[i] = s
 
 
-@njit(cache=True, fastmath={"contract"}, inline="always")
+@kernel(fastmath={"contract"}, inline="always")
 def _compose_fixed(R, p, fixed, i):
     # (R, p) <- (R, p) · fixed[i] (homogeneous 4x4); indexing instead of slicing avoids
     # creating (reference-counted) array views in the hot loop
@@ -84,7 +84,7 @@ def _compose_fixed(R, p, fixed, i):
     p[2] = p2
 
 
-@njit(cache=True, fastmath={"contract"}, inline="always")
+@kernel(fastmath={"contract"}, inline="always")
 def _compose_motion(R, p, axis, i, kind, value):
     # (R, p) <- (R, p) · M where M rotates by `value` about unit axis `a` (revolute) or
     # translates by `value` along it (prismatic).
@@ -133,7 +133,7 @@ _C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015
 _C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@kernel(fastmath={"contract"}, forceinline=True)
 def sincos(x):
     """``(sin x, cos x)``, within 1 ulp of libm's, without a call.
 
@@ -179,7 +179,7 @@ def _axis_angle(x, y, z, s, c):
             z * x * v - y * s, z * y * v + x * s, c + z * z * v)
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@kernel(fastmath={"contract"}, forceinline=True)
 def frames_into(fixed, axis, kind, theta, z, o, R, p):
     """Joint axes and origins in the base frame, and the tool pose.
 
@@ -247,7 +247,7 @@ def frames_into(fixed, axis, kind, theta, z, o, R, p):
     R[2, 0], R[2, 1], R[2, 2], p[2] = r20, r21, r22, p2
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def joint_frames(fixed, axis, kind, theta):
     """Pose of every joint frame (before its motion) and of the tool, shape (nj + 1, 4, 4)."""
     nj = axis.shape[0]
@@ -270,7 +270,7 @@ def joint_frames(fixed, axis, kind, theta):
     return out
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@kernel(fastmath={"contract"}, forceinline=True)
 def jacobian_theta_into(kind, z, o, p, Jt):
     """Geometric Jacobian w.r.t. the joint variables, (6, nj), linear rows first, at point ``p``."""
     nj = kind.shape[0]
@@ -302,7 +302,7 @@ def apply_coupling_into(Jt, coupling, J):
             J[r, j] = s
 
 
-@njit(cache=True, fastmath={"contract"}, inline="always")
+@kernel(fastmath={"contract"}, inline="always")
 def _link_velocities(kind, z, o, p, thetad, wv):
     """Pass 1 of the drift: the link velocities into ``wv``; returns the tool point's velocity.
 
@@ -349,7 +349,7 @@ def _link_velocities(kind, z, o, p, thetad, wv):
     return vx, vy, vz
 
 
-@njit(cache=True, fastmath={"contract"}, inline="always")
+@kernel(fastmath={"contract"}, inline="always")
 def _column_rate(prismatic, z, o, p, wv, i, vx, vy, vz):
     """Pass 2 of the drift: the six entries of ``dJ_theta[:, i]/dt``.
 
@@ -452,7 +452,7 @@ def evaluate_into(fixed, axis, kind, coupling, offset, q, qd, want_drift,
         apply_coupling_into(Jdt, coupling, Jd)
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def is_identity(coupling):
     """True when the coupling matrix is the identity (``theta = q + theta0``)."""
     nj, dof = coupling.shape
@@ -533,7 +533,7 @@ def unpack_flat(flat):
             flat[c:d].reshape((nj, dof)), flat[d:d + nj])
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def _all_finite(a):
     for v in a:
         if not np.isfinite(v):
@@ -541,7 +541,7 @@ def _all_finite(a):
     return True
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def fk_one(flat, kind, q, T):
     """Tool pose at one configuration ``q`` (dof,) into ``T`` (4, 4), the chain packed flat.
 
@@ -569,7 +569,7 @@ def fk_one(flat, kind, q, T):
     return True
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def jacobian_one(flat, kind, q, J):
     """Geometric Jacobian at ``q`` (dof,) into ``J`` (6, dof); False if ``q`` is not finite."""
     if not _all_finite(q):
@@ -582,7 +582,7 @@ def jacobian_one(flat, kind, q, J):
     return True
 
 
-@njit(cache=True, fastmath={"contract"}, inline="always")
+@kernel(fastmath={"contract"}, inline="always")
 def _moving_frames(flat, kind, q, qd):
     # the joint axes, origins and rates at (q, qd) of a chain packed flat, for the drift kernels:
     # (coupling, z, o, p, thetad)
@@ -599,7 +599,7 @@ def _moving_frames(flat, kind, q, qd):
     return coupling, z, o, p, thetad
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def drift_one(flat, kind, q, qd, drift):
     """``Jdot(q, qd) qd`` (6,) into ``drift``, without forming ``Jdot``.
 
@@ -613,7 +613,7 @@ def drift_one(flat, kind, q, qd, drift):
     return True
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def jdot_one(flat, kind, q, qd, Jd):
     """``Jdot(q, qd)`` (6, dof) into ``Jd``; False if ``q`` or ``qd`` is not finite."""
     if not (_all_finite(q) and _all_finite(qd)):
@@ -626,7 +626,7 @@ def jdot_one(flat, kind, q, qd, Jd):
     return True
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def fk_batch(fixed, axis, kind, coupling, offset, Q):
     """Tool poses for a batch of configurations: (N, dof) -> (N, 4, 4)."""
     nj = axis.shape[0]
@@ -652,7 +652,7 @@ def _fk_batch(chain, Q, out, theta, z, o, R, p):
         out[k, 3, 3] = 1.0
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def jacobian_batch(fixed, axis, kind, coupling, offset, Q):
     """Geometric Jacobians at the tool for a batch: (N, dof) -> (N, 6, dof)."""
     N, dof = Q.shape
@@ -677,7 +677,7 @@ def _jacobian_batch(chain, Q, out, theta, z, o, R, p, Jt):
         apply_coupling_into(Jt, coupling, out[k])
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def drift_batch(fixed, axis, kind, coupling, offset, Q, QD):
     """``Jdot(q, qd) qd`` (N, 6) and ``Jdot`` (N, 6, dof) for a batch of states."""
     N, dof = Q.shape

@@ -76,6 +76,8 @@ class InternalDispatcher(CPUDispatcher):
 def internal(**options: Any) -> Callable[[Callable[..., Any]], Any]:
     """``njit(cache=True, **options)`` for a kernel that only kernels call (no Python entry).
 
+    Nor a C entry, as for every :func:`~trajik._kernels.jit.kernel`.
+
     Parameters
     ----------
     **options
@@ -85,7 +87,7 @@ def internal(**options: Any) -> Callable[[Callable[..., Any]], Any]:
         if config.DISABLE_JIT:  # type: ignore[attr-defined]
             return func
         dispatcher = InternalDispatcher(py_func=func, locals={}, targetoptions={
-            "nopython": True, "no_cpython_wrapper": True, **options},
+            "nopython": True, "no_cpython_wrapper": True, "no_cfunc_wrapper": True, **options},
             pipeline_class=InternalCompiler)
         dispatcher.enable_caching()
         return dispatcher

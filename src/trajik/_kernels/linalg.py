@@ -16,10 +16,11 @@ their array arguments are not passed through a call.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, types
+from numba import types
 from numba.extending import overload
 
 from trajik._kernels.internal import internal
+from trajik._kernels.jit import kernel
 
 EXACT = 0
 PINV = 1
@@ -70,7 +71,7 @@ def _eliminate(A, k, piv, c, tol, det):
     return det, True
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@kernel(fastmath={"contract"}, forceinline=True)
 def lu_factor(A, k, piv):
     """LU-factor the leading k x k block of ``A`` in place; return its determinant (0 if singular).
 

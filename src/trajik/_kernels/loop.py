@@ -26,7 +26,6 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
 from trajik._kernels.borrow import borrowed, kernel_ready
@@ -41,6 +40,7 @@ from trajik._kernels.flags import (
     FLAG_SINGULAR,
     FLAG_TASK_ERROR,
 )
+from trajik._kernels.jit import kernel
 from trajik._kernels.laws import evaluate_law, general_inverse, work_buffers
 from trajik._kernels.passage import INFO_SIZE, NO_REAL_ROOT, passage_velocity
 from trajik._kernels.tasks import task_dims
@@ -167,7 +167,7 @@ def ready_bundle(bundle):
     return tuple(kernel_ready(v) if isinstance(v, np.ndarray) else v for v in bundle)
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def _run(chain, identity, square, task, scheme, red, general, rk4, t, first, stop, ref, q, qd,
          band_arrays, limits, err_tol2, outputs, FLAGS, work, sample, stages, passage):
     """The loop of :func:`integrate`; ``q``, ``qd`` (the state) are updated in place.

@@ -30,11 +30,12 @@ Moving prismatic joint ``i`` translates the distal part: only proximal revolute 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, types
+from numba import types
 
 from trajik._kernels import chain as _kc
 from trajik._kernels import linalg as _la
 from trajik._kernels.internal import internal
+from trajik._kernels.jit import kernel
 
 POSTURE = 0
 JOINT_LIMITS = 1
@@ -88,7 +89,7 @@ def jacobian_theta_derivatives_into(kind, z, o, p, Jt, dJt):
                     dJt[i, r, j] = 0.0
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def workspace(nj, dof, m):
     """Scratch for :func:`objective_gradient_into`: ``(dJt, J, dJ, M, P, b, g, piv)``.
 
@@ -99,7 +100,7 @@ def workspace(nj, dof, m):
             np.empty(m, dtype=np.int64))
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def task_jacobian_derivatives_into(kind, z, o, p, Jt, coupling, rows, A, dJt, J, dJ):
     """The task Jacobian ``J_task = [J[rows]; A]`` (m, dof) and ``dJ[k] = dJ_task/dq_k``.
 
@@ -244,7 +245,7 @@ def objective_gradient_into(kind, z, o, p, Jt, coupling, q, rows, A, kinds, para
     return ok
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def objective_gradient(fixed, axis, kind, coupling, offset, q, rows, A, kinds, params, out):
     """:func:`objective_gradient_into` from the packed chain at ``q``, allocating its scratch.
 

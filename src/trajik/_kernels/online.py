@@ -30,6 +30,7 @@ from numba.np.arrayobj import populate_array
 from numpy.typing import NDArray
 
 from trajik._kernels.flags import DIVERGE_RATE
+from trajik._kernels.jit import kernel
 from trajik._kernels.loop import _run
 
 __all__ = ["Packed", "StepArgs", "entry_point", "pack", "run_step", "step", "unpack"]
@@ -219,7 +220,7 @@ def _carve(typingctx, floats, ints, table, spec):
     return signature(target, floats, ints, table, spec), codegen
 
 
-@njit(cache=True)
+@kernel()
 def step(floats, ints, table, spec, k):
     """Sample ``k`` of the loop whose arguments :func:`pack` packed (see :func:`run_step`)."""
     return run_step(_carve(floats, ints, table, spec), k)

@@ -15,10 +15,10 @@ the regular solution gives where the band is entered (:func:`entry_slope`).
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from trajik._kernels.chain import evaluate_into
 from trajik._kernels.internal import internal
+from trajik._kernels.jit import kernel
 from trajik._kernels.tasks import task_dims, task_eval
 
 PASSAGE, REDUCED = 0, 1  # the band's modes (see passage_velocity)
@@ -44,7 +44,7 @@ def _task_drift(chain_fixed, chain_axis, chain_kind, coupling, offset,
     return s
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def solve_null_quadratic(A, B, c, alpha_prev):
     """Roots of ``A a^2 + 2 B a + c = 0`` without cancellation; the one nearest ``alpha_prev``.
 
@@ -76,7 +76,7 @@ def solve_null_quadratic(A, B, c, alpha_prev):
 _ENTRY_CORRECTION_MAX = 0.1
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def entry_null_acceleration(ur, sigma, alpha_sing, qd_p, qa, qb, c):
     """``v . qdd`` (per unit sigma's ``u``), measured where the band is entered; 0 if unknown.
 

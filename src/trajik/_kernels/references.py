@@ -23,7 +23,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from trajik._kernels.jit import kernel
 
 # -- codes ----------------------------------------------------------------------------------------
 SINUSOIDAL = 1
@@ -155,7 +156,7 @@ def _spec_array(a: np.ndarray) -> np.ndarray:
 
 
 # -- kernels --------------------------------------------------------------------------------------
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def law(code, f, tau):
     """``s, s', s'', s'''`` of the normalised law ``code`` (parameter ``f``) at ``tau``.
 
@@ -192,7 +193,7 @@ def law(code, f, tau):
     return 0.5 * acc * (f * f) + v * (tau - f), v, 0.0, 0.0
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def timing_at(spec, at, t):
     """Progress and its time derivatives at ``t`` from the profile block at ``spec[at:]``.
 
@@ -204,7 +205,7 @@ def timing_at(spec, at, t):
     return s, sd / spec[at + 3], sdd / spec[at + 4], sddd / spec[at + 5]
 
 
-@njit(cache=True)
+@kernel()
 def timing_into(spec, t, out):
     """``out[:, i] = s, ṡ, s̈, s⃛`` at ``t[i]`` for the profile block ``spec`` (4, N)."""
     for i in range(t.shape[0]):
@@ -215,7 +216,7 @@ def timing_into(spec, t, out):
         out[3, i] = sddd
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def path_at(spec, at, s, pts):
     """``pts[0:4] = p, p', p'', p'''`` (4, 3) of the path block at ``spec[at:]`` at ``s``."""
     if int(spec[at]) == LINE:
@@ -239,7 +240,7 @@ def path_at(spec, at, s, pts):
         pts[3, i] = -k3 * sin_part
 
 
-@njit(cache=True)
+@kernel()
 def path_into(spec, s, out):
     """``out[:, i] = p, p', p'', p'''`` at ``s[i]`` for the path block ``spec`` (4, N, 3)."""
     pts = np.empty((4, 3))
@@ -250,7 +251,7 @@ def path_into(spec, s, out):
                 out[d, i, c] = pts[d, c]
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def chain_rule(line, pts, sd, sdd, sddd, out):
     """``out[0:4] = x, ẋ, ẍ, x⃛`` of a path point ``pts`` (4, 3) moving at ``s`` rates."""
     sd2 = sd * sd
@@ -267,7 +268,7 @@ def chain_rule(line, pts, sd, sdd, sddd, out):
             out[3, i] = dddp * sd3 + 3.0 * ddp * sd * sdd + dp * sddd
 
 
-@njit(cache=True)
+@kernel()
 def chain_rule_into(line, points, timing, out):
     """The chain rule over samples: ``points`` (4, N, 3), ``timing`` (4, N), ``out`` (4, N, 3)."""
     pts = np.empty((4, 3))
@@ -282,7 +283,7 @@ def chain_rule_into(line, points, timing, out):
                 out[d, i, c] = row[d, c]
 
 
-@njit(cache=True)
+@kernel()
 def vector_columns(spec, t, rows, V0, V1, V2, V3):
     """Sample a vector part at ``t`` (N,): ``Vd[k, c]`` = derivative ``d`` of component ``rows[c]``.
 
@@ -328,7 +329,7 @@ def vector_columns(spec, t, rows, V0, V1, V2, V3):
     return bad
 
 
-@njit(cache=True, inline="always")
+@kernel(inline="always")
 def slerp_rotation(spec, s, R):
     """The slerp part's rotation at progress ``s`` into ``R`` (9,), row-major."""
     th = spec[_SLERP]
@@ -347,7 +348,7 @@ def slerp_rotation(spec, s, R):
             R[a] = spec[R0 + a] + sn * spec[A + a] + c1 * spec[B + a]
 
 
-@njit(cache=True)
+@kernel()
 def rotation_columns(spec, t, col, X, XD, XDD):
     """Sample a rotation part at ``t`` (N,) into columns from ``col`` on.
 
@@ -386,7 +387,7 @@ def rotation_columns(spec, t, col, X, XD, XDD):
     return bad
 
 
-@njit(cache=True)
+@kernel()
 def slerp_progress_into(spec, timing, R, w, wd):
     """The slerp part at given progress ``timing`` (4, N) (a profile of the user's own).
 
@@ -401,7 +402,7 @@ def slerp_progress_into(spec, timing, R, w, wd):
             wd[k, a] = timing[2, k] * spec[axis + a]
 
 
-@njit(cache=True)
+@kernel()
 def sample_task(position, rotation, rows, t, X, XD, XDD):
     """Fill a run's task reference: rows ``k`` of ``X, XD, XDD`` at ``t[k]``.
 

@@ -29,9 +29,9 @@ iteration saturates one joint per pass, so it ends within ``dof`` passes. No all
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from trajik._kernels.internal import internal
+from trajik._kernels.jit import kernel
 from trajik._kernels.linalg import factor_gram, lu_solve
 from trajik._kernels.objectives import objective_gradient_into
 
@@ -121,7 +121,7 @@ def _scale_and_critical(dof, d, a, b, u, lo, hi):
     return min(smax, 1.0), crit
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def resolve_into(Jt, r0, m, dof, rhs, lam2, winv, un0, enforce, lo, hi, out, G, LU, piv, y, Ju,
                  S):
     """``out = J^#_D (s rhs - J u_N) + u_N`` for task rows ``r0..r0+m-1``, with SNS if ``enforce``.

@@ -18,10 +18,10 @@ uses the same order but holds the 9 entries of ``R_d`` (row-major) for ``orient 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from trajik._kernels.borrow import borrowed
 from trajik._kernels.internal import internal
+from trajik._kernels.jit import kernel
 from trajik._kernels.linalg import lu_factor, lu_solve
 
 NONE = 0
@@ -217,7 +217,7 @@ def euler_rate_drift(iseq, T, angd, out):
     out[2] = d22 * angd[1] + d32 * angd[2]
 
 
-@njit(cache=True, fastmath={"contract"}, forceinline=True)
+@kernel(fastmath={"contract"}, forceinline=True)
 def task_dims(pos_rows, orient, A):
     """Task dimension m and reference value width nx."""
     r = A.shape[0]
@@ -362,7 +362,7 @@ def task_eval_into(pos_rows, orient, iseq, rev, A, b, R, p, J, drift, q, qd, xre
     return detT
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def euler_batch(R, iseq, rev):
     """Euler angles (N, 3) of rotations (N, 3, 3) in the user's angle order."""
     R, iseq = borrowed(R), borrowed(iseq)
@@ -376,7 +376,7 @@ def euler_batch(R, iseq, rev):
     return out
 
 
-@njit(cache=True, fastmath={"contract"})
+@kernel(fastmath={"contract"})
 def euler_rates_batch(iseq, rev, ang_user, w, wd):
     """Angle rates and accelerations (N, 3) from world angular velocity and acceleration.
 

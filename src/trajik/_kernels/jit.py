@@ -1,0 +1,85 @@
+"""How the kernels are compiled: :func:`kernel`, and a cheaper Numba front end.
+
+Two costs of Numba's cold compile that buy trajik nothing:
+
+* **C wrappers.** Numba gives every compiled function a C-callable wrapper besides the CPython
+  one, for ``cfunc`` and first-class function values. No kernel is ever used that way (a
+  user's :class:`~trajik.objectives.CustomGradient` is the user's own function, with its own
+  wrapper), so :func:`kernel` and :func:`~trajik._kernels.internal.internal` compile none:
+  less to lower, and less to optimise in every caller that links the kernel.
+* **Comparing compile flags.** Numba's typing caches each ``@overload`` implementation under
+  a key holding the compile flags, a :class:`numba.core.targetconfig.TargetConfig`. Its
+  ``__eq__`` builds the dict of *all* its options (about forty properties) on both sides;
+  every configuration hashes alike, so each cache lookup runs it, and a kind of loop looks up
+  tens of thousands of times (py-spy: 11 % of the IRb-6 passage loop's cold compile).
+  :func:`install_fast_flag_equality` replaces it by a comparison of the options set on either
+  side, the others taking their defaults: the same answer, for each pair, as the original.
+
+Measured together on this 2-core machine, cold, in process (``python /tmp/cfpatch.py``, see
+``benchmarks/results/startup.md``): the PUMA loop's first compile 18.3-18.7 s against
+21.3-22.7 s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from numba import njit
+from numba.core import targetconfig
+
+__all__ = ["flags_equal", "install_fast_flag_equality", "kernel"]
+
+#: Target options every kernel compiles with (see the module).
+KERNEL_OPTIONS: dict[str, Any] = {"cache": True, "no_cfunc_wrapper": True}
+
+
+def kernel(**options: Any) -> Callable[[Callable[..., Any]], Any]:
+    """``njit`` for a kernel: cached, without a C wrapper (see the module).
+
+    Parameters
+    ----------
+    **options
+        Numba's target options (``fastmath``, ``forceinline``, ``inline``, ...).
+    """
+    return njit(**KERNEL_OPTIONS, **options)  # type: ignore[no-any-return]
+
+
+_ORIGINAL_EQ = targetconfig.TargetConfig.__eq__
+
+
+def flags_equal(a: targetconfig.TargetConfig, b: object) -> bool:
+    """Whether two compile configurations hold the same value for every option.
+
+    As ``TargetConfig.__eq__`` decides (an option not set takes its default), by the options
+    set on either side only.
+    """
+    if type(a) is not type(b):
+        return _ORIGINAL_EQ(a, b)  # type: ignore[no-any-return]
+    va, vb = a._values, b._values  # type: ignore[attr-defined]
+    if va == vb:
+        return True
+    options = a.options
+    for name in va.keys() | vb.keys():
+        default = options[name].default
+        if va.get(name, default) != vb.get(name, default):
+            return False
+    return True
+
+
+def install_fast_flag_equality() -> bool:
+    """Make ``TargetConfig.__eq__`` :func:`flags_equal`; False (nothing changed) if unexpected.
+
+    Only a ``TargetConfig`` laid out as the Numba this was measured on (its set options in
+    ``_values``, the class's in ``options``, each with a ``default``) is changed.
+    """
+    cls = targetconfig.TargetConfig
+    if cls.__eq__ is flags_equal:
+        return True
+    probe = cls.__subclasses__()[0]() if cls.__subclasses__() else None
+    if (_ORIGINAL_EQ.__qualname__ != "TargetConfig.__eq__" or probe is None
+            or not isinstance(getattr(probe, "_values", None), dict)
+            or not all(hasattr(o, "default") for o in probe.options.values())):
+        return False
+    cls.__eq__ = flags_equal  # type: ignore[method-assign,assignment]
+    return True
