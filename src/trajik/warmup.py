@@ -95,7 +95,10 @@ def _irb6(method: str, t_start: float = 2.95) -> Callable[[], JointTrajectory]:
 
 def _irb6_dls() -> object:
     # the damped inverse on the chart (the demo's "dls" method, and the singularity analysis's
-    # prediction run), and the task map over a batch of states (the analysis's Jacobians)
+    # prediction run), which also serves the exact inverse of that 6 x 6 Jacobian (the demo's
+    # "resolved-rate" and the normal-form inversion's resolved-rate pieces: see
+    # trajik._kernels.laws.SHARED_INVERSE_SIZES); and the task map over a batch of states (the
+    # analysis's Jacobians)
     from trajik import presets
 
     traj = _irb6("dls")()
@@ -153,10 +156,8 @@ CASES: tuple[WarmupCase, ...] = (
     WarmupCase("irb6-passage", "6 joints, Euler-angle chart, singular passage",
                _irb6_passage),
     WarmupCase("puma", "3-joint arm, position task (the PUMA demo's loop)", _puma_loop),
-    WarmupCase("irb6-dls", "6 joints, Euler-angle chart, damped inverse; the task map",
-               _irb6_dls),
-    WarmupCase("irb6", "6 joints, Euler-angle chart, exact inverse (the IRb-6 demo's normal "
-               "form)", _irb6("resolved-rate", t_start=1.0)),
+    WarmupCase("irb6-dls", "6 joints, Euler-angle chart, damped and exact inverses; the task "
+               "map", _irb6_dls),
     WarmupCase("pose", "6 joints, full pose task", _pose),
     WarmupCase("redundant", "7-joint arm, pseudo-inverse", _panda(False)),
     WarmupCase("redundancy", "7-joint arm, null-space objectives and hard limits", _panda(True)),
@@ -166,12 +167,15 @@ CASES: tuple[WarmupCase, ...] = (
 )
 """The kinds of run :func:`warm` compiles, largest first."""
 
-DEMO_CASES = ("irb6-passage", "puma", "irb6-dls", "irb6", "puma-support")
+DEMO_CASES = ("irb6-passage", "puma-support", "puma", "irb6-dls")
 """The cases ``trajik demo`` needs, in the order two processes take them.
 
-The IRb-6 kinds share most of their kernels: started at once on two cores they compile those
-twice. The PUMA loop beside the passage instead, then the damped inverse on what the passage
-left in the cache, measured 71 s against 81 s (``trajik warmup ... --jobs 2``, empty cache).
+The kinds share many kernels (the chain's, the task's, the IRb-6 law's), and two processes
+that start them at once both compile them. So the passage starts on one core and the PUMA
+demo's support (mostly kernels of its own) on the other; the PUMA loop then finds the chain's
+kernels in the cache, and the damped inverse, last, the IRb-6 law the passage compiled.
+Measured (``trajik demo``, empty cache): the kernels ready at 29 s against 31 s with the PUMA
+loop beside the passage, 57.6 against 59.3 s of work.
 """
 
 

@@ -142,6 +142,10 @@ def work_buffers(nj: int, dof: int, m: int, mo: int = 0) -> Work:
 
 
 
+SHARED_INVERSE_SIZES = (6,)
+"""Square sizes whose exact inverse is compiled with the others (see :func:`general_inverse`)."""
+
+
 def general_inverse(inv: int, transpose: bool, redundancy: bool, m: int, dof: int
                     ) -> bool | None:
     """The switch ``general`` of :func:`evaluate_law`: True when the law inverts but not exactly.
@@ -153,12 +157,26 @@ def general_inverse(inv: int, transpose: bool, redundancy: bool, m: int, dof: in
     then compiles none of them (see ARCHITECTURE.md, "Compile only what a run uses"). First-
     and second-order laws share a kind: the PUMA demo runs both.
 
+    Except the square sizes of :data:`SHARED_INVERSE_SIZES`: a 6-joint arm on a full task meets
+    singularities its exact inverse cannot pass, and the singularity analysis of such a run
+    predicts with the damped inverse (:func:`trajik.singular.analysis.analyze`), as the IRb-6
+    demo compares the two. So its exact and damped runs share one compile of the law (the exact
+    inverse is still solved with the factorisation, :func:`_apply_factored_inverse` never runs
+    for it): measured, the IRb-6 demo's kernels compile in 9 s less work on the 2 cores, while
+    a 6-joint exact run compiles ~2.5 s more the first time.
+
     >>> general_inverse(EXACT, transpose=False, redundancy=False, m=3, dof=3) is None
     True
     >>> general_inverse(PINV, transpose=False, redundancy=False, m=3, dof=7)
     True
+    >>> general_inverse(EXACT, transpose=False, redundancy=False, m=6, dof=6)
+    True
     """
-    return True if not (transpose or redundancy or (inv == EXACT and m == dof)) else None
+    if transpose or redundancy:
+        return None
+    if inv == EXACT and m == dof and m not in SHARED_INVERSE_SIZES:
+        return None
+    return True
 
 
 def singular_and_factor(square, Jt, m, dof, sv, svp, predict, G, LU, piv, y, rdiag, solve, rhs,
