@@ -135,6 +135,39 @@ def test_demo_existing_out_needs_force(tmp_path, capsys):
     assert (out / "trajectory.csv").is_file() and (out / "keep.txt").read_text() == "mine"
 
 
+def test_a_background_write_returns_its_files_and_its_errors(tmp_path, monkeypatch):
+    import time
+
+    from trajik import cli
+    from trajik.exceptions import InvalidInput, TrajikError
+
+    target = tmp_path / "written.txt"
+    join = cli._in_background(lambda: target.write_text("done"))
+    join()
+    assert target.read_text() == "done"
+    join()  # (once only: a second wait returns at once)
+
+    def bad():
+        raise InvalidInput("figures", "is not a list of figure names", got=3)
+
+    join = cli._in_background(bad)
+    with pytest.raises(TrajikError, match="figures: is not a list of figure names"):
+        join()
+
+    def interrupted():
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        cli._in_background(interrupted)()
+
+    monkeypatch.setattr(cli, "BACKGROUND_TIMEOUT", 0.5)
+    tic = time.monotonic()
+    join = cli._in_background(lambda: time.sleep(30))
+    with pytest.raises(TrajikError, match="did not finish in 0 s; it was stopped"):
+        join()
+    assert time.monotonic() - tic < 10
+
+
 # -- run ------------------------------------------------------------------------------------------
 def test_run_puma_line_reproduces_demo_puma(tmp_path, capsys):
     assert main(["demo", "puma", "--out", str(tmp_path / "demo")]) == 0

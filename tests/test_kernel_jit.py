@@ -47,6 +47,8 @@ def test_flags_equal_agrees_with_numba_for_every_pair(cls):
     configs.append(defaults_set)
     for a, b in itertools.product(configs, repeat=2):
         assert jit.flags_equal(a, b) == jit._ORIGINAL_EQ(a, b), (a, b)
+    for a in configs:
+        assert jit.flags_hash(a) == jit._ORIGINAL_HASH(a)
     assert jit.flags_equal(defaults_set, cls())
 
 
@@ -59,6 +61,7 @@ def test_install_is_idempotent_and_in_place():
     assert jit.install_fast_flag_equality()
     assert jit.install_fast_flag_equality()
     assert targetconfig.TargetConfig.__eq__ is jit.flags_equal
+    assert targetconfig.TargetConfig.__hash__ is jit.flags_hash
 
 
 @jit_only

@@ -43,9 +43,17 @@ def test_every_case_runs_and_reaches_its_kind_of_loop():
 
     names = list(inspect.signature(loop._run.py_func).parameters)
     switches = [names.index(n) for n in ("square", "red", "general", "passage")]
-    kinds = {tuple(sig[i] for i in switches) for sig in loop._run.signatures}
-    # the size classes, redundancy, the exact and other inverses, the passage compiled apart
-    assert len(kinds) >= 6
+    kinds = {tuple(str(sig[i]) for i in switches) for sig in loop._run.signatures}
+    # the size classes, redundancy, the exact and other inverses, the passage compiled apart:
+    # the 3-joint arm's exact inverse alone; the 6 x 6 Jacobian's exact and damped inverses in
+    # one kind, with and without the passage; a redundant arm's inverse; redundancy resolution
+    from numba import typeof
+
+    three, six = str(typeof(loop.size_class(3, 3))), str(typeof(loop.size_class(6, 6)))
+    assert (three, "none", "none", "none") in kinds
+    assert (six, "none", "bool", "none") in kinds
+    assert not [k for k in kinds if k[0] == six and k[1:3] == ("none", "none")]
+    assert len(kinds) >= 5
 
 
 def test_bad_warmup_requests_are_named():

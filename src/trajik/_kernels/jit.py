@@ -11,9 +11,11 @@ Two costs of Numba's cold compile that buy trajik nothing:
   a key holding the compile flags, a :class:`numba.core.targetconfig.TargetConfig`. Its
   ``__eq__`` builds the dict of *all* its options (about forty properties) on both sides;
   every configuration hashes alike, so each cache lookup runs it, and a kind of loop looks up
-  tens of thousands of times (py-spy: 11 % of the IRb-6 passage loop's cold compile).
-  :func:`install_fast_flag_equality` replaces it by a comparison of the options set on either
-  side, the others taking their defaults: the same answer, for each pair, as the original.
+  tens of thousands of times (py-spy: 11 % of the IRb-6 passage loop's cold compile; its
+  ``__hash__`` builds the same dict for a value that depends on the class alone, another 2.6 %).
+  :func:`install_fast_flag_equality` replaces them by a comparison of the options set on either
+  side, the others taking their defaults, and by that value: the same answers as the
+  originals.
 
 Measured together on this 2-core machine, cold, in process (``python /tmp/cfpatch.py``, see
 ``benchmarks/results/startup.md``): the PUMA loop's first compile 18.3-18.7 s against
@@ -28,7 +30,7 @@ from typing import Any
 from numba import njit
 from numba.core import targetconfig
 
-__all__ = ["flags_equal", "install_fast_flag_equality", "kernel"]
+__all__ = ["flags_equal", "flags_hash", "install_fast_flag_equality", "kernel"]
 
 #: Target options every kernel compiles with (see the module).
 KERNEL_OPTIONS: dict[str, Any] = {"cache": True, "no_cfunc_wrapper": True}
@@ -42,21 +44,23 @@ def kernel(**options: Any) -> Callable[[Callable[..., Any]], Any]:
     **options
         Numba's target options (``fastmath``, ``forceinline``, ``inline``, ...).
     """
-    return njit(**KERNEL_OPTIONS, **options)  # type: ignore[no-any-return]
+    return njit(**KERNEL_OPTIONS, **options)
 
 
 _ORIGINAL_EQ = targetconfig.TargetConfig.__eq__
+_ORIGINAL_HASH = targetconfig.TargetConfig.__hash__
 
 
-def flags_equal(a: targetconfig.TargetConfig, b: object) -> bool:
+def flags_equal(a: Any, b: Any) -> Any:
     """Whether two compile configurations hold the same value for every option.
 
     As ``TargetConfig.__eq__`` decides (an option not set takes its default), by the options
-    set on either side only.
+    set on either side only. Anything but a configuration of the same class is left to
+    Numba's own comparison (``NotImplemented`` for what is not a configuration at all).
     """
     if type(a) is not type(b):
-        return _ORIGINAL_EQ(a, b)  # type: ignore[no-any-return]
-    va, vb = a._values, b._values  # type: ignore[attr-defined]
+        return _ORIGINAL_EQ(a, b)  # (NotImplemented for what is not a configuration)
+    va, vb = a._values, b._values
     if va == vb:
         return True
     options = a.options
@@ -67,8 +71,19 @@ def flags_equal(a: targetconfig.TargetConfig, b: object) -> bool:
     return True
 
 
+def flags_hash(a: Any) -> int:
+    """``TargetConfig.__hash__``'s value without building the dict of every option.
+
+    Numba hashes the sorted keys of that dict, the names of the class's options: one value per
+    class, so equal configurations hash alike as before.
+    """
+    return hash(tuple(sorted(a.options)))
+
+
 def install_fast_flag_equality() -> bool:
-    """Make ``TargetConfig.__eq__`` :func:`flags_equal`; False (nothing changed) if unexpected.
+    """Make ``TargetConfig``'s ``__eq__`` :func:`flags_equal` and ``__hash__`` :func:`flags_hash`.
+
+    Returns False, and changes nothing, if Numba's ``TargetConfig`` is not as expected.
 
     Only a ``TargetConfig`` laid out as the Numba this was measured on (its set options in
     ``_values``, the class's in ``options``, each with a ``default``) is changed.
@@ -76,10 +91,13 @@ def install_fast_flag_equality() -> bool:
     cls = targetconfig.TargetConfig
     if cls.__eq__ is flags_equal:
         return True
-    probe = cls.__subclasses__()[0]() if cls.__subclasses__() else None
+    probe: Any = cls.__subclasses__()[0]() if cls.__subclasses__() else None
     if (_ORIGINAL_EQ.__qualname__ != "TargetConfig.__eq__" or probe is None
             or not isinstance(getattr(probe, "_values", None), dict)
             or not all(hasattr(o, "default") for o in probe.options.values())):
         return False
-    cls.__eq__ = flags_equal  # type: ignore[method-assign,assignment]
+    if _ORIGINAL_HASH(probe) != flags_hash(probe):
+        return False
+    cls.__eq__ = flags_equal  # type: ignore[method-assign]
+    cls.__hash__ = flags_hash  # type: ignore[method-assign]
     return True

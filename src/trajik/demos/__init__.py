@@ -2,12 +2,32 @@
 
 * ``puma`` — the CLIK paper (:mod:`trajik.demos.puma`);
 * ``irb6`` — Muszyński & Tchoń (:mod:`trajik.demos.irb6`).
+
+Each is ``run_*`` = ``solve_*`` (the runs, in memory: :class:`Solved`) then ``write_*`` (the
+files, report.html last): ``trajik demo`` writes one demo's files while it solves the next.
 """
 
 from __future__ import annotations
 
-from trajik.demos.irb6 import IRB6_METHODS, Example27, run_irb6, solve_example27
-from trajik.demos.puma import PUMA_COMPARISON, DemoRun, puma_line, run_puma, solve
+from trajik.demos.irb6 import (
+    IRB6_METHODS,
+    Example27,
+    run_irb6,
+    solve_example27,
+    solve_irb6,
+    write_irb6,
+)
+from trajik.demos.puma import (
+    PUMA_COMPARISON,
+    DemoRun,
+    puma_line,
+    run_puma,
+    solve,
+    solve_puma,
+    write_puma,
+)
+from trajik.demos.solved import Solved
 
-__all__ = ["IRB6_METHODS", "PUMA_COMPARISON", "DemoRun", "Example27", "puma_line", "run_irb6",
-           "run_puma", "solve", "solve_example27"]
+__all__ = ["IRB6_METHODS", "PUMA_COMPARISON", "DemoRun", "Example27", "Solved", "puma_line",
+           "run_irb6", "run_puma", "solve", "solve_example27", "solve_irb6", "solve_puma",
+           "write_irb6", "write_puma"]

@@ -25,6 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from trajik import presets
+from trajik.demos.solved import Solved
 from trajik.exceptions import InvalidInput
 from trajik.references import FormulaReference, Samples, VectorReference
 from trajik.results.plots import plot_joints
@@ -37,7 +38,7 @@ from trajik.singular.inversion import invert_irb6, normal_form_trajectory
 from trajik.tracking import time_grid, track
 
 __all__ = ["IRB6_METHODS", "PAPER_FORMULAS", "Example27", "paper_reference", "run_irb6",
-           "solve_example27"]
+           "solve_example27", "solve_irb6", "write_irb6"]
 
 #: Method name -> (scheme, generic passage) of the CLIK runs; ``normal-form`` has no scheme.
 IRB6_METHODS: dict[str, tuple[Scheme | None, bool]] = {
@@ -172,34 +173,16 @@ def _events(traj: JointTrajectory) -> list[dict[str, Any]]:
     return [ev.as_dict() for ev in traj.events if ev.kind in kinds]
 
 
-def run_irb6(out: Path, method: str = "normal-form",
-             overwrite: bool = False) -> tuple[JointTrajectory, list[dict[str, Any]]]:
-    """Run Muszyński & Tchoń's example into ``out``: trajectory, summary.json, joints, postures.
+def solve_irb6(method: str = "normal-form") -> Solved:
+    """Solve the example (27) by all of :data:`IRB6_METHODS` and the glued algorithm (steps 1-7).
 
-    All four methods are run and compared; the chosen one is written.
-
-    Parameters
-    ----------
-    out : Path
-        Output directory (created if needed).
-    method : {"normal-form", "generic", "dls", "resolved-rate"}
-    overwrite : bool
-        Replace existing files; otherwise an existing one is refused before anything is solved.
-
-    Returns
-    -------
-    trajectory : JointTrajectory
-        The chosen method's run.
-    comparison : list of dict
-        One row per method: status, max task error, max joint speed, max step speed
-        ``|Δq|/dt``, max deviation of ``q`` and ``qd`` from the normal-form solution, min limit
-        slack, events.
+    ``method`` names the run written out (:class:`~trajik.demos.solved.Solved`); the rows compare
+    all four: status, max task error, max joint speed, max step speed ``|Δq|/dt``, max deviation
+    of ``q`` and ``qd`` from the normal-form solution, min limit slack, events.
     """
     if method not in IRB6_METHODS:
         raise InvalidInput("method", "unknown IRb-6 demo method", got=method,
                            expected="one of " + ", ".join(IRB6_METHODS))
-    out = Path(out)
-    paths = [guard_path(out / name, overwrite) for name in _FILES]
     runs = {m: solve_example27(m) for m in IRB6_METHODS}
     exact = runs["normal-form"]
     rows = [_row(m, runs[m], exact) for m in IRB6_METHODS]
@@ -231,7 +214,19 @@ def run_irb6(out: Path, method: str = "normal-form",
             "max_abs_task_error": float(np.abs(inv.trajectory.e).max()),
         },
     }
-    out.mkdir(parents=True, exist_ok=True)
+    return Solved(main, rows, extra)
+
+
+def write_irb6(solved: Solved, out: Path, overwrite: bool = False) -> None:
+    """Write :func:`solve_irb6`'s run into ``out``: trajectory, summary, figures, report.
+
+    trajectory.csv/.npz, summary.json, joints.png, postures.png, and last the report.html that
+    shows them.
+    """
+    main, extra = solved.trajectory, solved.extra
+    method = extra["method"]
+    paths = [Path(out) / name for name in _FILES]
+    Path(out).mkdir(parents=True, exist_ok=True)
     main.to_csv(paths[0], overwrite)
     main.write_summary(paths[1], overwrite, extra=extra)
     main.to_npz(paths[4], overwrite)
@@ -247,4 +242,36 @@ def run_irb6(out: Path, method: str = "normal-form",
                  "ellipse through the singular configuration q2 = 90 deg at t0 = 3 s; "
                  f"solved by the {method} method, compared with the other methods in the "
                  "summary's comparison table.")
-    return main, rows
+
+
+def run_irb6(out: Path, method: str = "normal-form",
+             overwrite: bool = False) -> tuple[JointTrajectory, list[dict[str, Any]]]:
+    """Run Muszyński & Tchoń's example into ``out``: trajectory, summary.json, joints, postures.
+
+    All four methods are run and compared; the chosen one is written.
+
+    Parameters
+    ----------
+    out : Path
+        Output directory (created if needed).
+    method : {"normal-form", "generic", "dls", "resolved-rate"}
+    overwrite : bool
+        Replace existing files; otherwise an existing one is refused before anything is solved.
+
+    Returns
+    -------
+    trajectory : JointTrajectory
+        The chosen method's run.
+    comparison : list of dict
+        One row per method: status, max task error, max joint speed, max step speed
+        ``|Δq|/dt``, max deviation of ``q`` and ``qd`` from the normal-form solution, min limit
+        slack, events.
+    """
+    if method not in IRB6_METHODS:
+        raise InvalidInput("method", "unknown IRb-6 demo method", got=method,
+                           expected="one of " + ", ".join(IRB6_METHODS))
+    for name in _FILES:  # an existing file is refused before anything is solved
+        guard_path(Path(out) / name, overwrite)
+    solved = solve_irb6(method)
+    write_irb6(solved, Path(out), overwrite)
+    return solved.trajectory, solved.rows

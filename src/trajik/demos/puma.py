@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from trajik import presets
+from trajik.demos.solved import Solved
 from trajik.kinematics.tasks import Task
 from trajik.models import Chain
 from trajik.references import Hold, Line, PathReference, Sinusoidal
@@ -23,7 +24,7 @@ from trajik.results.trajectory import JointTrajectory
 from trajik.schemes.scheme import Scheme
 from trajik.tracking import track
 
-__all__ = ["DemoRun", "puma_line", "run_puma"]
+__all__ = ["DemoRun", "puma_line", "run_puma", "solve_puma", "write_puma"]
 
 PUMA_LINE_DIRECTION = np.array([0.0, 1.0, -1.0]) / np.sqrt(2.0)
 PUMA_LINE_START = np.array([0.4521, -0.15005, 0.4318])
@@ -70,12 +71,8 @@ PUMA_COMPARISON = (
 """The comparison of ``trajik demo puma``: laws (11), (9), (6) and (5) of the CLIK paper."""
 
 
-def run_puma(out: Path, overwrite: bool = False) -> tuple[JointTrajectory, list[dict[str, Any]]]:
-    """Run the CLIK paper's example into ``out``: trajectory.csv/.npz, summary.json and figures.
-
-    Returns the paper's run and a comparison table (one row per scheme/integrator).
-    """
-    out.mkdir(parents=True, exist_ok=True)
+def solve_puma() -> Solved:
+    """The CLIK paper's example by every scheme of :data:`PUMA_COMPARISON`; the first is written."""
     rows: list[dict[str, Any]] = []
     main: JointTrajectory | None = None
     solve(puma_line())  # load (or compile) the kernel first, so the timings below are the loop's
@@ -94,9 +91,19 @@ def run_puma(out: Path, overwrite: bool = False) -> tuple[JointTrajectory, list[
             "us_per_step": traj.info["timings"]["us_per_step"],
         })
     assert main is not None
+    return Solved(main, rows, {"demo": "puma", "comparison": rows})
+
+
+def write_puma(solved: Solved, out: Path, overwrite: bool = False) -> None:
+    """Write :func:`solve_puma`'s runs into ``out``: trajectory, summary, figures, report.
+
+    trajectory.csv/.npz, summary.json, errors.png, joints.png, and last the report.html that
+    shows them (so a report there means everything was written).
+    """
+    out.mkdir(parents=True, exist_ok=True)
+    main, extra = solved.trajectory, solved.extra
     main.to_csv(out / "trajectory.csv", overwrite)
     main.to_npz(out / "trajectory.npz", overwrite)
-    extra = {"demo": "puma", "comparison": rows}
     main.write_summary(out / "summary.json", overwrite, extra=extra)
     title = "PUMA 560 arm, scheme (11), Euler 2 ms"
     plot_errors(main, out / "errors.png", overwrite, title=f"{title}: a) ||e||, b) ||edot||")
@@ -108,4 +115,13 @@ def run_puma(out: Path, overwrite: bool = False) -> tuple[JointTrajectory, list[
                  "along a 0.5 m line in 0.5 s (sinusoidal velocity profile), scheme (11) with "
                  "Kp = 100, Kd = 20, forward Euler at 2 ms; the other schemes are in the "
                  "summary's comparison table.")
-    return main, rows
+
+
+def run_puma(out: Path, overwrite: bool = False) -> tuple[JointTrajectory, list[dict[str, Any]]]:
+    """Run the CLIK paper's example into ``out``: trajectory.csv/.npz, summary.json and figures.
+
+    Returns the paper's run and a comparison table (one row per scheme/integrator).
+    """
+    solved = solve_puma()
+    write_puma(solved, Path(out), overwrite)
+    return solved.trajectory, solved.rows
