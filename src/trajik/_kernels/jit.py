@@ -17,9 +17,9 @@ Two costs of Numba's cold compile that buy trajik nothing:
   side, the others taking their defaults, and by that value: the same answers as the
   originals.
 
-Measured together on this 2-core machine, cold, in process (``python /tmp/cfpatch.py``, see
-``benchmarks/results/startup.md``): the PUMA loop's first compile 18.3-18.7 s against
-21.3-22.7 s.
+Measured (the C wrappers and the equality, before the hash) on this 2-core machine, cold: the
+PUMA loop's first compile (``trajik.warmup.case_named("puma").run()``, a fresh process, an
+empty cache) 17.0-17.3 s against 20.0-21.3 s.
 """
 
 from __future__ import annotations
