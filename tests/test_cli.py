@@ -214,6 +214,45 @@ def test_run_several_in_parallel_with_progress(tmp_path, capsys):
     assert captured.out.index("a: ok") < captured.out.index("b: ok")  # in the order given
 
 
+class _DyingPool:
+    # a real process pool whose worker dies (as SIGKILL or the OOM killer would) on run "b"
+    def __init__(self):
+        import concurrent.futures
+
+        self.pool = concurrent.futures.ProcessPoolExecutor(1)
+        self._max_workers = 1
+
+    def submit(self, fn, job_fn, job):
+        import os
+
+        if job.name == "b":
+            return self.pool.submit(os._exit, 9)
+        return self.pool.submit(fn, job_fn, job)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+def test_runs_a_dead_worker_left_unfinished_exit_3_not_bad_input(tmp_path, capsys, monkeypatch):
+    import csv
+
+    from trajik import cli
+
+    paths = [write(tmp_path, f"{n}.toml", SMALL) for n in "abc"]
+    monkeypatch.setattr(cli, "_executor", lambda args, jobs: _DyingPool())
+    code = main(["run", *map(str, paths), "--out", str(tmp_path / "runs"), "--jobs", "2"])
+    assert code == 3  # (2 would say the input was bad: it was not)
+    rows = {r["name"]: r for r in csv.DictReader((tmp_path / "runs" / "batch.csv").open())}
+    assert rows["a"]["status"] == "ok" and (tmp_path / "runs" / "a" / "trajectory.csv").is_file()
+    assert rows["b"]["status"] == "failed" and "worker process died" in rows["b"]["error"]
+    assert rows["c"]["status"] == "failed" and rows["c"]["error"].endswith(
+        "not run: a worker process died and the pool stopped taking jobs")
+    assert not (tmp_path / "runs" / "b").exists()
+
+
 def test_run_never_overwrites_without_force(tmp_path, capsys):
     s = write(tmp_path, "s.toml", SMALL)
     out = tmp_path / "runs"

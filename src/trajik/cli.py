@@ -22,7 +22,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from trajik import __version__, _files, presets
-from trajik.batch.runs import EXIT_BAD_INPUT, EXIT_EVENTS, EXIT_OK
+from trajik.batch.runs import EXIT_BAD_INPUT, EXIT_EVENTS, EXIT_NOT_FINISHED, EXIT_OK
 from trajik.exceptions import InvalidInput, TrajikError
 from trajik.scenarios.settings import FORMATS
 
@@ -494,7 +494,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 attempts = gather(pool, run_job, jobs, [j.name for j in jobs], progress,
                                   status=_word)
             for i, job, got in zip(todo, jobs, attempts, strict=True):
-                records[i] = got.value if got.value is not None else failed(job, got.error)
+                records[i] = got.value if got.value is not None else failed(
+                    job, got.error, code=EXIT_BAD_INPUT if got.finished else EXIT_NOT_FINISHED)
     except (Interrupted, KeyboardInterrupt) as exc:
         interrupted = True
         done = exc.attempts if isinstance(exc, Interrupted) else []

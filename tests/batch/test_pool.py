@@ -24,9 +24,10 @@ def test_a_dead_worker_fails_its_jobs_and_the_others_are_not_run():
         out = gather(pool, die_on_one, items, [f"j{k}" for k in items],
                      Progress(len(items), "1 worker", enabled=False))
     assert len(out) == len(items)  # (a BrokenProcessPool from submit was a traceback)
-    assert out[0].value == 0 and out[0].ok
-    assert out[1].error == _DIED
+    assert out[0].value == 0 and out[0].ok and out[0].finished
+    assert out[1].error == _DIED and not out[1].finished
     assert {a.error for a in out[2:]} <= {_DIED, _NOT_RUN} and all(not a.ok for a in out[2:])
+    assert not any(a.finished for a in out[2:])  # (the pool's reason, not the jobs': exit 3)
 
 
 ORPHAN = textwrap.dedent("""

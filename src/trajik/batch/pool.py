@@ -45,11 +45,16 @@ SINGLE_THREAD_ENV = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
 
 @dataclass(frozen=True)
 class Attempt(Generic[R]):
-    """What a worker sends back: the value, or the one-line reason it failed."""
+    """What a worker sends back: the value, or the one-line reason it failed.
+
+    ``finished`` is False when the job never got its own answer: its worker died, or it never
+    reached one (the reason is then the pool's, not the job's).
+    """
 
     value: R | None
     error: str
     seconds: float
+    finished: bool = True
 
     @property
     def ok(self) -> bool:
@@ -191,11 +196,12 @@ def _result(fut: Future[Any]) -> Attempt[Any]:
     try:
         res = fut.result()
     except CancelledError:
-        return Attempt(None, "cancelled", math.nan)
+        return Attempt(None, "cancelled", math.nan, finished=False)
     except BrokenExecutor:
-        return Attempt(None, _DIED, math.nan)
+        return Attempt(None, _DIED, math.nan, finished=False)
     except Exception as exc:  # the job could not reach a worker (pickling, a dead worker)
-        return Attempt(None, f"could not run in a worker: {describe(exc)}", math.nan)
+        return Attempt(None, f"could not run in a worker: {describe(exc)}", math.nan,
+                       finished=False)
     return res if isinstance(res, Attempt) else Attempt(res, "", math.nan)
 
 
@@ -256,7 +262,7 @@ def gather(executor: Executor | None, fn: Callable[[T], R], items: Sequence[T],
                 # a worker died (killed, out of memory): the pool takes no more jobs; those
                 # running fail below with the pool's reason, the others are not run
                 for k in (i, *queue):
-                    record(k, Attempt(None, _NOT_RUN, math.nan))
+                    record(k, Attempt(None, _NOT_RUN, math.nan, finished=False))
                 break
             if len(pending) < limit:
                 continue

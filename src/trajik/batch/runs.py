@@ -33,6 +33,9 @@ BATCH_FILES = ("batch.csv", "batch.html")
 RECORDING_SUFFIXES = (".csv", ".parquet", ".pq")
 #: Exit codes of ``trajik run``: solved cleanly, solved with events, bad input.
 EXIT_OK, EXIT_EVENTS, EXIT_BAD_INPUT = 0, 1, 2
+#: A run the batch could not finish for a reason outside its input: its worker process died
+#: (killed, out of memory) or it never reached one. ``--resume`` runs it again.
+EXIT_NOT_FINISHED = 3
 _PARTIAL = ".partial"
 _LIMIT_KINDS = ("limit", "velocity-limit")
 
@@ -171,9 +174,14 @@ def prime(job: RunJob) -> None:
         pass
 
 
-def failed(job: RunJob, exc: BaseException | str, seconds: float = math.nan) -> RunRecord:
-    """The record of a run that produced nothing: ``where: the one-line reason``."""
-    return RunRecord(job.name, job.out, "failed", EXIT_BAD_INPUT, error=f"{job.where}: {exc}",
+def failed(job: RunJob, exc: BaseException | str, seconds: float = math.nan,
+           code: int = EXIT_BAD_INPUT) -> RunRecord:
+    """The record of a run that produced nothing: ``where: the one-line reason``.
+
+    ``code``: :data:`EXIT_BAD_INPUT`, or :data:`EXIT_NOT_FINISHED` when the reason was not the
+    run's own.
+    """
+    return RunRecord(job.name, job.out, "failed", code, error=f"{job.where}: {exc}",
                      seconds=seconds)
 
 
