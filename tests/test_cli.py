@@ -253,6 +253,24 @@ def test_runs_a_dead_worker_left_unfinished_exit_3_not_bad_input(tmp_path, capsy
     assert not (tmp_path / "runs" / "b").exists()
 
 
+def test_run_refuses_a_run_directory_inside_another(tmp_path, capsys):
+    outer = write(tmp_path, "a.toml", SMALL + 'directory = "runs/a"\n')  # (in [output])
+    inner = write(tmp_path, "b.toml", SMALL + 'directory = "runs/a/b"\n')
+    import os
+
+    cwd = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        assert main(["run", str(outer), str(inner)]) == 2
+    finally:
+        os.chdir(cwd)
+    line = one_error_line(capsys.readouterr().err)
+    assert "output.directory: " in line
+    assert "b.toml would write inside runs/a, the directory of" in line
+    assert "a.toml" in line and "none inside another" in line
+    assert not (tmp_path / "runs").exists()  # refused before anything ran
+
+
 def test_run_never_overwrites_without_force(tmp_path, capsys):
     s = write(tmp_path, "s.toml", SMALL)
     out = tmp_path / "runs"

@@ -374,7 +374,11 @@ def _figures(text: str | None) -> tuple[str, ...] | None:
 
 
 def _triage(args: argparse.Namespace, plan: list[Any]) -> list[Any]:
-    """Refuse runs that would share a directory; skip (--resume) or refuse existing ones."""
+    """Refuse runs that share a directory or nest one in another's; skip or refuse existing ones.
+
+    An existing run directory is skipped with ``--resume`` when finished, else refused unless
+    ``--force``.
+    """
     from trajik._files import MANIFEST
     from trajik.batch.runs import RunJob, failed, finished, skipped
 
@@ -388,8 +392,15 @@ def _triage(args: argparse.Namespace, plan: list[Any]) -> list[Any]:
                                "directory", got=job.out, expected="scenarios with distinct file "
                                "names (or output.directory)")
         seen[key] = job.where
-    triaged: list[Any] = []
     field = "--out" if args.out is not None else "output.directory"
+    given = {Path(job.out).resolve(): job.out for job in plan if isinstance(job, RunJob)}
+    for key, where in seen.items():
+        outer = next((p for p in key.parents if p in seen), None)
+        if outer is not None:  # (a run's directory is published whole: one inside it would mix)
+            raise InvalidInput(field, f"{where} would write inside {given[outer]}, the directory "
+                               f"of {seen[outer]}", got=given[key],
+                               expected="run directories side by side, none inside another")
+    triaged: list[Any] = []
     for job in plan:
         out = Path(job.out) if isinstance(job, RunJob) else None
         if out is None or not (out.exists() and (not out.is_dir() or any(out.iterdir()))):
