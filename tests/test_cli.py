@@ -271,6 +271,28 @@ def test_run_refuses_a_run_directory_inside_another(tmp_path, capsys):
     assert not (tmp_path / "runs").exists()  # refused before anything ran
 
 
+def test_run_takes_a_directory_or_a_quoted_glob_of_scenarios(tmp_path, capsys, monkeypatch):
+    scenarios = tmp_path / "scenarios"
+    scenarios.mkdir()
+    write(scenarios, "b.toml", SMALL)
+    write(scenarios, "a.toml", SMALL.replace("length = 0.2", "length = 0.1"))
+    (scenarios / "notes.txt").write_text("not a scenario")
+    assert main(["run", str(scenarios), "--out", str(tmp_path / "runs"), "--jobs", "1"]) == 0
+    out = capsys.readouterr().out
+    assert out.index("a: ok") < out.index("b: ok")  # (sorted)
+    assert (tmp_path / "runs" / "a" / "trajectory.csv").is_file()
+    assert main(["check", str(scenarios / "*.toml")]) == 0
+    out = capsys.readouterr().out
+    assert f"{scenarios / 'a.toml'}: valid" in out and f"{scenarios / 'b.toml'}: valid" in out
+    (tmp_path / "empty").mkdir()
+    monkeypatch.chdir(tmp_path)  # (short names: a long one is shortened in the message)
+    for nothing in ("empty", "scenarios/*.yaml"):
+        assert main(["run", nothing, "--out", "none"]) == 2
+        line = one_error_line(capsys.readouterr().err)
+        assert "scenario: names no .toml scenario file" in line and nothing in line
+    assert not (tmp_path / "none").exists()
+
+
 def test_run_never_overwrites_without_force(tmp_path, capsys):
     s = write(tmp_path, "s.toml", SMALL)
     out = tmp_path / "runs"

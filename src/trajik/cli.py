@@ -344,7 +344,7 @@ def _plan(args: argparse.Namespace) -> tuple[list[Any], Path | None]:
         return [RunJob(f.stem, path, text, str(parent / f.stem), args.force, str(f), figures,
                        formats) for f in files], parent
     plan: list[Any] = []
-    for path in args.scenarios:
+    for path in _scenario_paths(args.scenarios):
         stem = Path(path).stem
         try:
             text, document = _scenario_text(path)
@@ -358,6 +358,32 @@ def _plan(args: argparse.Namespace) -> tuple[list[Any], Path | None]:
                Path(directory) if directory else Path(DEFAULT_RUNS_DIR) / stem)
         plan.append(RunJob(stem, path, text, str(out), args.force, None, figures, formats))
     return plan, Path(args.out) if args.out is not None else None
+
+
+def _scenario_paths(given: Sequence[str]) -> list[str]:
+    """The scenario files: each given path, a directory's ``*.toml`` files, or a quoted glob's.
+
+    A directory or a glob (one the shell did not expand: no file has that name) that names no
+    ``.toml`` file is refused; the files of each are in sorted order.
+    """
+    import glob
+
+    out: list[str] = []
+    for text in given:
+        path = Path(text)
+        if path.is_dir():
+            found = sorted(str(p) for p in path.glob("*.toml") if p.is_file())
+        elif glob.has_magic(text) and not path.exists():
+            found = sorted(p for p in glob.glob(text) if Path(p).is_file())
+        else:
+            out.append(text)
+            continue
+        if not found:
+            raise InvalidInput("scenario", "names no .toml scenario file", got=text,
+                               expected="scenario files, a directory holding *.toml files, or "
+                               "a glob such as 'scenarios/*.toml'")
+        out.extend(found)
+    return out
 
 
 def _figures(text: str | None) -> tuple[str, ...] | None:
@@ -556,7 +582,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
     from trajik.scenarios import check_scenario, load_scenario
 
     code = EXIT_OK
-    for path in args.scenarios:
+    for path in _scenario_paths(args.scenarios):
         try:
             scenario = load_scenario(Path(path))
         except TrajikError as exc:
@@ -666,7 +692,9 @@ def build_parser() -> argparse.ArgumentParser:
         "others run; Ctrl-C stops (exit code 130) and keeps the finished runs.",
         epilog="example: trajik run examples/scenarios/puma_line.toml "
         "examples/scenarios/puma_pose.toml --out runs")
-    p.add_argument("scenarios", nargs="+", metavar="SCENARIO.toml")
+    p.add_argument("scenarios", nargs="+", metavar="SCENARIO.toml",
+                   help="scenario files; a directory runs its *.toml files, a quoted glob its "
+                   "matches")
     p.add_argument("--out", metavar="DIR", help="parent directory of the run directories")
     p.add_argument("--force", action="store_true", help="replace files of an earlier run")
     p.add_argument("--jobs", type=int, default=max(1, os.cpu_count() or 1),
@@ -696,7 +724,8 @@ def build_parser() -> argparse.ArgumentParser:
         "singular crossings with their admissibility (when the analysis is available). Exit "
         "code 1 when there are warnings, 2 for bad input or an inadmissible crossing.",
         epilog="example: trajik check examples/scenarios/irb6_ellipse.toml")
-    p.add_argument("scenarios", nargs="+", metavar="SCENARIO.toml")
+    p.add_argument("scenarios", nargs="+", metavar="SCENARIO.toml",
+                   help="scenario files, directories of *.toml files, or quoted globs")
     p.set_defaults(func=_cmd_check)
 
     p = sub.add_parser(
