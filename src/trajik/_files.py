@@ -90,6 +90,23 @@ def read_text(path: str | Path, name: str, *, max_bytes: int = MAX_INPUT_BYTES,
                     got=str(path), expected="a UTF-8 (or ASCII) text file") from None
 
 
+def files_named(pattern: str, suffixes: tuple[str, ...]) -> list[Path]:
+    """The files a command-line argument names, sorted.
+
+    A directory's files with one of ``suffixes`` (any case), else those a glob matches
+    (``pattern`` itself when it names a file).
+
+    >>> files_named("no-such-dir/*.toml", (".toml",))
+    []
+    """
+    import glob
+
+    base = Path(pattern)
+    if base.is_dir():
+        return sorted(p for p in base.iterdir() if p.is_file() and p.suffix.lower() in suffixes)
+    return sorted(Path(p) for p in glob.glob(pattern) if Path(p).is_file())
+
+
 # -- writing ------------------------------------------------------------------------------------
 def check_target(path: str | Path, overwrite: bool, name: str = "path", *,
                  parent_exists: bool = False) -> Path:

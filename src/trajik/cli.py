@@ -142,24 +142,24 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             solve, write = parts[name]
             result = solved[name] = solve()
             joins[name] = _in_background(functools.partial(write, result, outs[name], args.force))
+        code = EXIT_OK
+        for name in names:
+            out, traj, rows = outs[name], solved[name].trajectory, solved[name].rows
+            print(f"trajik demo {name} -> {out}/")
+            _print_table(rows, _DEMO_COLUMNS[name])
+            joins[name]()
+            print(f"wrote {', '.join(sorted(p.name for p in out.iterdir()))}")
+            print(f"open {out / 'report.html'}")
+            if traj.status != "ok":
+                code = max(code, EXIT_EVENTS)
+                for ev in traj.events:
+                    print(f"  event: {ev}")
+        return code
     finally:
-        if len(joins) < len(names):  # (a solve failed: let the writes started finish first)
-            for join in joins.values():
-                with contextlib.suppress(Exception):
-                    join()
-    code = EXIT_OK
-    for name in names:
-        out, traj, rows = outs[name], solved[name].trajectory, solved[name].rows
-        print(f"trajik demo {name} -> {out}/")
-        _print_table(rows, _DEMO_COLUMNS[name])
-        joins[name]()
-        print(f"wrote {', '.join(sorted(p.name for p in out.iterdir()))}")
-        print(f"open {out / 'report.html'}")
-        if traj.status != "ok":
-            code = max(code, EXIT_EVENTS)
-            for ev in traj.events:
-                print(f"  event: {ev}")
-    return code
+        # (after a failure, the writes already started finish first; each waits once only)
+        for join in joins.values():
+            with contextlib.suppress(Exception):
+                join()
 
 
 BACKGROUND_TIMEOUT = 600.0  # s a background write may take before it counts as hung
@@ -170,8 +170,9 @@ def _in_background(task: Callable[[], None]) -> Callable[[], None]:
 
     The wait raises what the task raised. Where ``fork`` is not the platform's cheap and safe
     way (anything but Linux), the task runs here, at once. The child shares the parent's
-    imports and memory as they were: it only draws and writes files (measured: the warm demo
-    2.3-2.5 s against 3.1-3.3 s, its figures drawn on the second core). It writes to fresh
+    imports and memory as they were: it only draws and writes files (measured on an idle
+    machine: the warm demo 2.65-2.92 s against 3.04-3.31 s, its figures drawn on the second
+    core). It writes to fresh
     standard streams (a lock another thread held at the fork would hang its output), and one
     that has not finished after :data:`BACKGROUND_TIMEOUT` is killed and named.
     """
@@ -364,20 +365,18 @@ def _scenario_paths(given: Sequence[str]) -> list[str]:
     """The scenario files: each given path, a directory's ``*.toml`` files, or a quoted glob's.
 
     A directory or a glob (one the shell did not expand: no file has that name) that names no
-    ``.toml`` file is refused; the files of each are in sorted order.
+    ``.toml`` file is refused; the files of each are in sorted order
+    (:func:`trajik._files.files_named`, as ``--inputs`` takes recordings).
     """
     import glob
 
     out: list[str] = []
     for text in given:
         path = Path(text)
-        if path.is_dir():
-            found = sorted(str(p) for p in path.glob("*.toml") if p.is_file())
-        elif glob.has_magic(text) and not path.exists():
-            found = sorted(p for p in glob.glob(text) if Path(p).is_file())
-        else:
+        if not (path.is_dir() or (glob.has_magic(text) and not path.exists())):
             out.append(text)
             continue
+        found = [str(p) for p in _files.files_named(text, (".toml",))]
         if not found:
             raise InvalidInput("scenario", "names no .toml scenario file", got=text,
                                expected="scenario files, a directory holding *.toml files, or "
@@ -408,7 +407,8 @@ def _triage(args: argparse.Namespace, plan: list[Any]) -> list[Any]:
     from trajik._files import MANIFEST
     from trajik.batch.runs import RunJob, failed, finished, skipped
 
-    seen: dict[Path, str] = {}
+    seen: dict[Path, str] = {}  # resolved directory -> the scenario that writes it
+    given: dict[Path, str] = {}  # -> the directory as the run names it
     for job in plan:
         if not isinstance(job, RunJob):
             continue
@@ -418,8 +418,8 @@ def _triage(args: argparse.Namespace, plan: list[Any]) -> list[Any]:
                                "directory", got=job.out, expected="scenarios with distinct file "
                                "names (or output.directory)")
         seen[key] = job.where
+        given[key] = job.out
     field = "--out" if args.out is not None else "output.directory"
-    given = {Path(job.out).resolve(): job.out for job in plan if isinstance(job, RunJob)}
     for key, where in seen.items():
         outer = next((p for p in key.parents if p in seen), None)
         if outer is not None:  # (a run's directory is published whole: one inside it would mix)

@@ -23,12 +23,9 @@ from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
 from types import TracebackType
-from typing import IO, TYPE_CHECKING, Any
+from typing import IO, Any
 
 import numpy as np
-
-if TYPE_CHECKING:  # (typing only: the cases import trajik when they run)
-    from trajik.results import JointTrajectory
 
 __all__ = ["CASES", "DEMO_CASES", "CompileProgress", "WarmupCase", "cache_dir", "case_named",
            "default_jobs", "is_warm", "warm"]
@@ -84,15 +81,6 @@ def _pose() -> object:
     return track(robot, pose, q0=q0, dt=0.002, task=Task.pose())
 
 
-def _irb6(method: str, t_start: float = 2.95) -> Callable[[], JointTrajectory]:
-    def run() -> JointTrajectory:
-        from trajik.demos.irb6 import solve_example27
-
-        # a window of 0.1 s (around the crossing at t0 = 3 s by default)
-        return solve_example27(method, t_start=t_start, t_end=t_start + 0.1)
-    return run
-
-
 def _irb6_dls() -> object:
     # the damped inverse on the chart (the demo's "dls" method, and the singularity analysis's
     # prediction run), which also serves the exact inverse of that 6 x 6 Jacobian (the demo's
@@ -100,8 +88,9 @@ def _irb6_dls() -> object:
     # trajik._kernels.laws.SHARED_INVERSE_SIZES); and the task map over a batch of states (the
     # analysis's Jacobians)
     from trajik import presets
+    from trajik.demos.irb6 import solve_example27
 
-    traj = _irb6("dls")()
+    traj = solve_example27("dls", t_start=2.95, t_end=3.05)  # 0.1 s around the crossing
     presets.irb6_chart().jacobian(presets.irb6_on_track(), traj.q)
     return traj
 

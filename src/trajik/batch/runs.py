@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import copy
 import csv
-import glob
 import io
 import math
 import os
@@ -291,11 +290,9 @@ def recordings(pattern: str) -> list[Path]:
     InvalidInput
         When nothing matches, or two recordings share a stem (they would share a directory).
     """
-    base = Path(pattern)
-    if base.is_dir():
-        files = sorted(p for p in base.iterdir() if p.suffix.lower() in RECORDING_SUFFIXES)
-    else:
-        files = sorted(Path(p) for p in glob.glob(pattern) if Path(p).is_file())
+    from trajik._files import files_named
+
+    files = files_named(pattern, RECORDING_SUFFIXES)
     if not files:
         raise InvalidInput("--inputs", "matches no file", got=pattern,
                            expected="a directory of .csv/.parquet files or a glob such as "

@@ -107,6 +107,12 @@ def paper_reference(t_start: float = 0.0, t_end: float = 6.0,
     return FormulaReference(exprs, t_end=t_end, t_start=t_start, degrees=PAPER_DEGREES)
 
 
+def _check_method(method: str) -> None:
+    if method not in IRB6_METHODS:
+        raise InvalidInput("method", "unknown IRb-6 demo method", got=method,
+                           expected="one of " + ", ".join(IRB6_METHODS))
+
+
 def solve_example27(method: str = "normal-form", *, t_start: float = 0.0,
                     t_end: float | None = None, dt: float = 1e-3) -> JointTrajectory:
     """Solve the example (27) on the grid ``t_start + k dt`` by one of :data:`IRB6_METHODS`.
@@ -126,9 +132,7 @@ def solve_example27(method: str = "normal-form", *, t_start: float = 0.0,
     JointTrajectory
         ``info["demo_method"]`` names the method.
     """
-    if method not in IRB6_METHODS:
-        raise InvalidInput("method", "unknown IRb-6 demo method", got=method,
-                           expected="one of " + ", ".join(IRB6_METHODS))
+    _check_method(method)
     if t_end is None:
         t_end = t_start + dt * np.floor((6.0 - t_start) / dt + 1e-9)
     t = time_grid(t_start, t_end, dt)
@@ -180,9 +184,7 @@ def solve_irb6(method: str = "normal-form") -> Solved:
     all four: status, max task error, max joint speed, max step speed ``|Δq|/dt``, max deviation
     of ``q`` and ``qd`` from the normal-form solution, min limit slack, events.
     """
-    if method not in IRB6_METHODS:
-        raise InvalidInput("method", "unknown IRb-6 demo method", got=method,
-                           expected="one of " + ", ".join(IRB6_METHODS))
+    _check_method(method)
     runs = {m: solve_example27(m) for m in IRB6_METHODS}
     exact = runs["normal-form"]
     rows = [_row(m, runs[m], exact) for m in IRB6_METHODS]
@@ -267,9 +269,7 @@ def run_irb6(out: Path, method: str = "normal-form",
         ``|Δq|/dt``, max deviation of ``q`` and ``qd`` from the normal-form solution, min limit
         slack, events.
     """
-    if method not in IRB6_METHODS:
-        raise InvalidInput("method", "unknown IRb-6 demo method", got=method,
-                           expected="one of " + ", ".join(IRB6_METHODS))
+    _check_method(method)
     for name in _FILES:  # an existing file is refused before anything is solved
         guard_path(Path(out) / name, overwrite)
     solved = solve_irb6(method)
