@@ -78,3 +78,79 @@ def test_a_kernel_has_no_c_wrapper_and_still_computes():
     address = cres.library.get_pointer_to_function
     assert address(cres.fndesc.llvm_func_name)  # (the probe finds what is there)
     assert not address(cres.fndesc.llvm_cfunc_wrapper_name)
+
+
+def test_lean_cache_load_is_installed_and_idempotent():
+    from numba.core import caching
+
+    assert jit.install_lean_cache_load()
+    assert jit.install_lean_cache_load()
+    assert caching.Cache.load_overload is jit.lean_load_overload
+
+
+_USER_KERNELS = """
+from numba import njit, prange, types
+from numba.typed import Dict
+
+
+@njit(cache=True)
+def count(words):  # a typed dict of strings: the hash secret's symbols
+    d = Dict.empty(types.unicode_type, types.int64)
+    for w in words:
+        d[w] = d.get(w, 0) + 1
+    return d["a"]
+
+
+@njit(cache=True, parallel=True)
+def total(a):  # the threading layer's symbols
+    s = 0.0
+    for i in prange(a.shape[0]):
+        s += a[i]
+    return s
+"""
+
+_LOAD_THEN_COMPILE = """
+import sys
+import numpy as np
+from numba import njit
+from trajik import presets
+
+arm = presets.planar2r(1.0, 0.7)
+T = arm.fk(np.array([0.3, -0.8]))  # a kernel from the cache (compiled by the first run)
+loaded_only = "numba.typed.typeddict" not in sys.modules  # (what a full refresh imports)
+from numba.typed import List
+import user_kernels
+user = (user_kernels.count(List(["a", "b", "a"])), user_kernels.total(np.ones(100)))
+
+@njit
+def fresh(a):  # a compile after the lean load: Numba's compiler refreshes in full
+    return np.linalg.svd(a)[1]
+
+s = fresh(np.diag([3.0, 2.0]))
+print(repr((float(T[0, 3]), float(T[1, 3]), loaded_only, user, s.tolist())))
+"""
+
+
+@jit_only
+def test_a_lean_load_runs_cached_code_and_a_later_compile_sees_everything(tmp_path):
+    # two fresh processes on one empty cache: the first compiles trajik's fk_one and a user's
+    # cached kernels, the second loads them
+    import ast
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "user_kernels.py").write_text(_USER_KERNELS)
+    path = os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")])
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PYTHONPATH": path}
+    runs = [subprocess.run([sys.executable, "-c", _LOAD_THEN_COMPILE], env=env, check=True,
+                           capture_output=True, text=True, timeout=600)
+            for _ in range(2)]
+    first, second = (ast.literal_eval(r.stdout.strip().splitlines()[-1]) for r in runs)
+    closed_form = [np.cos(0.3) + 0.7 * np.cos(-0.5), np.sin(0.3) + 0.7 * np.sin(-0.5)]
+    for x, y, _, user, s in (first, second):
+        np.testing.assert_allclose([x, y], closed_form, atol=1e-14)
+        assert user == (2, 100.0)
+        assert s == [3.0, 2.0]
+    assert not first[2]  # (the first run compiled, which refreshes in full)
+    assert second[2]  # (the second only loaded, and imported none of it)

@@ -20,6 +20,13 @@ Two costs of Numba's cold compile that buy trajik nothing:
 Measured (the C wrappers and the equality, before the hash) on this 2-core machine, cold: the
 PUMA loop's first compile (``trajik.warmup.case_named("puma").run()``, a fresh process, an
 empty cache) 17.0-17.3 s against 20.0-21.3 s.
+
+And one cost of a *warm* start: before it loads a kernel from the cache, Numba "refreshes" its
+target context, which imports and registers every implementation it has (NumPy, linalg, typed
+containers, random, ...), 0.32-0.35 s here, though running machine code already compiled needs
+none of them. :func:`install_lean_cache_load` makes a load register only the symbols the cached
+code links to (:func:`lean_load_overload`); a compile still refreshes in full (Numba's compiler
+does so itself), so a cache miss, or any later compile, sees everything.
 """
 
 from __future__ import annotations
@@ -28,9 +35,10 @@ from collections.abc import Callable
 from typing import Any
 
 from numba import njit
-from numba.core import targetconfig
+from numba.core import caching, targetconfig
 
-__all__ = ["flags_equal", "flags_hash", "install_fast_flag_equality", "kernel"]
+__all__ = ["flags_equal", "flags_hash", "install_fast_flag_equality", "install_lean_cache_load",
+           "kernel"]
 
 #: Target options every kernel compiles with (see the module).
 KERNEL_OPTIONS: dict[str, Any] = {"cache": True, "no_cfunc_wrapper": True}
@@ -100,4 +108,46 @@ def install_fast_flag_equality() -> bool:
         return False
     cls.__eq__ = flags_equal  # type: ignore[method-assign]
     cls.__hash__ = flags_hash  # type: ignore[method-assign]
+    return True
+
+
+_ORIGINAL_LOAD = caching.Cache.load_overload
+
+
+def lean_load_overload(self: Any, sig: Any, target_context: Any) -> Any:
+    """``Cache.load_overload`` with the runtime initialised instead of the whole context.
+
+    Cached machine code links to symbols Numba registers with LLVM: its C helpers and Python's
+    exceptions (registered with the context itself), the runtime's (``rtsys.initialize``), the
+    hash secret (on import of ``numba.cpython.hashing``) and the threading layer's (a parallel
+    function's own ``reload_init``). The others a full refresh imports register nothing a load
+    needs: what a cached function's types and environment need, its unpickling imports (a
+    user's cached typed-dict and ``parallel=True`` functions load and run after it: measured).
+    A miss returns None as before, and the compile that follows refreshes the context.
+    """
+    import numba.cpython.hashing  # noqa: F401  (registers the hash secret's symbols)
+    from numba.core.runtime import rtsys
+
+    rtsys.initialize(target_context)
+    with self._guard_against_spurious_io_errors():
+        return self._load_overload(sig, target_context)
+
+
+def install_lean_cache_load() -> bool:
+    """Make ``numba.core.caching.Cache.load_overload`` :func:`lean_load_overload`.
+
+    Returns False, and changes nothing, if Numba's ``Cache`` is not as expected (the Numba this
+    was measured on: a ``load_overload`` that refreshes the context, then calls
+    ``_load_overload`` under ``_guard_against_spurious_io_errors``).
+    """
+    cls = caching.Cache
+    if cls.load_overload is lean_load_overload:
+        return True
+    code = _ORIGINAL_LOAD.__code__
+    if (_ORIGINAL_LOAD.__qualname__ != "Cache.load_overload"
+            or not {"refresh", "_load_overload", "_guard_against_spurious_io_errors"}
+            <= set(code.co_names)
+            or not hasattr(cls, "_load_overload")):
+        return False
+    cls.load_overload = lean_load_overload  # type: ignore[method-assign]
     return True
