@@ -135,37 +135,33 @@ def test_demo_existing_out_needs_force(tmp_path, capsys):
     assert (out / "trajectory.csv").is_file() and (out / "keep.txt").read_text() == "mine"
 
 
-def test_a_background_write_returns_its_files_and_its_errors(tmp_path, monkeypatch):
-    import time
+def _interrupted_figure(*args, **kwargs):
+    raise KeyboardInterrupt  # as Ctrl-C would, in the process drawing the figure
 
-    from trajik import cli
-    from trajik.exceptions import InvalidInput, TrajikError
 
-    target = tmp_path / "written.txt"
-    join = cli._in_background(lambda: target.write_text("done"))
-    join()
-    assert target.read_text() == "done"
-    join()  # (once only: a second wait returns at once)
+def _failed_figure(*args, **kwargs):
+    from trajik.exceptions import TrajikError
 
-    def bad():
-        raise InvalidInput("figures", "is not a list of figure names", got=3)
+    raise TrajikError("joints.png: the disk is full")
 
-    join = cli._in_background(bad)
-    with pytest.raises(TrajikError, match="figures: is not a list of figure names"):
-        join()
 
-    def interrupted():
-        raise KeyboardInterrupt
-
-    with pytest.raises(KeyboardInterrupt):
-        cli._in_background(interrupted)()
-
-    monkeypatch.setattr(cli, "BACKGROUND_TIMEOUT", 0.5)
-    tic = time.monotonic()
-    join = cli._in_background(lambda: time.sleep(30))
-    with pytest.raises(TrajikError, match="did not finish in 0 s; it was stopped"):
-        join()
-    assert time.monotonic() - tic < 10
+@pytest.mark.parametrize(("figure", "code", "message"), [
+    (_interrupted_figure, 130, "interrupted"),
+    (_failed_figure, 2, "joints.png: the disk is full"),
+])
+def test_a_demo_whose_file_fails_writes_no_report(tmp_path, capsys, monkeypatch, figure, code,
+                                                 message):
+    # the files are written in forked processes (trajik._writer): a part that fails there stops
+    # the demo with its reason, and the report, which would claim every file, is not written
+    monkeypatch.setattr("trajik.demos.puma.plot_joints", figure)
+    out = tmp_path / "demo"
+    assert main(["demo", "puma", "--out", str(out)]) == code
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+    names = {p.name for p in out.iterdir()}
+    assert "report.html" not in names and "joints.png" not in names
+    assert {"trajectory.csv", "errors.png"} <= names  # (the other parts are whole)
+    assert not [n for n in names if n.startswith(".")]  # no temporary file left
 
 
 # -- run ------------------------------------------------------------------------------------------

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import argparse
 import atexit
-import contextlib
-import functools
 import os
 import signal
 import sys
@@ -22,6 +20,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from trajik import __version__, _files, presets
+from trajik._writer import Writer
 from trajik.batch.runs import EXIT_BAD_INPUT, EXIT_EVENTS, EXIT_NOT_FINISHED, EXIT_OK
 from trajik.exceptions import InvalidInput, TrajikError
 from trajik.scenarios.settings import FORMATS
@@ -114,13 +113,13 @@ def _fmt(v: object) -> str:
 
 
 def _demo_parts(name: str, method: str
-                ) -> tuple[Callable[[], Any], Callable[[Any, Path, bool], None]]:
-    # (solve, write) of a demo: see trajik.demos
+                ) -> tuple[Callable[[], Any], Callable[[Any, Path, bool], Any]]:
+    # (solve, files) of a demo: see trajik.demos
     from trajik import demos
 
     if name == "puma":
-        return demos.solve_puma, demos.write_puma
-    return lambda: demos.solve_irb6(method), demos.write_irb6
+        return demos.solve_puma, demos.puma_files
+    return lambda: demos.solve_irb6(method), demos.irb6_files
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -131,23 +130,28 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     else:
         root = Path(args.out)
         _refuse_existing(root, args.force, "--out")
-    _warm_demo(names, quiet=getattr(args, "quiet", False))
     outs = {n: root / n if args.name == "all" else root for n in names}
     solved: dict[str, Any] = {}
-    joins: dict[str, Callable[[], None]] = {}
-    try:
-        # each demo's files are written in the background while the next one solves (the
-        # figures are most of a warm demo)
+    files: dict[str, Any] = {}
+    waits: dict[str, list[Callable[[], None]]] = {}
+    # each demo's files are written side by side in forked processes while the next demo
+    # solves (the figures are most of a warm demo); the writer loads matplotlib meanwhile, or
+    # during a compile
+    with Writer(prepare=_prepare_figures) as writer:
+        _warm_demo(names, quiet=getattr(args, "quiet", False))
         for name in names:
-            solve, write = parts[name]
-            result = solved[name] = solve()
-            joins[name] = _in_background(functools.partial(write, result, outs[name], args.force))
+            solve, files_of = parts[name]
+            solved[name] = solve()
+            files[name] = files_of(solved[name], outs[name], args.force)
+            waits[name] = [writer.submit(part) for part in files[name].parts]
         code = EXIT_OK
         for name in names:
             out, traj, rows = outs[name], solved[name].trajectory, solved[name].rows
             print(f"trajik demo {name} -> {out}/")
             _print_table(rows, _DEMO_COLUMNS[name])
-            joins[name]()
+            for wait in waits[name]:
+                wait()
+            files[name].last()
             print(f"wrote {', '.join(sorted(p.name for p in out.iterdir()))}")
             print(f"open {out / 'report.html'}")
             if traj.status != "ok":
@@ -155,105 +159,6 @@ def _cmd_demo(args: argparse.Namespace) -> int:
                 for ev in traj.events:
                     print(f"  event: {ev}")
         return code
-    finally:
-        # (after a failure, the writes already started finish first; each waits once only)
-        for join in joins.values():
-            with contextlib.suppress(Exception):
-                join()
-
-
-BACKGROUND_TIMEOUT = 600.0  # s a background write may take before it counts as hung
-
-
-def _in_background(task: Callable[[], None]) -> Callable[[], None]:
-    """Run ``task`` in a forked child process; return the call that waits for it.
-
-    The wait raises what the task raised. Where ``fork`` is not the platform's cheap and safe
-    way (anything but Linux), the task runs here, at once. The child shares the parent's
-    imports and memory as they were: it only draws and writes files (measured on an idle
-    machine: the warm demo 2.65-2.92 s against 3.04-3.31 s, its figures drawn on the second
-    core). It writes to fresh
-    standard streams (a lock another thread held at the fork would hang its output), and one
-    that has not finished after :data:`BACKGROUND_TIMEOUT` is killed and named.
-    """
-    if sys.platform != "linux" or not hasattr(os, "fork"):
-        task()
-        return lambda: None
-    import pickle
-
-    sys.stdout.flush()
-    sys.stderr.flush()
-    read_end, write_end = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # the child: the task, its error (if any) to the pipe, and out
-        os.close(read_end)
-        sys.stdout = os.fdopen(os.dup(1), "w")
-        sys.stderr = os.fdopen(os.dup(2), "w")
-        code = EXIT_OK
-        try:
-            task()
-        except KeyboardInterrupt:
-            code = EXIT_INTERRUPTED
-        except BaseException as exc:  # (all of it goes back to the parent, which decides)
-            code = 1
-            try:
-                payload = pickle.dumps(exc)
-                pickle.loads(payload)  # (an exception whose arguments do not rebuild it)
-            except Exception:
-                kind = TrajikError if isinstance(exc, TrajikError) else RuntimeError
-                payload = pickle.dumps(kind(str(exc)))
-            with os.fdopen(write_end, "wb") as pipe:
-                pipe.write(payload)
-        with contextlib.suppress(Exception):
-            sys.stdout.flush()
-            sys.stderr.flush()
-        os._exit(code)
-    os.close(write_end)
-    done = False
-
-    def join() -> None:
-        nonlocal done
-        if done:
-            return
-        done = True
-        payload = _read_until_closed(read_end, pid)
-        _, status = os.waitpid(pid, 0)
-        code = os.waitstatus_to_exitcode(status)
-        if code == EXIT_OK:
-            return
-        if code == EXIT_INTERRUPTED:
-            raise KeyboardInterrupt
-        try:
-            exc = pickle.loads(payload) if payload else None
-        except Exception:
-            exc = None
-        raise exc if isinstance(exc, BaseException) else RuntimeError(
-            f"a background write ended with code {code}")
-
-    return join
-
-
-def _read_until_closed(fd: int, pid: int) -> bytes:
-    # what the child sends before it exits; a child still open after BACKGROUND_TIMEOUT is
-    # killed (its files are written atomically: none is left cut)
-    import select
-    import time
-
-    chunks: list[bytes] = []
-    deadline = time.monotonic() + BACKGROUND_TIMEOUT
-    with os.fdopen(fd, "rb", buffering=0) as pipe:
-        while True:
-            left = deadline - time.monotonic()
-            ready, _, _ = select.select([pipe], [], [], max(left, 0.0))
-            if not ready:
-                os.kill(pid, signal.SIGKILL)
-                os.waitpid(pid, 0)
-                raise TrajikError(f"writing the demo's files did not finish in "
-                                  f"{BACKGROUND_TIMEOUT:.0f} s; it was stopped")
-            chunk = pipe.read(65536)
-            if not chunk:
-                return b"".join(chunks)
-            chunks.append(chunk)
 
 
 def _warm_demo(names: list[str], quiet: bool) -> None:
@@ -269,12 +174,7 @@ def _warm_demo(names: list[str], quiet: bool) -> None:
         print(f"trajik: first run: compiling the demo's kernels on {min(jobs, len(cases))} "
               f"processes (later runs skip this)\ntrajik: kernel cache: {warmup.cache_dir()}",
               file=sys.stderr, flush=True)
-    # this process only waits meanwhile: it pays the first figure's set-up now (matplotlib's
-    # import and fonts), not after the compile
-    figures = threading.Thread(target=_prepare_figures, name="trajik-figures", daemon=True)
-    figures.start()
     warmup.warm(cases, jobs=jobs, progress=None if quiet else sys.stderr)
-    figures.join()
 
 
 def _prepare_figures() -> None:

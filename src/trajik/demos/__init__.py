@@ -4,7 +4,8 @@
 * ``irb6`` — Muszyński & Tchoń (:mod:`trajik.demos.irb6`).
 
 Each is ``run_*`` = ``solve_*`` (the runs, in memory: :class:`Solved`) then ``write_*`` (the
-files, report.html last): ``trajik demo`` writes one demo's files while it solves the next.
+files, report.html last). ``*_files`` gives those files as tasks (:class:`Files`): ``trajik
+demo`` writes them side by side in forked processes while it solves the next demo.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 from trajik.demos.irb6 import (
     IRB6_METHODS,
     Example27,
+    irb6_files,
     run_irb6,
     solve_example27,
     solve_irb6,
@@ -20,14 +22,15 @@ from trajik.demos.irb6 import (
 from trajik.demos.puma import (
     PUMA_COMPARISON,
     DemoRun,
+    puma_files,
     puma_line,
     run_puma,
     solve,
     solve_puma,
     write_puma,
 )
-from trajik.demos.solved import Solved
+from trajik.demos.solved import Files, Solved
 
-__all__ = ["IRB6_METHODS", "PUMA_COMPARISON", "DemoRun", "Example27", "Solved", "puma_line",
-           "run_irb6", "run_puma", "solve", "solve_example27", "solve_irb6", "solve_puma",
-           "write_irb6", "write_puma"]
+__all__ = ["IRB6_METHODS", "PUMA_COMPARISON", "DemoRun", "Example27", "Files", "Solved",
+           "irb6_files", "puma_files", "puma_line", "run_irb6", "run_puma", "solve",
+           "solve_example27", "solve_irb6", "solve_puma", "write_irb6", "write_puma"]

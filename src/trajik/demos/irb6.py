@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from trajik import presets
-from trajik.demos.solved import Solved
+from trajik.demos.solved import Files, Solved, write_data
 from trajik.exceptions import InvalidInput
 from trajik.references import FormulaReference, Samples, VectorReference
 from trajik.results.plots import plot_joints
@@ -37,8 +38,8 @@ from trajik.singular import irb6
 from trajik.singular.inversion import invert_irb6, normal_form_trajectory
 from trajik.tracking import time_grid, track
 
-__all__ = ["IRB6_METHODS", "PAPER_FORMULAS", "Example27", "paper_reference", "run_irb6",
-           "solve_example27", "solve_irb6", "write_irb6"]
+__all__ = ["IRB6_METHODS", "PAPER_FORMULAS", "Example27", "irb6_files", "paper_reference",
+           "run_irb6", "solve_example27", "solve_irb6", "write_irb6"]
 
 #: Method name -> (scheme, generic passage) of the CLIK runs; ``normal-form`` has no scheme.
 IRB6_METHODS: dict[str, tuple[Scheme | None, bool]] = {
@@ -219,31 +220,42 @@ def solve_irb6(method: str = "normal-form") -> Solved:
     return Solved(main, rows, extra)
 
 
-def write_irb6(solved: Solved, out: Path, overwrite: bool = False) -> None:
-    """Write :func:`solve_irb6`'s run into ``out``: trajectory, summary, figures, report.
+def irb6_files(solved: Solved, out: Path, overwrite: bool = False) -> Files:
+    """:func:`solve_irb6`'s files in ``out``, as tasks (:class:`~trajik.demos.solved.Files`).
 
-    trajectory.csv/.npz, summary.json, joints.png, postures.png, and last the report.html that
-    shows them.
+    The parts: trajectory.csv/.npz and summary.json, joints.png, postures.png; last the
+    report.html that shows them. Creates ``out`` (the parts write into it).
     """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     main, extra = solved.trajectory, solved.extra
-    method = extra["method"]
-    paths = [Path(out) / name for name in _FILES]
-    Path(out).mkdir(parents=True, exist_ok=True)
-    main.to_csv(paths[0], overwrite)
-    main.write_summary(paths[1], overwrite, extra=extra)
-    main.to_npz(paths[4], overwrite)
-    label = f"IRb-6, example (27), {method}"
-    plot_joints(main, paths[2], joints=[0, 1, 2, 3], overwrite=overwrite,
-                title=f"{label}: joint a) positions, b) velocities, c) accelerations")
-    plot_postures(presets.irb6_on_track(), main, paths[3], every=250, plane=(0, 2),
-                  target=paper_reference().sample(main.t).x[:, :3], overwrite=overwrite,
-                  title=f"{label}: postures every 0.25 s over the track (y1-y3 plane)")
-    write_report(paths[5], main, title=label, figures={"joints": paths[2], "postures": paths[3]},
-                 summary={**main.summary(), **extra}, overwrite=overwrite,
-                 description="Muszyński & Tchoń's example (27): the IRb-6 on a track follows an "
-                 "ellipse through the singular configuration q2 = 90 deg at t0 = 3 s; "
-                 f"solved by the {method} method, compared with the other methods in the "
-                 "summary's comparison table.")
+    label = f"IRb-6, example (27), {extra['method']}"
+    return Files(
+        parts=(partial(write_data, main, out, overwrite, extra),
+               partial(plot_joints, main, out / "joints.png", joints=[0, 1, 2, 3],
+                       overwrite=overwrite,
+                       title=f"{label}: joint a) positions, b) velocities, c) accelerations"),
+               partial(_plot_postures, main, out / "postures.png", overwrite,
+                       title=f"{label}: postures every 0.25 s over the track (y1-y3 plane)")),
+        last=partial(
+            write_report, out / "report.html", main, title=label,
+            figures={"joints": out / "joints.png", "postures": out / "postures.png"},
+            summary={**main.summary(), **extra}, overwrite=overwrite,
+            description="Muszyński & Tchoń's example (27): the IRb-6 on a track follows an "
+            f"ellipse through the singular configuration q2 = 90 deg at t0 = 3 s; solved by the "
+            f"{extra['method']} method, compared with the other methods in the summary's "
+            "comparison table."))
+
+
+def _plot_postures(traj: JointTrajectory, path: Path, overwrite: bool, title: str) -> None:
+    plot_postures(presets.irb6_on_track(), traj, path, every=250, plane=(0, 2),
+                  target=paper_reference().sample(traj.t).x[:, :3], overwrite=overwrite,
+                  title=title)
+
+
+def write_irb6(solved: Solved, out: Path, overwrite: bool = False) -> None:
+    """Write :func:`solve_irb6`'s run into ``out``: :func:`irb6_files`, here and in order."""
+    irb6_files(solved, out, overwrite).write()
 
 
 def run_irb6(out: Path, method: str = "normal-form",

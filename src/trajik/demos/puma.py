@@ -8,13 +8,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from trajik import presets
-from trajik.demos.solved import Solved
+from trajik.demos.solved import Files, Solved, write_data
 from trajik.kinematics.tasks import Task
 from trajik.models import Chain
 from trajik.references import Hold, Line, PathReference, Sinusoidal
@@ -24,7 +25,7 @@ from trajik.results.trajectory import JointTrajectory
 from trajik.schemes.scheme import Scheme
 from trajik.tracking import track
 
-__all__ = ["DemoRun", "puma_line", "run_puma", "solve_puma", "write_puma"]
+__all__ = ["DemoRun", "puma_files", "puma_line", "run_puma", "solve_puma", "write_puma"]
 
 PUMA_LINE_DIRECTION = np.array([0.0, 1.0, -1.0]) / np.sqrt(2.0)
 PUMA_LINE_START = np.array([0.4521, -0.15005, 0.4318])
@@ -94,27 +95,34 @@ def solve_puma() -> Solved:
     return Solved(main, rows, {"demo": "puma", "comparison": rows})
 
 
-def write_puma(solved: Solved, out: Path, overwrite: bool = False) -> None:
-    """Write :func:`solve_puma`'s runs into ``out``: trajectory, summary, figures, report.
+def puma_files(solved: Solved, out: Path, overwrite: bool = False) -> Files:
+    """:func:`solve_puma`'s files in ``out``, as tasks (:class:`~trajik.demos.solved.Files`).
 
-    trajectory.csv/.npz, summary.json, errors.png, joints.png, and last the report.html that
-    shows them (so a report there means everything was written).
+    The parts: trajectory.csv/.npz and summary.json, errors.png, joints.png; last the
+    report.html that shows them. Creates ``out`` (the parts write into it).
     """
+    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     main, extra = solved.trajectory, solved.extra
-    main.to_csv(out / "trajectory.csv", overwrite)
-    main.to_npz(out / "trajectory.npz", overwrite)
-    main.write_summary(out / "summary.json", overwrite, extra=extra)
     title = "PUMA 560 arm, scheme (11), Euler 2 ms"
-    plot_errors(main, out / "errors.png", overwrite, title=f"{title}: a) ||e||, b) ||edot||")
-    plot_joints(main, out / "joints.png", overwrite=overwrite)
-    write_report(out / "report.html", main, title=title,
-                 figures={"errors": out / "errors.png", "joints": out / "joints.png"},
-                 summary={**main.summary(), **extra}, overwrite=overwrite,
-                 description="The CLIK paper's worked example: the PUMA 560 arm's wrist centre "
-                 "along a 0.5 m line in 0.5 s (sinusoidal velocity profile), scheme (11) with "
-                 "Kp = 100, Kd = 20, forward Euler at 2 ms; the other schemes are in the "
-                 "summary's comparison table.")
+    return Files(
+        parts=(partial(write_data, main, out, overwrite, extra),
+               partial(plot_errors, main, out / "errors.png", overwrite,
+                       title=f"{title}: a) ||e||, b) ||edot||"),
+               partial(plot_joints, main, out / "joints.png", overwrite=overwrite)),
+        last=partial(
+            write_report, out / "report.html", main, title=title,
+            figures={"errors": out / "errors.png", "joints": out / "joints.png"},
+            summary={**main.summary(), **extra}, overwrite=overwrite,
+            description="The CLIK paper's worked example: the PUMA 560 arm's wrist centre "
+            "along a 0.5 m line in 0.5 s (sinusoidal velocity profile), scheme (11) with "
+            "Kp = 100, Kd = 20, forward Euler at 2 ms; the other schemes are in the "
+            "summary's comparison table."))
+
+
+def write_puma(solved: Solved, out: Path, overwrite: bool = False) -> None:
+    """Write :func:`solve_puma`'s runs into ``out``: :func:`puma_files`, here and in order."""
+    puma_files(solved, out, overwrite).write()
 
 
 def run_puma(out: Path, overwrite: bool = False) -> tuple[JointTrajectory, list[dict[str, Any]]]:
