@@ -146,3 +146,33 @@ def test_chosen_method_is_the_one_written(tmp_path) -> None:
     assert sum(1 for _ in (tmp_path / "trajectory.csv").open()) == len(traj.t) + 1 == 3001
     run_irb6(tmp_path, method="generic", overwrite=True)
     assert json.loads((tmp_path / "summary.json").read_text())["method"] == "generic"
+
+
+def test_the_run_written_out_is_handed_over_before_the_others_are_solved(monkeypatch) -> None:
+    # trajik demo starts writing the files of the run written out while the comparison solves
+    from trajik.demos import irb6 as demo_module
+    from trajik.demos import puma, solve_irb6, solve_puma
+
+    solved_methods: list[str] = []
+    original = demo_module.solve_example27
+
+    def recording(method: str, **kwargs):
+        solved_methods.append(method)
+        return original(method, **kwargs)
+
+    monkeypatch.setattr(demo_module, "solve_example27", recording)
+    handed: list[tuple[object, list[str]]] = []
+    result = solve_irb6("dls", on_trajectory=lambda traj: handed.append((traj,
+                                                                        list(solved_methods))))
+    (traj, solved_then), = handed
+    assert traj is result.trajectory and solved_then == ["dls"]
+    assert sorted(solved_methods) == sorted(IRB6_METHODS)
+
+    runs: list[object] = []
+    original_solve = puma.solve
+    monkeypatch.setattr(puma, "solve", lambda run: runs.append(run) or original_solve(run))
+    handed_puma: list[tuple[object, int]] = []
+    result_puma = solve_puma(on_trajectory=lambda t: handed_puma.append((t, len(runs))))
+    (traj_puma, runs_then), = handed_puma
+    # (the loading run, then the paper's: the four other schemes come after)
+    assert traj_puma is result_puma.trajectory and runs_then == 2 and len(runs) == 6

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import atexit
+import functools
 import os
 import signal
 import sys
@@ -112,14 +113,14 @@ def _fmt(v: object) -> str:
     return f"{v:.2e}" if isinstance(v, float) else str(v)
 
 
-def _demo_parts(name: str, method: str
-                ) -> tuple[Callable[[], Any], Callable[[Any, Path, bool], Any]]:
+def _demo_parts(name: str, method: str) -> tuple[Callable[..., Any], Callable[..., Any]]:
     # (solve, files) of a demo: see trajik.demos
     from trajik import demos
 
     if name == "puma":
         return demos.solve_puma, demos.puma_files
-    return lambda: demos.solve_irb6(method), demos.irb6_files
+    return (functools.partial(demos.solve_irb6, method),
+            lambda traj, out, force: demos.irb6_files(traj, out, force, method))
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
@@ -134,16 +135,19 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     solved: dict[str, Any] = {}
     files: dict[str, Any] = {}
     waits: dict[str, list[Callable[[], None]]] = {}
-    # each demo's files are written side by side in forked processes while the next demo
-    # solves (the figures are most of a warm demo); the writer loads matplotlib meanwhile, or
-    # during a compile
+    # each demo's files are written side by side in forked processes from the moment the run
+    # written out is solved, while the others solve (the figures are most of a warm demo); the
+    # writer loads matplotlib meanwhile, or during a compile
     with Writer(prepare=_prepare_figures) as writer:
         _warm_demo(names, quiet=getattr(args, "quiet", False))
         for name in names:
             solve, files_of = parts[name]
-            solved[name] = solve()
-            files[name] = files_of(solved[name], outs[name], args.force)
-            waits[name] = [writer.submit(part) for part in files[name].parts]
+
+            def start(traj: Any, name: str = name, files_of: Any = files_of) -> None:
+                files[name] = files_of(traj, outs[name], args.force)
+                waits[name] = [writer.submit(part) for part in files[name].parts]
+
+            solved[name] = solve(start)
         code = EXIT_OK
         for name in names:
             out, traj, rows = outs[name], solved[name].trajectory, solved[name].rows
@@ -151,7 +155,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
             _print_table(rows, _DEMO_COLUMNS[name])
             for wait in waits[name]:
                 wait()
-            files[name].last()
+            files[name].last(solved[name])
             print(f"wrote {', '.join(sorted(p.name for p in out.iterdir()))}")
             print(f"open {out / 'report.html'}")
             if traj.status != "ok":

@@ -17,6 +17,7 @@ singular set ``q2 = 90°`` at ``t0 = 3`` s where the admissibility condition (26
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -178,15 +179,21 @@ def _events(traj: JointTrajectory) -> list[dict[str, Any]]:
     return [ev.as_dict() for ev in traj.events if ev.kind in kinds]
 
 
-def solve_irb6(method: str = "normal-form") -> Solved:
+def solve_irb6(method: str = "normal-form",
+               on_trajectory: Callable[[JointTrajectory], object] | None = None) -> Solved:
     """Solve the example (27) by all of :data:`IRB6_METHODS` and the glued algorithm (steps 1-7).
 
     ``method`` names the run written out (:class:`~trajik.demos.solved.Solved`); the rows compare
     all four: status, max task error, max joint speed, max step speed ``|Δq|/dt``, max deviation
     of ``q`` and ``qd`` from the normal-form solution, min limit slack, events.
+    ``on_trajectory``, if given, is called with the run written out as soon as it is solved,
+    before the others (``trajik demo`` starts writing its files then: :func:`irb6_files`).
     """
     _check_method(method)
-    runs = {m: solve_example27(m) for m in IRB6_METHODS}
+    runs = {method: solve_example27(method)}
+    if on_trajectory is not None:
+        on_trajectory(runs[method])
+    runs.update({m: solve_example27(m) for m in IRB6_METHODS if m != method})
     exact = runs["normal-form"]
     rows = [_row(m, runs[m], exact) for m in IRB6_METHODS]
     inv = invert_irb6(paper_reference(), exact.t)
@@ -220,31 +227,42 @@ def solve_irb6(method: str = "normal-form") -> Solved:
     return Solved(main, rows, extra)
 
 
-def irb6_files(solved: Solved, out: Path, overwrite: bool = False) -> Files:
-    """:func:`solve_irb6`'s files in ``out``, as tasks (:class:`~trajik.demos.solved.Files`).
+def irb6_files(traj: JointTrajectory, out: Path, overwrite: bool = False,
+               method: str = "normal-form") -> Files:
+    """The files of :func:`solve_irb6`'s run ``traj`` (by ``method``) in ``out``, as tasks.
 
-    The parts: trajectory.csv/.npz and summary.json, joints.png, postures.png; last the
-    report.html that shows them. Creates ``out`` (the parts write into it).
+    The parts (:class:`~trajik.demos.solved.Files`): trajectory.csv/.npz, joints.png,
+    postures.png; last summary.json (with the comparison) and the report.html that shows them.
+    Creates ``out`` (the parts write into it).
     """
+    _check_method(method)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    main, extra = solved.trajectory, solved.extra
-    label = f"IRb-6, example (27), {extra['method']}"
+    label = _label(method)
     return Files(
-        parts=(partial(write_data, main, out, overwrite, extra),
-               partial(plot_joints, main, out / "joints.png", joints=[0, 1, 2, 3],
+        parts=(partial(write_data, traj, out, overwrite),
+               partial(plot_joints, traj, out / "joints.png", joints=[0, 1, 2, 3],
                        overwrite=overwrite,
                        title=f"{label}: joint a) positions, b) velocities, c) accelerations"),
-               partial(_plot_postures, main, out / "postures.png", overwrite,
+               partial(_plot_postures, traj, out / "postures.png", overwrite,
                        title=f"{label}: postures every 0.25 s over the track (y1-y3 plane)")),
-        last=partial(
-            write_report, out / "report.html", main, title=label,
-            figures={"joints": out / "joints.png", "postures": out / "postures.png"},
-            summary={**main.summary(), **extra}, overwrite=overwrite,
-            description="Muszyński & Tchoń's example (27): the IRb-6 on a track follows an "
-            f"ellipse through the singular configuration q2 = 90 deg at t0 = 3 s; solved by the "
-            f"{extra['method']} method, compared with the other methods in the summary's "
-            "comparison table."))
+        last=partial(_summary_and_report, out, overwrite))
+
+
+def _label(method: str) -> str:
+    return f"IRb-6, example (27), {method}"
+
+
+def _summary_and_report(out: Path, overwrite: bool, solved: Solved) -> None:
+    main, extra = solved.trajectory, solved.extra
+    main.write_summary(out / "summary.json", overwrite, extra=extra)
+    write_report(out / "report.html", main, title=_label(extra["method"]),
+                 figures={"joints": out / "joints.png", "postures": out / "postures.png"},
+                 summary={**main.summary(), **extra}, overwrite=overwrite,
+                 description="Muszyński & Tchoń's example (27): the IRb-6 on a track follows an "
+                 "ellipse through the singular configuration q2 = 90 deg at t0 = 3 s; solved by "
+                 f"the {extra['method']} method, compared with the other methods in the "
+                 "summary's comparison table.")
 
 
 def _plot_postures(traj: JointTrajectory, path: Path, overwrite: bool, title: str) -> None:
@@ -255,7 +273,7 @@ def _plot_postures(traj: JointTrajectory, path: Path, overwrite: bool, title: st
 
 def write_irb6(solved: Solved, out: Path, overwrite: bool = False) -> None:
     """Write :func:`solve_irb6`'s run into ``out``: :func:`irb6_files`, here and in order."""
-    irb6_files(solved, out, overwrite).write()
+    irb6_files(solved.trajectory, out, overwrite, solved.extra["method"]).write(solved)
 
 
 def run_irb6(out: Path, method: str = "normal-form",

@@ -7,6 +7,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -72,13 +73,19 @@ PUMA_COMPARISON = (
 """The comparison of ``trajik demo puma``: laws (11), (9), (6) and (5) of the CLIK paper."""
 
 
-def solve_puma() -> Solved:
-    """The CLIK paper's example by every scheme of :data:`PUMA_COMPARISON`; the first is written."""
+def solve_puma(on_trajectory: Callable[[JointTrajectory], object] | None = None) -> Solved:
+    """The CLIK paper's example by every scheme of :data:`PUMA_COMPARISON`; the first is written.
+
+    ``on_trajectory``, if given, is called with the run written out as soon as it is solved,
+    before the others (``trajik demo`` starts writing its files then: :func:`puma_files`).
+    """
     rows: list[dict[str, Any]] = []
     main: JointTrajectory | None = None
     solve(puma_line())  # load (or compile) the kernel first, so the timings below are the loop's
     for label, integrator, scheme in PUMA_COMPARISON:
         traj = solve(puma_line(integrator, scheme))
+        if main is None and on_trajectory is not None:
+            on_trajectory(traj)
         main = main or traj
         en = traj.error_norm
         moving = traj.t <= 0.5
@@ -95,34 +102,40 @@ def solve_puma() -> Solved:
     return Solved(main, rows, {"demo": "puma", "comparison": rows})
 
 
-def puma_files(solved: Solved, out: Path, overwrite: bool = False) -> Files:
-    """:func:`solve_puma`'s files in ``out``, as tasks (:class:`~trajik.demos.solved.Files`).
+def puma_files(traj: JointTrajectory, out: Path, overwrite: bool = False) -> Files:
+    """The files of :func:`solve_puma`'s run ``traj`` in ``out``, as tasks (:class:`Files`).
 
-    The parts: trajectory.csv/.npz and summary.json, errors.png, joints.png; last the
-    report.html that shows them. Creates ``out`` (the parts write into it).
+    The parts: trajectory.csv/.npz, errors.png, joints.png; last summary.json (with the
+    comparison) and the report.html that shows them. Creates ``out`` (the parts write into it).
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    main, extra = solved.trajectory, solved.extra
-    title = "PUMA 560 arm, scheme (11), Euler 2 ms"
     return Files(
-        parts=(partial(write_data, main, out, overwrite, extra),
-               partial(plot_errors, main, out / "errors.png", overwrite,
-                       title=f"{title}: a) ||e||, b) ||edot||"),
-               partial(plot_joints, main, out / "joints.png", overwrite=overwrite)),
-        last=partial(
-            write_report, out / "report.html", main, title=title,
-            figures={"errors": out / "errors.png", "joints": out / "joints.png"},
-            summary={**main.summary(), **extra}, overwrite=overwrite,
-            description="The CLIK paper's worked example: the PUMA 560 arm's wrist centre "
-            "along a 0.5 m line in 0.5 s (sinusoidal velocity profile), scheme (11) with "
-            "Kp = 100, Kd = 20, forward Euler at 2 ms; the other schemes are in the "
-            "summary's comparison table."))
+        parts=(partial(write_data, traj, out, overwrite),
+               partial(plot_errors, traj, out / "errors.png", overwrite,
+                       title=f"{_TITLE}: a) ||e||, b) ||edot||"),
+               partial(plot_joints, traj, out / "joints.png", overwrite=overwrite)),
+        last=partial(_summary_and_report, out, overwrite))
+
+
+_TITLE = "PUMA 560 arm, scheme (11), Euler 2 ms"
+
+
+def _summary_and_report(out: Path, overwrite: bool, solved: Solved) -> None:
+    main, extra = solved.trajectory, solved.extra
+    main.write_summary(out / "summary.json", overwrite, extra=extra)
+    write_report(out / "report.html", main, title=_TITLE,
+                 figures={"errors": out / "errors.png", "joints": out / "joints.png"},
+                 summary={**main.summary(), **extra}, overwrite=overwrite,
+                 description="The CLIK paper's worked example: the PUMA 560 arm's wrist centre "
+                 "along a 0.5 m line in 0.5 s (sinusoidal velocity profile), scheme (11) with "
+                 "Kp = 100, Kd = 20, forward Euler at 2 ms; the other schemes are in the "
+                 "summary's comparison table.")
 
 
 def write_puma(solved: Solved, out: Path, overwrite: bool = False) -> None:
     """Write :func:`solve_puma`'s runs into ``out``: :func:`puma_files`, here and in order."""
-    puma_files(solved, out, overwrite).write()
+    puma_files(solved.trajectory, out, overwrite).write(solved)
 
 
 def run_puma(out: Path, overwrite: bool = False) -> tuple[JointTrajectory, list[dict[str, Any]]]:

@@ -27,26 +27,27 @@ class Solved(NamedTuple):
 
 
 class Files(NamedTuple):
-    """A demo's files as tasks: ``parts`` in any order, in any process, then ``last``.
+    """A demo's files as tasks: ``parts``, then ``last``.
 
-    Each part writes some of the files and is picklable (a module-level function with its
-    arguments), so that ``trajik demo`` can write the parts side by side in forked processes
-    (:class:`trajik._writer.Writer`). ``last`` writes the report that shows them: a report
-    there means every part was written.
+    The parts need only the run written out, not the comparison: ``trajik demo`` starts them
+    as soon as that run is solved, while it solves the others. Each writes some of the files
+    and is picklable (a module-level function with its arguments), so that they can run side
+    by side in forked processes (:class:`trajik._writer.Writer`), in any order. ``last(solved)``
+    writes summary.json and the report that shows every file: a report there means every part
+    was written.
     """
 
     parts: tuple[Callable[[], object], ...]
-    last: Callable[[], object]
+    last: Callable[[Solved], object]
 
-    def write(self) -> None:
+    def write(self, solved: Solved) -> None:
         """Write every part, here and in order, then the last."""
         for part in self.parts:
             part()
-        self.last()
+        self.last(solved)
 
 
-def write_data(traj: JointTrajectory, out: Path, overwrite: bool, extra: dict[str, Any]) -> None:
-    """``traj``'s trajectory.csv, trajectory.npz and summary.json (with ``extra``) in ``out``."""
+def write_data(traj: JointTrajectory, out: Path, overwrite: bool) -> None:
+    """``traj``'s trajectory.csv and trajectory.npz in ``out``."""
     traj.to_csv(out / "trajectory.csv", overwrite)
     traj.to_npz(out / "trajectory.npz", overwrite)
-    traj.write_summary(out / "summary.json", overwrite, extra=extra)
