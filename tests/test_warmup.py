@@ -56,6 +56,21 @@ def test_every_case_runs_and_reaches_its_kind_of_loop():
     assert len(kinds) >= 5
 
 
+def test_warming_waits_for_some_cases_and_reports_each_as_it_finishes(tmp_path, monkeypatch):
+    monkeypatch.setattr(warmup, "cache_dir", lambda: tmp_path)
+    stream = io.StringIO()
+    with warmup.Warming(["puma", "puma-support"], progress=stream) as warming:
+        assert set(warming.wait(["puma-support"])) == {"puma-support"}
+        assert set(warming.done) == {"puma-support"}  # (in this process: run when waited for)
+        assert warmup.is_warm(["puma-support"]) and not warmup.is_warm(["puma"])
+        assert set(warming.wait()) == {"puma", "puma-support"}
+        with pytest.raises(InvalidInput, match="warmup case: was not started here"):
+            warming.wait(["pose"])
+    lines = stream.getvalue().splitlines()
+    assert [line.split("]")[0] for line in lines] == ["trajik warmup [1/2", "trajik warmup [2/2"]
+    assert "puma-support" in lines[0] and "puma:" in lines[1]
+
+
 def test_bad_warmup_requests_are_named():
     with pytest.raises(InvalidInput, match="warmup case"):
         warmup.warm(["nonsense"])

@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import argparse
 import atexit
+import contextlib
 import functools
 import os
 import signal
 import sys
 import threading
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -135,12 +136,14 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     solved: dict[str, Any] = {}
     files: dict[str, Any] = {}
     waits: dict[str, list[Callable[[], None]]] = {}
-    # each demo's files are written side by side in forked processes from the moment the run
-    # written out is solved, while the others solve (the figures are most of a warm demo); the
-    # writer loads matplotlib meanwhile, or during a compile
-    with Writer(prepare=_prepare_figures) as writer:
-        _warm_demo(names, quiet=getattr(args, "quiet", False))
+    # each demo solves as soon as its own kinds of loop are compiled (a cold cache: the others
+    # go on compiling), and its files are written side by side in forked processes from the
+    # moment the run written out is solved, while the others solve (the figures are most of a
+    # warm demo); the writer loads matplotlib meanwhile, or during a compile
+    with (Writer(prepare=_prepare_figures) as writer,
+          _warming(names, quiet=getattr(args, "quiet", False)) as compiled):
         for name in names:
+            compiled(name)
             solve, files_of = parts[name]
 
             def start(traj: Any, name: str = name, files_of: Any = files_of) -> None:
@@ -165,20 +168,24 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         return code
 
 
-def _warm_demo(names: list[str], quiet: bool) -> None:
+@contextlib.contextmanager
+def _warming(names: list[str], quiet: bool) -> Iterator[Callable[[str], object]]:
     # A cold cache: compile the demo's kinds of loop on every core at once (each kind compiles
-    # on its own), then run the demo on the cached kernels.
+    # on its own); yields the wait for one demo's kinds, so that each demo runs on the cached
+    # kernels as soon as its own are compiled, while the others still compile.
     from trajik import warmup
 
     cases = [c for c in warmup.DEMO_CASES if c.split("-")[0] in names]
     jobs = warmup.default_jobs()
     if jobs < 2 or warmup.is_warm(cases):
-        return  # (compiled here, with the progress line, if it is cold after all)
+        yield lambda name: None  # (compiled here, with the progress line, if cold after all)
+        return
     if not quiet:  # (progress, on stderr: the tables keep stdout)
         print(f"trajik: first run: compiling the demo's kernels on {min(jobs, len(cases))} "
               f"processes (later runs skip this)\ntrajik: kernel cache: {warmup.cache_dir()}",
               file=sys.stderr, flush=True)
-    warmup.warm(cases, jobs=jobs, progress=None if quiet else sys.stderr)
+    with warmup.Warming(cases, jobs=jobs, progress=None if quiet else sys.stderr) as warming:
+        yield lambda name: warming.wait([c for c in cases if c.split("-")[0] == name])
 
 
 def _prepare_figures() -> None:

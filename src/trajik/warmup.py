@@ -27,8 +27,8 @@ from typing import IO, Any
 
 import numpy as np
 
-__all__ = ["CASES", "DEMO_CASES", "CompileProgress", "WarmupCase", "cache_dir", "case_named",
-           "default_jobs", "is_warm", "warm"]
+__all__ = ["CASES", "DEMO_CASES", "CompileProgress", "Warming", "WarmupCase", "cache_dir",
+           "case_named", "default_jobs", "is_warm", "warm"]
 
 
 @dataclass(frozen=True)
@@ -229,36 +229,77 @@ def warm(names: Sequence[str] | None = None, *, jobs: int = 1,
     dict
         Seconds per case (compiling, or loading when already cached).
     """
-    todo = [c.name for c in CASES] if names is None else [case_named(n).name for n in names]
-    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        from trajik.exceptions import InvalidInput
+    with Warming(names, jobs=jobs, progress=progress) as warming:
+        return warming.wait()
 
-        raise InvalidInput("jobs", "must be a whole number of processes", got=jobs,
-                           expected="an integer >= 1")
-    done: dict[str, float] = {}
-    tic = time.perf_counter()
 
-    def report(name: str, seconds: float) -> None:
-        done[name] = seconds
-        if progress is not None:
-            print(f"trajik warmup [{len(done)}/{len(todo)}] {name}: {case_named(name).what} "
-                  f"({seconds:.1f} s; {time.perf_counter() - tic:.0f} s in all)", file=progress,
+class Warming:
+    """The cases ``names`` compiling on ``jobs`` processes: :meth:`wait` for some or all.
+
+    What :func:`warm` does, for a caller that runs as soon as *its* cases are compiled while
+    the others still compile (``trajik demo`` solves the PUMA demo while the IRb-6 kinds
+    compile). With ``jobs`` 1 (or one case) each case runs here, when waited for. Leaving the
+    context waits for the cases still compiling, or cancels those not started after an error.
+    """
+
+    def __init__(self, names: Sequence[str] | None = None, *, jobs: int = 1,
+                 progress: IO[str] | None = None) -> None:
+        self.names = ([c.name for c in CASES] if names is None
+                      else [case_named(n).name for n in names])
+        if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+            from trajik.exceptions import InvalidInput
+
+            raise InvalidInput("jobs", "must be a whole number of processes", got=jobs,
+                               expected="an integer >= 1")
+        self.progress = progress
+        self.done: dict[str, float] = {}
+        self._tic = time.perf_counter()
+        self._pool: ProcessPoolExecutor | None = None
+        self._futures: dict[str, Any] = {}
+        if jobs > 1 and len(self.names) > 1:
+            self._pool = ProcessPoolExecutor(min(jobs, len(self.names)),
+                                             mp_context=get_context("spawn"))
+            self._futures = {name: self._pool.submit(_run_case, name) for name in self.names}
+
+    def wait(self, names: Iterable[str] | None = None) -> dict[str, float]:
+        """Block until the cases ``names`` (all by default) are compiled; seconds per case.
+
+        Cases of other names that finish meanwhile are reported too, as they finish.
+        """
+        wanted = self.names if names is None else [case_named(n).name for n in names]
+        missing = [n for n in wanted if n not in self.names]
+        if missing:
+            from trajik.exceptions import InvalidInput
+
+            raise InvalidInput("warmup case", "was not started here", got=missing[0],
+                               expected="one of " + ", ".join(self.names))
+        while any(n not in self.done for n in wanted):
+            if self._pool is None:
+                name = next(n for n in wanted if n not in self.done)
+                self._report(name, _run_case(name))
+                continue
+            for name, future in self._futures.items():
+                if name not in self.done and future.done():
+                    self._report(name, future.result())
+            time.sleep(0.05)
+        return {n: self.done[n] for n in wanted}
+
+    def _report(self, name: str, seconds: float) -> None:
+        self.done[name] = seconds
+        if self.progress is not None:
+            print(f"trajik warmup [{len(self.done)}/{len(self.names)}] {name}: "
+                  f"{case_named(name).what} ({seconds:.1f} s; "
+                  f"{time.perf_counter() - self._tic:.0f} s in all)", file=self.progress,
                   flush=True)
 
-    if jobs == 1 or len(todo) == 1:
-        for name in todo:
-            report(name, _run_case(name))
-        return done
-    with ProcessPoolExecutor(min(jobs, len(todo)), mp_context=get_context("spawn")) as pool:
-        futures = {name: pool.submit(_run_case, name) for name in todo}
-        pending = dict(futures)
-        while pending:
-            for name, future in list(pending.items()):
-                if future.done():
-                    report(name, future.result())
-                    del pending[name]
-            time.sleep(0.05)
-    return done
+    def __enter__(self) -> Warming:
+        return self
+
+    def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=kind is not None)
+            self._pool = None
 
 
 class CompileProgress:

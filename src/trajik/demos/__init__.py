@@ -4,8 +4,10 @@
 * ``irb6`` — Muszyński & Tchoń (:mod:`trajik.demos.irb6`).
 
 Each is ``run_*`` = ``solve_*`` (the runs, in memory: :class:`Solved`) then ``write_*`` (the
-files, report.html last). ``*_files`` gives those files as tasks (:class:`Files`): ``trajik
-demo`` writes them side by side in forked processes while it solves the next demo.
+files, report.html last). ``*_files`` gives those files as tasks (:class:`Files`), and
+``solve_*(on_trajectory=...)`` hands the run written out over as soon as it is solved:
+``trajik demo`` writes the files side by side in forked processes while the comparison's
+other runs solve.
 """
 
 from __future__ import annotations
