@@ -31,7 +31,7 @@ from trajik.demos.solved import Files, Solved, write_data
 from trajik.exceptions import InvalidInput
 from trajik.references import FormulaReference, Samples, VectorReference
 from trajik.results.plots import plot_joints
-from trajik.results.postures import plot_postures
+from trajik.results.postures import PostureGeometry, draw_postures, posture_geometry
 from trajik.results.report import write_report
 from trajik.results.trajectory import JointTrajectory, guard_path
 from trajik.schemes.scheme import Scheme
@@ -244,7 +244,11 @@ def irb6_files(traj: JointTrajectory, out: Path, overwrite: bool = False,
                partial(plot_joints, traj, out / "joints.png", joints=[0, 1, 2, 3],
                        overwrite=overwrite,
                        title=f"{label}: joint a) positions, b) velocities, c) accelerations"),
-               partial(_plot_postures, traj, out / "postures.png", overwrite,
+               # (the postures' kinematics here, where the kernels are loaded: a process that
+               # drew them would load them first, 0.2 s)
+               partial(_draw_postures,
+                       posture_geometry(presets.irb6_on_track(), traj, every=250),
+                       out / "postures.png", overwrite,
                        title=f"{label}: postures every 0.25 s over the track (y1-y3 plane)")),
         last=partial(_summary_and_report, out, overwrite))
 
@@ -265,9 +269,9 @@ def _summary_and_report(out: Path, overwrite: bool, solved: Solved) -> None:
                  "summary's comparison table.")
 
 
-def _plot_postures(traj: JointTrajectory, path: Path, overwrite: bool, title: str) -> None:
-    plot_postures(presets.irb6_on_track(), traj, path, every=250, plane=(0, 2),
-                  target=paper_reference().sample(traj.t).x[:, :3], overwrite=overwrite,
+def _draw_postures(geometry: PostureGeometry, path: Path, overwrite: bool, title: str) -> None:
+    draw_postures(geometry, path, plane=(0, 2),
+                  target=paper_reference().sample(geometry.t).x[:, :3], overwrite=overwrite,
                   title=title)
 
 

@@ -8,6 +8,7 @@ from :meth:`trajik.models.Chain.frames`; prismatic joints are drawn as the guide
 from __future__ import annotations
 
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -18,7 +19,8 @@ from trajik.models import Chain
 from trajik.results.plots import TITLE_Y, new_figure, save_figure
 from trajik.results.trajectory import JointTrajectory
 
-__all__ = ["plot_postures", "posture_points"]
+__all__ = ["PostureGeometry", "draw_postures", "plot_postures", "posture_geometry",
+           "posture_points"]
 
 _AXIS_NAMES = "xyz"
 
@@ -66,6 +68,37 @@ def _guides(chain: Chain, q: NDArray[np.float64]) -> list[tuple[str, NDArray[np.
     return out
 
 
+class PostureGeometry(NamedTuple):
+    """What :func:`draw_postures` draws: a chain's postures along a trajectory, in the world.
+
+    The kinematics of :func:`plot_postures`, apart from its drawing (``trajik demo`` computes
+    this where the kernels are loaded, and draws in another process). Lengths in metres.
+    """
+
+    name: str  # the chain's
+    t: NDArray[np.float64]  # (N,) the trajectory's times (s)
+    idx: NDArray[np.int64]  # (k,) the samples drawn
+    step: int  # every step-th sample (and the last)
+    points: NDArray[np.float64]  # (k, n_joints + 1, 3) each drawn posture's polyline
+    tool: NDArray[np.float64]  # (N, 3) the tool path
+    guides: list[tuple[str, NDArray[np.float64]]]  # each prismatic joint's guide (2, 3)
+
+
+def posture_geometry(chain: Chain, traj: JointTrajectory,
+                     every: int | None = None) -> PostureGeometry:
+    """The postures of ``chain`` along ``traj``: every ``every``-th sample (and the last).
+
+    About 12 postures by default. See :func:`plot_postures`.
+    """
+    n = len(traj.t)
+    step = max(1, n // 12) if every is None else int(every)
+    if step < 1:
+        raise InvalidInput("every", "must be a positive number of samples", got=every)
+    idx = np.unique(np.append(np.arange(0, n, step), n - 1))
+    return PostureGeometry(chain.name, traj.t, idx, step, posture_points(chain, traj.q[idx]),
+                           np.asarray(chain.fk(traj.q))[:, :3, 3], _guides(chain, traj.q))
+
+
 def plot_postures(
     chain: Chain,
     traj: JointTrajectory,
@@ -100,42 +133,50 @@ def plot_postures(
     -------
     Path
     """
+    _check_plane(plane)
+    return draw_postures(posture_geometry(chain, traj, every), path, plane=plane, target=target,
+                         overwrite=overwrite, title=title)
+
+
+def _check_plane(plane: tuple[int, int]) -> None:
     if len(plane) != 2 or plane[0] == plane[1] or not set(plane) <= {0, 1, 2}:
         raise InvalidInput("plane", "must be two distinct world axes", got=plane,
                            expected="e.g. (0, 2) for x-z")
-    n = len(traj.t)
-    step = max(1, n // 12) if every is None else int(every)
-    if step < 1:
-        raise InvalidInput("every", "must be a positive number of samples", got=every)
-    idx = np.unique(np.append(np.arange(0, n, step), n - 1))
+
+
+def draw_postures(geometry: PostureGeometry, path: str | Path, *, plane: tuple[int, int] = (0, 2),
+                  target: ArrayLike | None = None, overwrite: bool = False,
+                  title: str | None = None) -> Path:
+    """Draw :func:`posture_geometry`'s postures, to ``path`` (as :func:`plot_postures`)."""
+    _check_plane(plane)
     a, b = plane
-    pts = posture_points(chain, traj.q[idx])
-    tool = np.asarray(chain.fk(traj.q))[:, :3, 3]
+    t, idx, pts, tool = geometry.t, geometry.idx, geometry.points, geometry.tool
     from matplotlib import colormaps
     from matplotlib.cm import ScalarMappable
     from matplotlib.colors import Normalize
 
     fig = new_figure(7.5, 6)
     ax = fig.subplots()
-    for name, seg in _guides(chain, traj.q):
+    for name, seg in geometry.guides:
         ax.plot(seg[:, a], seg[:, b], color="0.6", lw=6, solid_capstyle="butt", zorder=0,
                 label=f"guide of {name} (prismatic)")
     cmap = colormaps["viridis"]
-    span = max(float(traj.t[-1] - traj.t[0]), 1e-300)
+    span = max(float(t[-1] - t[0]), 1e-300)
     for k, i in enumerate(idx):
-        colour = cmap(float(traj.t[i] - traj.t[0]) / span)
+        colour = cmap(float(t[i] - t[0]) / span)
         ax.plot(pts[k, :, a], pts[k, :, b], "-o", color=colour, lw=1.4, ms=3.0, zorder=2)
     ax.plot(tool[:, a], tool[:, b], color="k", lw=1.0, zorder=3, label="tool path")
     if target is not None:
         tgt = validation.array(target, "target", shape=(None, 3), finite=False)  # (NaN: a gap)
         ax.plot(tgt[:, a], tgt[:, b], "--", color="tab:red", lw=1.2, zorder=4,
                 label="task path")
-    mappable = ScalarMappable(cmap=cmap, norm=Normalize(traj.t[0], traj.t[-1]))
+    mappable = ScalarMappable(cmap=cmap, norm=Normalize(t[0], t[-1]))
     fig.colorbar(mappable, ax=ax, label="t [s]")
     ax.set_xlabel(f"{_AXIS_NAMES[a]} [m]")
     ax.set_ylabel(f"{_AXIS_NAMES[b]} [m]")
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    ax.set_title(title or f"{chain.name}: postures every {step} samples", y=TITLE_Y)
+    ax.set_title(title or f"{geometry.name}: postures every {geometry.step} samples",
+                 y=TITLE_Y)
     return save_figure(fig, path, overwrite)
