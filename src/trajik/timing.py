@@ -34,7 +34,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from trajik import validation
 from trajik.exceptions import InvalidInput
-from trajik.kinematics.measures import manipulability, smallest_singular_value
+from trajik.kinematics.measures import sigma_and_manipulability
 from trajik.kinematics.tasks import Task
 from trajik.models import Chain
 from trajik.results.events import Event, limit_events, runs, status_of
@@ -387,10 +387,10 @@ def _result(traj: JointTrajectory, chain: Chain, task: Task, reference: Any,
     events.sort(key=lambda ev: (ev.index_start, ev.index_end))
     info = {k: v for k, v in traj.info.items() if k != "timings"}
     info.update(dt=report["dt"], retime=report)
+    sigma, manip = sigma_and_manipulability(state.J)
     return dataclasses.replace(
         traj, t=t, q=q, qd=qd, qdd=qdd, x=state.x, e=e, edot=edot,
-        sigma=np.asarray(smallest_singular_value(state.J)),
-        manipulability=np.asarray(manipulability(state.J)), limit_slack=slack,
+        sigma=np.asarray(sigma), manipulability=np.asarray(manip), limit_slack=slack,
         flags=np.zeros(len(t), dtype=np.int64), coordinates=tuple(chain.coordinates or ()),
         limit_names=chain.limits.limit_names,
         status=status_of(events, traj.status == "diverged"), events=tuple(events), info=info)

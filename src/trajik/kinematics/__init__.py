@@ -2,8 +2,14 @@
 
 from __future__ import annotations
 
-from trajik.kinematics.measures import condition_number, manipulability, smallest_singular_value
+from trajik.kinematics.measures import (
+    condition_number,
+    manipulability,
+    sigma_and_manipulability,
+    smallest_singular_value,
+)
 from trajik.kinematics.tasks import EULER_SEQUENCES, Task, TaskReference, TaskState
 
 __all__ = ["EULER_SEQUENCES", "Task", "TaskReference", "TaskState",
-           "condition_number", "manipulability", "smallest_singular_value"]
+           "condition_number", "manipulability", "sigma_and_manipulability",
+           "smallest_singular_value"]

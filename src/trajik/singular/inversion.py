@@ -26,7 +26,7 @@ from trajik import presets
 from trajik._version import __version__
 from trajik.exceptions import InvalidInput, InvalidModel, InvalidReference
 from trajik.integration import solve_grid
-from trajik.kinematics import Task, manipulability, smallest_singular_value
+from trajik.kinematics import Task, sigma_and_manipulability, smallest_singular_value
 from trajik.models import Chain
 from trajik.results.events import Event, limit_events, status_of
 from trajik.results.trajectory import JointTrajectory
@@ -418,10 +418,10 @@ def _trajectory(chain: Chain, task: Task, t: FloatArray, ref: Reference, q: Floa
                            tuple(chain.coordinates or ()))
     events.sort(key=lambda ev: (ev.index_start, ev.index_end))
     info = {"trajik_version": __version__, "chain": chain.name, "task": task.describe(), **info}
+    sigma, manip = sigma_and_manipulability(st.J)
     return JointTrajectory(
         t=t, q=q, qd=qd, qdd=qdd, x=st.x, e=st.e, edot=ref[1] - np.einsum("nij,nj->ni", st.J, qd),
-        sigma=np.asarray(smallest_singular_value(st.J)),
-        manipulability=np.asarray(manipulability(st.J)), limit_slack=slack, flags=flags,
+        sigma=np.asarray(sigma), manipulability=np.asarray(manip), limit_slack=slack, flags=flags,
         coordinates=tuple(chain.coordinates or ()),
         prismatic=tuple(bool(b) for b in chain.is_prismatic),
         task_coordinates=task.coordinate_names, limit_names=chain.limits.limit_names,
