@@ -112,8 +112,15 @@ def test_closing_waits_for_the_tasks_not_waited_for(tmp_path):
         writer.submit(_bad)
 
 
-def test_without_fork_a_task_runs_at_once_here(tmp_path, monkeypatch):
-    monkeypatch.setattr(_writer, "FORKS", False)
+@pytest.mark.parametrize("why", ["no fork on this platform", "fork refused"])
+def test_without_fork_a_task_runs_at_once_here(tmp_path, monkeypatch, why):
+    if why == "no fork on this platform":
+        monkeypatch.setattr(_writer, "FORKS", False)
+    else:
+        def refused():
+            raise BlockingIOError(11, "Resource temporarily unavailable")
+
+        monkeypatch.setattr(_writer.os, "fork", refused)
     with Writer(prepare=_prepare) as writer:
         writer.submit(functools.partial(_write_pid, tmp_path / "here.txt"))
         assert (tmp_path / "here.txt").read_text().split()[0] == str(os.getpid())

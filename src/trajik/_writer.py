@@ -16,9 +16,10 @@ after the writer's ``timeout`` is killed and named. Ctrl-C reaches the tasks (ea
 temporary files and reports it); the writer itself only relays, and it exits once this process
 has closed it (or died) and its tasks have finished.
 
-Only where ``fork`` is the platform's cheap and safe way (Linux); elsewhere each task runs here,
-at once. The writer is forked before this process starts any thread (a lock another thread held
-at the fork would never be released in the child), and it writes to fresh standard streams.
+Only where ``fork`` is the platform's cheap and safe way (Linux), and where a process can be
+forked; elsewhere each task runs here, at once. The writer is forked before this process starts
+any thread (a lock another thread held at the fork would never be released in the child), and
+it writes to fresh standard streams.
 """
 
 from __future__ import annotations
@@ -86,12 +87,19 @@ class Writer:
         self._waits: list[Callable[[], None]] = []
         self._outbox: queue.Queue[bytes | None] = queue.Queue()
         self._sender: threading.Thread | None = None
-        if not FORKS:
+        self._here = not FORKS  # tasks run in this process, at once
+        if self._here:
             return
         sys.stdout.flush()
         sys.stderr.flush()
         ours, theirs = socket.socketpair()
-        pid = os.fork()
+        try:
+            pid = os.fork()
+        except OSError:  # (no process to spare, or none allowed: the tasks run here)
+            ours.close()
+            theirs.close()
+            self._here = True
+            return
         if pid == 0:  # the writer
             ours.close()
             code = 0
@@ -118,10 +126,10 @@ class Writer:
 
         The wait returns at once after the first call.
         """
+        if self._here:
+            task()
+            return lambda: None
         if self._sock is None:
-            if not FORKS:
-                task()
-                return lambda: None
             raise TrajikError("the background writer is closed: no task can be added")
         job = self._next
         self._next += 1
