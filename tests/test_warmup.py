@@ -94,8 +94,13 @@ def test_the_progress_line_shows_a_compile_on_a_terminal_only():
 
         f(1.0)
 
+    import threading
+
     term = _Terminal()
+    threads = threading.active_count()
     with warmup.CompileProgress(term, interval=0.005, after=0.0):
+        # no thread until something compiles (trajik demo forks its writer meanwhile)
+        assert threading.active_count() == threads
         compile_something()
         time.sleep(0.05)
     text = term.getvalue()

@@ -342,8 +342,6 @@ class CompileProgress:
 
         self._listener = _Listener()
         event.register("numba:compile", self._listener)
-        self._thread = threading.Thread(target=self._draw, daemon=True)
-        self._thread.start()
         return self
 
     def __exit__(self, kind: type[BaseException] | None, value: BaseException | None,
@@ -354,8 +352,8 @@ class CompileProgress:
 
         event.unregister("numba:compile", self._listener)
         self._stop.set()
-        assert self._thread is not None
-        self._thread.join()
+        if self._thread is not None:
+            self._thread.join()
         if self._shown:
             self._write(f"trajik: compiled {self._kernels} kernels in "
                         f"{time.perf_counter() - self._first:.0f} s (cached in {cache_dir()}; "
@@ -368,6 +366,11 @@ class CompileProgress:
             self._what = _FRIENDLY.get(name, name)
         self._depth += 1
         self._kernels += 1
+        if self._thread is None:
+            # (started by the first compile, not before: a process that never compiles, such as
+            # a warm demo, has no thread of its own when it forks trajik._writer's writer)
+            self._thread = threading.Thread(target=self._draw, daemon=True)
+            self._thread.start()
 
     def _on_end(self) -> None:
         self._depth -= 1
