@@ -89,7 +89,10 @@ def test_lean_cache_load_is_installed_and_idempotent():
 
 
 _USER_KERNELS = """
-from numba import njit, prange, types
+import ctypes
+
+from numba import float64, njit, prange, types
+from numba.core.types.function_type import WrapperAddressProtocol
 from numba.typed import Dict
 
 
@@ -107,6 +110,23 @@ def total(a):  # the threading layer's symbols
     for i in prange(a.shape[0]):
         s += a[i]
     return s
+
+
+@njit(cache=True)
+def apply(f, x):  # a first-class function: its argument type (as trajik's CustomGradient)
+    return f(x)
+
+
+class Twice(WrapperAddressProtocol):
+    # a first-class function from a ctypes callback: no Numba compile in the loading process
+    def __init__(self):
+        self.callback = ctypes.CFUNCTYPE(ctypes.c_double, ctypes.c_double)(lambda x: 2.0 * x)
+
+    def __wrapper_address__(self):
+        return ctypes.cast(self.callback, ctypes.c_void_p).value
+
+    def signature(self):
+        return float64(float64)
 """
 
 _LOAD_THEN_COMPILE = """
@@ -118,9 +138,11 @@ from trajik import presets
 arm = presets.planar2r(1.0, 0.7)
 T = arm.fk(np.array([0.3, -0.8]))  # a kernel from the cache (compiled by the first run)
 loaded_only = "numba.typed.typeddict" not in sys.modules  # (what a full refresh imports)
-from numba.typed import List
 import user_kernels
-user = (user_kernels.count(List(["a", "b", "a"])), user_kernels.total(np.ones(100)))
+first_class = user_kernels.apply(user_kernels.Twice(), 1.5)  # (before a typed List compiles)
+from numba.typed import List
+user = (user_kernels.count(List(["a", "b", "a"])), user_kernels.total(np.ones(100)),
+        first_class)
 
 @njit
 def fresh(a):  # a compile after the lean load: Numba's compiler refreshes in full
@@ -150,7 +172,7 @@ def test_a_lean_load_runs_cached_code_and_a_later_compile_sees_everything(tmp_pa
     closed_form = [np.cos(0.3) + 0.7 * np.cos(-0.5), np.sin(0.3) + 0.7 * np.sin(-0.5)]
     for x, y, _, user, s in (first, second):
         np.testing.assert_allclose([x, y], closed_form, atol=1e-14)
-        assert user == (2, 100.0)
+        assert user == (2, 100.0, 3.0)
         assert s == [3.0, 2.0]
     assert not first[2]  # (the first run compiled, which refreshes in full)
     assert second[2]  # (the second only loaded, and imported none of it)

@@ -120,12 +120,18 @@ def lean_load_overload(self: Any, sig: Any, target_context: Any) -> Any:
     Cached machine code links to symbols Numba registers with LLVM: its C helpers and Python's
     exceptions (registered with the context itself), the runtime's (``rtsys.initialize``), the
     hash secret (on import of ``numba.cpython.hashing``) and the threading layer's (a parallel
-    function's own ``reload_init``). The others a full refresh imports register nothing a load
-    needs: what a cached function's types and environment need, its unpickling imports (a
-    user's cached typed-dict and ``parallel=True`` functions load and run after it: measured).
-    A miss returns None as before, and the compile that follows refreshes the context.
+    function's own ``reload_init``). And a call's arguments are typed by ``typeof``
+    implementations: those of first-class functions and ``cfunc`` objects are registered by
+    ``numba.experimental.function_type``, which a full refresh imports (a CustomGradient's
+    loop loaded lean without it types the function as a Python object and fails); the others
+    live where their objects are made (typed containers, jitclasses). The rest of a refresh
+    registers nothing a load needs: what a cached function's types and environment need, its
+    unpickling imports (a user's cached typed-dict, ``parallel=True`` and first-class-function
+    kernels load and run after it: tested). A miss returns None as before, and the compile that
+    follows refreshes the context.
     """
     import numba.cpython.hashing  # noqa: F401  (registers the hash secret's symbols)
+    import numba.experimental.function_type  # noqa: F401  (types first-class functions)
     from numba.core.runtime import rtsys
 
     rtsys.initialize(target_context)
