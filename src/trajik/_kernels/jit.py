@@ -130,8 +130,9 @@ def lean_load_overload(self: Any, sig: Any, target_context: Any) -> Any:
     kernels load and run after it: tested). A miss returns None as before, and the compile that
     follows refreshes the context.
     """
-    import numba.cpython.hashing  # noqa: F401  (registers the hash secret's symbols)
-    import numba.experimental.function_type  # noqa: F401  (types first-class functions)
+    # (imported for what they register: the hash secret's symbols, first-class functions' type)
+    import numba.cpython.hashing
+    import numba.experimental.function_type  # noqa: F401
     from numba.core.runtime import rtsys
 
     rtsys.initialize(target_context)
