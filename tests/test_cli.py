@@ -135,6 +135,24 @@ def test_demo_existing_out_needs_force(tmp_path, capsys):
     assert (out / "trajectory.csv").is_file() and (out / "keep.txt").read_text() == "mine"
 
 
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs /proc (Linux)")
+def test_a_demo_directory_that_cannot_be_made_is_named_before_anything_runs(capsys):
+    assert main(["demo", "puma", "--out", "/proc/trajik-cannot-be-made"]) == 2
+    err = capsys.readouterr().err
+    assert "--out: cannot be created (" in one_error_line(err) and "Traceback" not in err
+
+
+def test_a_demo_stopped_before_writing_leaves_no_empty_directory(tmp_path, capsys, monkeypatch):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("trajik.demos.solve_puma", interrupted)
+    out = tmp_path / "new" / "demo"
+    assert main(["demo", "puma", "--out", str(out)]) == 130
+    assert not (tmp_path / "new").exists()  # (made for the demo, removed again: empty)
+    assert "interrupted" in capsys.readouterr().err
+
+
 def _interrupted_figure(*args, **kwargs):
     raise KeyboardInterrupt  # as Ctrl-C would, in the process drawing the figure
 

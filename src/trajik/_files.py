@@ -27,8 +27,8 @@ from trajik import validation
 from trajik.exceptions import InvalidInput
 
 __all__ = ["MANIFEST", "MAX_INPUT_BYTES", "add_to_manifest", "atomic_open", "check_parent",
-           "check_target", "claim_directory", "read_bytes", "read_manifest", "read_text",
-           "verify", "write_manifest"]
+           "check_target", "claim_directory", "make_directory", "read_bytes", "read_manifest",
+           "read_text", "verify", "write_manifest"]
 
 #: Largest input file (bytes) trajik reads: far above any scenario, URDF or sampled CSV.
 MAX_INPUT_BYTES = 256 * 2**20
@@ -302,6 +302,29 @@ def verify(directory: str | Path, name: str, field: str = "DIR") -> Path:
     return p
 
 
+def make_directory(directory: str | Path, field: str,
+                   error: type[InvalidInput] = InvalidInput) -> list[Path]:
+    """Create ``directory`` and its missing parents; return those created, deepest last.
+
+    An existing directory is left as it is. A failure names ``field`` (``error``), with the
+    system's reason.
+
+    >>> import tempfile
+    >>> d = Path(tempfile.mkdtemp())
+    >>> [p.relative_to(d).as_posix() for p in make_directory(d / "a" / "b", "out")]
+    ['a', 'a/b']
+    >>> make_directory(d / "a", "out")
+    []
+    """
+    d = Path(directory)
+    missing = [p for p in (d, *d.parents) if not p.exists()][::-1]
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise error(field, f"cannot be created ({exc.strerror or exc})", got=str(d)) from None
+    return missing
+
+
 def claim_directory(directory: str | Path, names: Iterable[str], *, overwrite: bool,
                     field: str, clear: bool = True,
                     error: type[InvalidInput] = InvalidInput) -> None:
@@ -340,11 +363,7 @@ def claim_directory(directory: str | Path, names: Iterable[str], *, overwrite: b
                         expected="a directory path")
     if not d.exists():
         if clear:
-            try:
-                d.mkdir(parents=True)
-            except OSError as exc:
-                raise error(field, f"cannot be created ({exc.strerror or exc})",
-                            got=str(d)) from None
+            make_directory(d, field, error=error)
         return
     try:
         present = {p.name for p in d.iterdir()}

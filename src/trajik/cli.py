@@ -133,6 +133,20 @@ def _cmd_demo(args: argparse.Namespace) -> int:
         root = Path(args.out)
         _refuse_existing(root, args.force, "--out")
     outs = {n: root / n if args.name == "all" else root for n in names}
+    # the directories first, so that one that cannot be made is named before anything compiles;
+    # those made here are removed again if the demo stops before writing into them
+    made = [d for out in outs.values() for d in _files.make_directory(out, "--out")]
+    try:
+        return _demo(args, names, parts, outs)
+    except BaseException:
+        for d in reversed(made):
+            with contextlib.suppress(OSError):  # (only an empty one: nothing written is lost)
+                d.rmdir()
+        raise
+
+
+def _demo(args: argparse.Namespace, names: list[str], parts: dict[str, Any],
+          outs: dict[str, Path]) -> int:
     solved: dict[str, Any] = {}
     files: dict[str, Any] = {}
     waits: dict[str, list[Callable[[], None]]] = {}

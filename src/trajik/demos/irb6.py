@@ -27,6 +27,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from trajik import presets
+from trajik._files import make_directory
 from trajik.demos.solved import Files, Solved, write_data
 from trajik.exceptions import InvalidInput
 from trajik.references import FormulaReference, Samples, VectorReference
@@ -237,7 +238,7 @@ def irb6_files(traj: JointTrajectory, out: Path, overwrite: bool = False,
     """
     _check_method(method)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    make_directory(out, "out")
     label = _label(method)
     return Files(
         parts=(partial(write_data, traj, out, overwrite),

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from trajik import presets
+from trajik._files import make_directory
 from trajik.demos.solved import Files, Solved, write_data
 from trajik.kinematics.tasks import Task
 from trajik.models import Chain
@@ -109,7 +110,7 @@ def puma_files(traj: JointTrajectory, out: Path, overwrite: bool = False) -> Fil
     comparison) and the report.html that shows them. Creates ``out`` (the parts write into it).
     """
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    make_directory(out, "out")
     return Files(
         parts=(partial(write_data, traj, out, overwrite),
                partial(plot_errors, traj, out / "errors.png", overwrite,
