@@ -28,12 +28,11 @@ from numpy.typing import ArrayLike
 
 from trajik import presets
 from trajik._files import make_directory
-from trajik.demos.solved import Files, Solved, write_data
+from trajik.demos.solved import Files, Solved, write_data, write_summary_and_report
 from trajik.exceptions import InvalidInput
 from trajik.references import FormulaReference, Samples, VectorReference
 from trajik.results.plots import plot_joints
 from trajik.results.postures import PostureGeometry, draw_postures, posture_geometry
-from trajik.results.report import write_report
 from trajik.results.trajectory import JointTrajectory, guard_path
 from trajik.schemes.scheme import Scheme
 from trajik.singular import irb6
@@ -239,7 +238,7 @@ def irb6_files(traj: JointTrajectory, out: Path, overwrite: bool = False,
     _check_method(method)
     out = Path(out)
     make_directory(out, "out")
-    label = _label(method)
+    label = f"IRb-6, example (27), {method}"
     return Files(
         parts=(partial(write_data, traj, out, overwrite),
                partial(plot_joints, traj, out / "joints.png", joints=[0, 1, 2, 3],
@@ -251,23 +250,13 @@ def irb6_files(traj: JointTrajectory, out: Path, overwrite: bool = False,
                        posture_geometry(presets.irb6_on_track(), traj, every=250),
                        out / "postures.png", overwrite,
                        title=f"{label}: postures every 0.25 s over the track (y1-y3 plane)")),
-        last=partial(_summary_and_report, out, overwrite))
-
-
-def _label(method: str) -> str:
-    return f"IRb-6, example (27), {method}"
-
-
-def _summary_and_report(out: Path, overwrite: bool, solved: Solved) -> None:
-    main, extra = solved.trajectory, solved.extra
-    main.write_summary(out / "summary.json", overwrite, extra=extra)
-    write_report(out / "report.html", main, title=_label(extra["method"]),
-                 figures={"joints": out / "joints.png", "postures": out / "postures.png"},
-                 summary={**main.summary(), **extra}, overwrite=overwrite,
-                 description="Muszyński & Tchoń's example (27): the IRb-6 on a track follows an "
-                 "ellipse through the singular configuration q2 = 90 deg at t0 = 3 s; solved by "
-                 f"the {extra['method']} method, compared with the other methods in the "
-                 "summary's comparison table.")
+        last=partial(
+            write_summary_and_report, out, overwrite, title=label,
+            figures={"joints": out / "joints.png", "postures": out / "postures.png"},
+            description="Muszyński & Tchoń's example (27): the IRb-6 on a track follows an "
+            "ellipse through the singular configuration q2 = 90 deg at t0 = 3 s; solved by the "
+            f"{method} method, compared with the other methods in the summary's comparison "
+            "table."))
 
 
 def _draw_postures(geometry: PostureGeometry, path: Path, overwrite: bool, title: str) -> None:

@@ -17,12 +17,11 @@ import numpy as np
 
 from trajik import presets
 from trajik._files import make_directory
-from trajik.demos.solved import Files, Solved, write_data
+from trajik.demos.solved import Files, Solved, write_data, write_summary_and_report
 from trajik.kinematics.tasks import Task
 from trajik.models import Chain
 from trajik.references import Hold, Line, PathReference, Sinusoidal
 from trajik.results.plots import plot_errors, plot_joints
-from trajik.results.report import write_report
 from trajik.results.trajectory import JointTrajectory
 from trajik.schemes.scheme import Scheme
 from trajik.tracking import track
@@ -116,22 +115,16 @@ def puma_files(traj: JointTrajectory, out: Path, overwrite: bool = False) -> Fil
                partial(plot_errors, traj, out / "errors.png", overwrite,
                        title=f"{_TITLE}: a) ||e||, b) ||edot||"),
                partial(plot_joints, traj, out / "joints.png", overwrite=overwrite)),
-        last=partial(_summary_and_report, out, overwrite))
+        last=partial(
+            write_summary_and_report, out, overwrite, title=_TITLE,
+            figures={"errors": out / "errors.png", "joints": out / "joints.png"},
+            description="The CLIK paper's worked example: the PUMA 560 arm's wrist centre "
+            "along a 0.5 m line in 0.5 s (sinusoidal velocity profile), scheme (11) with "
+            "Kp = 100, Kd = 20, forward Euler at 2 ms; the other schemes are in the "
+            "summary's comparison table."))
 
 
 _TITLE = "PUMA 560 arm, scheme (11), Euler 2 ms"
-
-
-def _summary_and_report(out: Path, overwrite: bool, solved: Solved) -> None:
-    main, extra = solved.trajectory, solved.extra
-    main.write_summary(out / "summary.json", overwrite, extra=extra)
-    write_report(out / "report.html", main, title=_TITLE,
-                 figures={"errors": out / "errors.png", "joints": out / "joints.png"},
-                 summary={**main.summary(), **extra}, overwrite=overwrite,
-                 description="The CLIK paper's worked example: the PUMA 560 arm's wrist centre "
-                 "along a 0.5 m line in 0.5 s (sinusoidal velocity profile), scheme (11) with "
-                 "Kp = 100, Kd = 20, forward Euler at 2 ms; the other schemes are in the "
-                 "summary's comparison table.")
 
 
 def write_puma(solved: Solved, out: Path, overwrite: bool = False) -> None:

@@ -9,9 +9,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NamedTuple
 
+from trajik.results.report import write_report
 from trajik.results.trajectory import JointTrajectory
 
-__all__ = ["Files", "Solved", "write_data"]
+__all__ = ["Files", "Solved", "write_data", "write_summary_and_report"]
 
 
 class Solved(NamedTuple):
@@ -51,3 +52,16 @@ def write_data(traj: JointTrajectory, out: Path, overwrite: bool) -> None:
     """``traj``'s trajectory.csv and trajectory.npz in ``out``."""
     traj.to_csv(out / "trajectory.csv", overwrite)
     traj.to_npz(out / "trajectory.npz", overwrite)
+
+
+def write_summary_and_report(out: Path, overwrite: bool, solved: Solved, *, title: str,
+                             figures: dict[str, Path], description: str) -> None:
+    """``solved``'s summary.json (with its ``extra``), then the report.html showing ``figures``.
+
+    A demo's :attr:`Files.last`, with all but ``solved`` bound.
+    """
+    main, extra = solved.trajectory, solved.extra
+    main.write_summary(out / "summary.json", overwrite, extra=extra)
+    write_report(out / "report.html", main, title=title, figures=figures,
+                 summary={**main.summary(), **extra}, overwrite=overwrite,
+                 description=description)
