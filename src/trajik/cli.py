@@ -408,6 +408,8 @@ def _executor(args: argparse.Namespace, jobs: list[Any]) -> Any:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
+    import time
+
     from trajik.batch import Interrupted, Progress
     from trajik.batch.pool import gather
     from trajik.batch.runs import (
@@ -417,6 +419,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         check_batch_directory,
         execute,
         failed,
+        finished_since,
         load,
         run_job,
     )
@@ -446,6 +449,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
              + (f", dask {args.dask}" if args.dask else ""))
     progress = Progress(1 if single is not None else len(todo), label)
     interrupted = False
+    started = time.time()
     try:
         if single is not None:
             i, job, scenario = single
@@ -467,7 +471,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
                 records[i] = finished.value
     finally:
         progress.close()
-    records = [RunRecord(r.name, r.out, "cancelled", EXIT_INTERRUPTED)
+    # a run whose result never came back is cancelled, unless its worker had published it
+    records = [(finished_since(r, started) or RunRecord(r.name, r.out, "cancelled",
+                                                        EXIT_INTERRUPTED))
                if isinstance(r, RunJob) else r for r in records]
     for rec in records:
         _print_record(rec)

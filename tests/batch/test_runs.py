@@ -15,6 +15,7 @@ from trajik.batch.runs import (
     RunRecord,
     check_batch_directory,
     finished,
+    finished_since,
     recordings,
     run_job,
     skipped,
@@ -139,6 +140,26 @@ def test_skipped_reads_the_earlier_summary(tmp_path):
     again = skipped(job(tmp_path, rec))
     assert (again.status, again.code, again.samples) == ("skipped", 0, first.samples)
     assert again.max_error == pytest.approx(first.max_error, rel=1e-12)
+
+
+def test_a_run_published_as_the_batch_stopped_is_read_back_not_cancelled(tmp_path):
+    # its worker published the directory, but its result never came back (an interrupt)
+    import time
+
+    rec = recording(tmp_path / "demo.csv", 0.05)
+    before = time.time() - 1.0
+    first = run_job(job(tmp_path, rec))
+    back = finished_since(job(tmp_path, rec), before)
+    assert back is not None and (back.status, back.code, back.samples) == (
+        first.status, first.code, first.samples)
+    assert back.max_error == pytest.approx(first.max_error, rel=1e-12)
+    assert "interrupted" in back.error
+    # a directory an earlier batch finished is not this batch's run
+    assert finished_since(job(tmp_path, rec), time.time() + 60.0) is None
+    import dataclasses
+
+    never = dataclasses.replace(job(tmp_path, rec), out=str(tmp_path / "never"))
+    assert finished_since(never, before) is None  # (never published)
 
 
 def test_batch_summary_csv_and_html(tmp_path):

@@ -261,6 +261,32 @@ def finished(out: Path) -> bool:
 
 def skipped(job: RunJob) -> RunRecord:
     """The record of a run finished earlier (``--resume``), from its ``summary.json``."""
+    record = _from_summary(job)
+    return replace(record, status="skipped", error=f"finished earlier ({record.status})")
+
+
+def finished_since(job: RunJob, since: float) -> RunRecord | None:
+    """The record of ``job`` if its run finished after ``since`` (s, ``time.time()``), else None.
+
+    For a batch interrupted while a worker published a run: the run is whole in its directory
+    (its manifest written after ``since``), though its result never came back. From its
+    ``summary.json``, with the trajectory's own status.
+    """
+    from trajik._files import MANIFEST
+
+    if not finished(Path(job.out)):
+        return None
+    try:
+        written = (Path(job.out) / MANIFEST).stat().st_mtime
+    except OSError:
+        return None
+    if written < since:  # (an earlier batch's run, replaced by none: this one never ran)
+        return None
+    return replace(_from_summary(job), error="finished as the batch was interrupted")
+
+
+def _from_summary(job: RunJob) -> RunRecord:
+    # a finished run's record, read back from its directory's summary.json
     import json
 
     try:
@@ -270,12 +296,11 @@ def skipped(job: RunJob) -> RunRecord:
     status = str(summary.get("status", "ok"))
     events = summary.get("events") or []
     return RunRecord(
-        job.name, job.out, "skipped", EXIT_OK if status == "ok" else EXIT_EVENTS,
+        job.name, job.out, status, EXIT_OK if status == "ok" else EXIT_EVENTS,
         samples=int(summary.get("samples", 0)),
         max_error=_float(summary.get("max_task_error")),
         final_error=_float(summary.get("final_task_error")),
-        limit_events=sum(e.get("kind") in _LIMIT_KINDS for e in events),
-        error=f"finished earlier ({status})")
+        limit_events=sum(e.get("kind") in _LIMIT_KINDS for e in events))
 
 
 def _float(value: Any) -> float:
