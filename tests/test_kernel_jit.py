@@ -88,6 +88,42 @@ def test_lean_cache_load_is_installed_and_idempotent():
     assert caching.Cache.load_overload is jit.lean_load_overload
 
 
+def test_lean_library_load_is_installed_and_idempotent():
+    from numba.core import codegen
+
+    assert jit.install_lean_library_load()
+    assert jit.install_lean_library_load()
+    assert codegen.CPUCodeLibrary._get_module_for_linking is jit.module_for_linking
+
+
+@jit_only
+def test_the_symbols_machine_code_defines_are_those_its_module_defines():
+    # what a lean load lists from the ELF symbol table, against what Numba lists from the module
+    import llvmlite.binding as ll
+    from numba import njit
+
+    @njit
+    def user(a):  # (NumPy's implementations, an exception: their globals and environments)
+        if a.shape[0] == 0:
+            raise ValueError("empty")
+        return np.linalg.norm(a) + np.sort(a)[0]
+
+    assert user(np.array([3.0, 4.0])) == 8.0
+    presets.planar2r(1.0, 0.7).fk(np.zeros(2))
+    # trajik's fk_one compiled afresh here (a loaded library's machine code is the engine's),
+    # linking the kernels it calls, loaded or not
+    kinematics = njit(fk_one.py_func)
+    kinematics.compile(next(iter(fk_one.overloads)))
+    for dispatcher in (user, kinematics):
+        library = next(iter(dispatcher.overloads.values())).library
+        _, _, (machine_code, bitcode) = library.serialize_using_object_code()
+        module = ll.parse_bitcode(bitcode)
+        defined = {g.name for group in (module.functions, module.global_variables)
+                   for g in group if not g.is_declaration}
+        assert len(defined) > 5
+        assert jit.elf_defined_symbols(machine_code) == defined
+
+
 _USER_KERNELS = """
 import ctypes
 
@@ -109,6 +145,14 @@ def total(a):  # the threading layer's symbols
     s = 0.0
     for i in prange(a.shape[0]):
         s += a[i]
+    return s
+
+
+@njit(cache=True)
+def dot(a, b):  # a cached kernel that a later compile links into its caller
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i] * b[i]
     return s
 
 
@@ -144,12 +188,15 @@ from numba.typed import List
 user = (user_kernels.count(List(["a", "b", "a"])), user_kernels.total(np.ones(100)),
         first_class)
 
+d = user_kernels.dot(np.arange(1.0, 4.0), np.ones(3))
+unparsed = hasattr(next(iter(user_kernels.dot.overloads.values())).library, "_trajik_bitcode")
+
 @njit
 def fresh(a):  # a compile after the lean load: Numba's compiler refreshes in full
-    return np.linalg.svd(a)[1]
+    return np.linalg.svd(a)[1] * user_kernels.dot(a[0], a[0])  # (and links the loaded dot)
 
 s = fresh(np.diag([3.0, 2.0]))
-print(repr((float(T[0, 3]), float(T[1, 3]), loaded_only, user, s.tolist())))
+print(repr((float(T[0, 3]), float(T[1, 3]), loaded_only, user, s.tolist(), d, unparsed)))
 """
 
 
@@ -170,9 +217,12 @@ def test_a_lean_load_runs_cached_code_and_a_later_compile_sees_everything(tmp_pa
             for _ in range(2)]
     first, second = (ast.literal_eval(r.stdout.strip().splitlines()[-1]) for r in runs)
     closed_form = [np.cos(0.3) + 0.7 * np.cos(-0.5), np.sin(0.3) + 0.7 * np.sin(-0.5)]
-    for x, y, _, user, s in (first, second):
+    for x, y, _, user, s, d, _ in (first, second):
         np.testing.assert_allclose([x, y], closed_form, atol=1e-14)
         assert user == (2, 100.0, 3.0)
-        assert s == [3.0, 2.0]
+        assert d == 6.0
+        assert s == [27.0, 18.0]  # (singular values 3, 2 times 3 * 3)
     assert not first[2]  # (the first run compiled, which refreshes in full)
     assert second[2]  # (the second only loaded, and imported none of it)
+    assert not first[6]  # (compiled: its module is there)
+    assert second[6]  # (loaded: its module left unparsed until fresh linked it)

@@ -13,8 +13,13 @@ warm.
 """
 
 from trajik._kernels.cache import install_locators
-from trajik._kernels.jit import install_fast_flag_equality, install_lean_cache_load
+from trajik._kernels.jit import (
+    install_fast_flag_equality,
+    install_lean_cache_load,
+    install_lean_library_load,
+)
 
 install_locators()
 install_fast_flag_equality()
 install_lean_cache_load()
+install_lean_library_load()

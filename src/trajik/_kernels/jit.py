@@ -27,18 +27,26 @@ containers, random, ...), 0.32-0.35 s here, though running machine code already 
 none of them. :func:`install_lean_cache_load` makes a load register only the symbols the cached
 code links to (:func:`lean_load_overload`); a compile still refreshes in full (Numba's compiler
 does so itself), so a cache miss, or any later compile, sees everything.
+
+And a load parses, besides the machine code, the kernel's whole LLVM module (as bitcode: what a
+later compile links into a caller) only to list the symbols it defines, 0.13 s of a warm demo's
+ten loads. :func:`install_lean_library_load` lists them from the machine code's own symbol
+table instead (:func:`elf_defined_symbols`: the same names, tested) and parses the module when
+a compile first links it.
 """
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Callable
 from typing import Any
 
+import llvmlite.binding as ll
 from numba import njit
-from numba.core import caching, targetconfig
+from numba.core import caching, codegen, targetconfig
 
-__all__ = ["flags_equal", "flags_hash", "install_fast_flag_equality", "install_lean_cache_load",
-           "kernel"]
+__all__ = ["elf_defined_symbols", "flags_equal", "flags_hash", "install_fast_flag_equality",
+           "install_lean_cache_load", "install_lean_library_load", "kernel"]
 
 #: Target options every kernel compiles with (see the module).
 KERNEL_OPTIONS: dict[str, Any] = {"cache": True, "no_cfunc_wrapper": True}
@@ -157,4 +165,93 @@ def install_lean_cache_load() -> bool:
             or not hasattr(cls, "_load_overload")):
         return False
     cls.load_overload = lean_load_overload  # type: ignore[method-assign]
+    return True
+
+
+def elf_defined_symbols(obj: bytes) -> set[str] | None:
+    """The names of the symbols a 64-bit little-endian ELF object defines (None: not one).
+
+    Every symbol of its symbol table but the undefined ones and those of its sections and
+    source file: for an object Numba compiled, the functions and global variables its LLVM
+    module defines (what ``JitEngine._load_defined_symbols`` lists from the module).
+
+    >>> elf_defined_symbols(b"MZ") is None
+    True
+    """
+    if len(obj) < 64 or obj[:4] != b"\x7fELF" or obj[4:6] != b"\x02\x01":
+        return None
+    (table,) = struct.unpack_from("<Q", obj, 0x28)
+    entry, count = struct.unpack_from("<HH", obj, 0x3A)
+    # (type, offset, size, link, entry size) of each section header
+    sections = [struct.unpack_from("<4xI16xQQI12xQ", obj, table + i * entry)
+                for i in range(count)]
+    names: set[str] = set()
+    for kind, offset, size, link, step in sections:
+        if kind != 2 or not step:  # (SHT_SYMTAB)
+            continue
+        strings = sections[link][1]
+        for k in range(1, size // step):  # (entry 0 is the null symbol)
+            name, info, _, index = struct.unpack_from("<IBBH", obj, offset + k * step)
+            if index == 0 or (info & 0xF) in (3, 4):  # (undefined; a section's, a file's)
+                continue
+            start = strings + name
+            names.add(obj[start:obj.index(b"\0", start)].decode())
+    return names
+
+
+_ORIGINAL_UNSERIALIZE = codegen.CPUCodeLibrary.__dict__["_unserialize"].__func__
+_ORIGINAL_MODULE_FOR_LINKING = codegen.CPUCodeLibrary._get_module_for_linking
+
+
+def lean_unserialize(cls: Any, target_codegen: Any, state: Any) -> Any:
+    """``CPUCodeLibrary._unserialize`` that leaves the library's LLVM module unparsed.
+
+    The machine code is loaded as before; the symbols it defines come from its own symbol
+    table (:func:`elf_defined_symbols`), and the module (bitcode) is kept to be parsed when a
+    compile links the library into a caller (:func:`module_for_linking`). Anything but ELF
+    machine code with a symbol table loads as before.
+    """
+    name, kind, data = state
+    names = elf_defined_symbols(data[0]) if kind == "object" else None
+    if not names:
+        return _ORIGINAL_UNSERIALIZE(cls, target_codegen, state)
+    object_code, shared_bitcode = data
+    self = target_codegen.create_library(name)
+    assert isinstance(self, cls)
+    self.enable_object_caching()
+    self._set_compiled_object(object_code)
+    self._trajik_bitcode = shared_bitcode
+    self._finalize_final_module()
+    target_codegen._engine._defined_symbols |= names
+    return self
+
+
+def module_for_linking(self: Any) -> Any:
+    """``CPUCodeLibrary._get_module_for_linking``, parsing first a module left unparsed."""
+    bitcode = self.__dict__.pop("_trajik_bitcode", None)
+    if bitcode is not None:
+        self._shared_module = ll.parse_bitcode(bitcode)
+    return _ORIGINAL_MODULE_FOR_LINKING(self)
+
+
+def install_lean_library_load() -> bool:
+    """Make ``CPUCodeLibrary`` load cached machine code by :func:`lean_unserialize`.
+
+    Returns False, and changes nothing, if Numba's code library is not as expected (the Numba
+    this was measured on: an object load that parses the module into ``_shared_module`` and
+    lists its symbols by ``JitEngine._load_defined_symbols`` into ``_defined_symbols``; a
+    module for linking that is ``_shared_module`` once set).
+    """
+    cls = codegen.CPUCodeLibrary
+    if cls._get_module_for_linking is module_for_linking:
+        return True
+    loads = set(_ORIGINAL_UNSERIALIZE.__code__.co_names)
+    links = set(_ORIGINAL_MODULE_FOR_LINKING.__code__.co_names)
+    if (not {"parse_bitcode", "enable_object_caching", "_set_compiled_object",
+             "_shared_module", "_finalize_final_module", "_load_defined_symbols"} <= loads
+            or "_shared_module" not in links
+            or "_defined_symbols" not in codegen.JitEngine._load_defined_symbols.__code__.co_names):
+        return False
+    cls._unserialize = classmethod(lean_unserialize)  # type: ignore[assignment]
+    cls._get_module_for_linking = module_for_linking  # type: ignore[method-assign]
     return True
