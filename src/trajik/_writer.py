@@ -25,6 +25,7 @@ it writes to fresh standard streams.
 from __future__ import annotations
 
 import contextlib
+import gc
 import os
 import pickle
 import queue
@@ -204,6 +205,9 @@ def _serve(sock: socket.socket, prepare: Callable[[], object] | None, timeout: f
     if prepare is not None:
         with contextlib.suppress(Exception):
             prepare()
+    # what the writer holds now lives as long as it does: out of the collector's sight, so that
+    # a task's collections walk only what the task made (and leave the shared pages unwritten)
+    gc.freeze()
     tasks: dict[int, _Task] = {}  # by the read end of each task's pipe
     listening = True
     while listening or tasks:

@@ -11,6 +11,7 @@ import argparse
 import atexit
 import contextlib
 import functools
+import gc
 import os
 import signal
 import sys
@@ -722,7 +723,12 @@ def run() -> NoReturn:
     takes the memory back at once. Exit handlers still run and the standard streams are flushed
     first; with a thread still running, or under a profiler or coverage (which write their
     results at Python's exit), Python's own exit runs as usual.
+
+    The imports' objects (modules, Numba's typing tables, ...) live as long as the process, so
+    they are first moved out of the garbage collector's sight (``gc.freeze``): its full
+    collections then walk only what the run makes, here and in the processes forked from it.
     """
+    gc.freeze()
     code = main()
     others = [t for t in threading.enumerate()
               if t is not threading.main_thread() and not t.daemon and t.is_alive()]
