@@ -1,6 +1,7 @@
 """How kernels compile (trajik._kernels.jit): no C wrapper, and the flags' equality unchanged."""
 
 import itertools
+import struct
 
 import numpy as np
 import pytest
@@ -122,6 +123,22 @@ def test_the_symbols_machine_code_defines_are_those_its_module_defines():
                    for g in group if not g.is_declaration}
         assert len(defined) > 5
         assert jit.elf_defined_symbols(machine_code) == defined
+
+
+def test_an_object_that_is_not_whole_elf_loads_the_way_numba_does(monkeypatch):
+    # a cut ELF object, or another format, goes to Numba's own load (which names what is wrong)
+    calls = []
+    monkeypatch.setattr(jit, "_ORIGINAL_UNSERIALIZE", lambda *args: calls.append(args) or "own")
+    cut = bytearray(64)  # (an ELF header whose one section header lies past the end)
+    cut[:6] = b"\x7fELF\x02\x01"
+    struct.pack_into("<Q", cut, 0x28, 4096)
+    struct.pack_into("<HH", cut, 0x3A, 64, 1)
+    with pytest.raises(struct.error):
+        jit.elf_defined_symbols(bytes(cut))
+    for data in (b"\xcf\xfa\xed\xfe" + bytes(60), bytes(cut), b"\x7fELF\x02\x01" + bytes(58), b""):
+        assert jit.lean_unserialize(object, None, ("lib", "object", (data, b""))) == "own"
+    assert jit.lean_unserialize(object, None, ("lib", "bitcode", b"")) == "own"
+    assert len(calls) == 5
 
 
 _USER_KERNELS = """

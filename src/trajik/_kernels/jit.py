@@ -212,7 +212,10 @@ def lean_unserialize(cls: Any, target_codegen: Any, state: Any) -> Any:
     machine code with a symbol table loads as before.
     """
     name, kind, data = state
-    names = elf_defined_symbols(data[0]) if kind == "object" else None
+    try:
+        names = elf_defined_symbols(data[0]) if kind == "object" else None
+    except (struct.error, IndexError, ValueError):  # (a cut or odd object: Numba's own load)
+        names = None
     if not names:
         return _ORIGINAL_UNSERIALIZE(cls, target_codegen, state)
     object_code, shared_bitcode = data
