@@ -16,7 +16,7 @@ SRC = pathlib.Path(__file__).resolve().parents[1] / "src" / "trajik"
 # Lowest first: a module may import its own layer and the layers below, never one above.
 LAYERS = (
     ("trajik._kernels", "trajik.exceptions", "trajik._version", "trajik.validation",
-     "trajik._checks", "trajik._files", "trajik._writer"),
+     "trajik._checks", "trajik._files", "trajik._writer", "trajik._exits", "trajik._lazy"),
     ("trajik.models",),
     ("trajik.kinematics",),
     ("trajik.presets", "trajik.references", "trajik.schemes", "trajik.results",
@@ -116,3 +116,30 @@ def test_the_graph_is_read():
     assert "trajik._kernels.loop" in graph["trajik.integration"]
     assert "trajik.integration" in graph["trajik.singular.analysis"]
     assert "trajik.singular.passage" in graph["trajik.tracking"]
+
+
+def test_the_lazy_attributes_name_modules_that_define_them():
+    # trajik and trajik.scenarios import some of their names on first use (trajik._lazy): each
+    # listed in __all__ resolves, to the object its module defines
+    import importlib
+
+    for package in ("trajik", "trajik.scenarios"):
+        module = importlib.import_module(package)
+        for name in module.__all__:
+            assert getattr(module, name) is not None, f"{package}.{name}"
+            assert name in dir(module)
+
+
+def test_the_console_script_starts_without_the_batch_runner_tracker_or_scenario_runs():
+    # what every `trajik` command pays before it starts: the CLI, its parser, and the solver
+    import os
+    import subprocess
+    import sys
+
+    probe = ("import sys, trajik.cli; trajik.cli.build_parser(); "
+             "print(sorted(m for m in sys.modules if m.startswith(('trajik.batch', "
+             "'trajik.online', 'trajik.scenarios.core', 'trajik.scenarios.outputs'))))")
+    env = {**os.environ, "PYTHONPATH": str(SRC.parent)}
+    out = subprocess.run([sys.executable, "-c", probe], env=env, check=True,
+                         capture_output=True, text=True, timeout=300).stdout
+    assert out.strip() == "[]"

@@ -40,6 +40,7 @@ from collections.abc import Callable
 from types import TracebackType
 from typing import Any
 
+from trajik._exits import EXIT_INTERRUPTED
 from trajik.exceptions import TrajikError
 
 __all__ = ["FORKS", "TASK_TIMEOUT", "Writer"]
@@ -49,7 +50,6 @@ FORKS = sys.platform == "linux" and hasattr(os, "fork")
 
 TASK_TIMEOUT = 600.0  # s a task may take before it counts as hung
 
-_INTERRUPTED = 130  # a task's exit code after Ctrl-C (128 + SIGINT)
 _TIMED_OUT = -1  # the code the writer reports for a task it killed
 _LENGTH = struct.Struct("!Q")
 
@@ -184,7 +184,7 @@ def _raise_for(code: int, payload: bytes, timeout: float) -> None:
     # a task's outcome, as the writer relayed it
     if code == 0:
         return
-    if code == _INTERRUPTED:
+    if code == EXIT_INTERRUPTED:
         raise KeyboardInterrupt
     if code == _TIMED_OUT:
         raise TrajikError(f"a background write did not finish in {timeout:.0f} s; it was stopped")
@@ -272,7 +272,7 @@ def _run(payload: bytes) -> tuple[int, bytes]:
     try:
         pickle.loads(payload)()
     except KeyboardInterrupt:
-        return _INTERRUPTED, b""
+        return EXIT_INTERRUPTED, b""
     except BaseException as exc:  # (all of it goes back, and the caller decides)
         try:
             report = pickle.dumps(exc)

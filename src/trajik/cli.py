@@ -23,8 +23,8 @@ from typing import Any, NoReturn
 import numpy as np
 
 from trajik import __version__, _files, presets
+from trajik._exits import EXIT_BAD_INPUT, EXIT_EVENTS, EXIT_INTERRUPTED, EXIT_NOT_FINISHED, EXIT_OK
 from trajik._writer import Writer
-from trajik.batch.runs import EXIT_BAD_INPUT, EXIT_EVENTS, EXIT_NOT_FINISHED, EXIT_OK
 from trajik.exceptions import InvalidInput, TrajikError
 from trajik.scenarios.settings import FORMATS
 
@@ -230,7 +230,6 @@ def _cmd_warmup(args: argparse.Namespace) -> int:
 
 
 # -- run ------------------------------------------------------------------------------------------
-EXIT_INTERRUPTED = 130  # the shell's code for a command stopped by Ctrl-C (128 + SIGINT)
 
 
 def _scenario_text(path: str) -> tuple[str, dict[str, Any]]:

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 from urllib.parse import quote
 
+from trajik._exits import EXIT_BAD_INPUT, EXIT_EVENTS, EXIT_OK
 from trajik.exceptions import InvalidInput, TrajikError
 
 __all__ = ["BATCH_FILES", "RECORDING_SUFFIXES", "RunJob", "RunRecord", "check_batch_directory",
@@ -30,11 +31,6 @@ __all__ = ["BATCH_FILES", "RECORDING_SUFFIXES", "RunJob", "RunRecord", "check_ba
 BATCH_FILES = ("batch.csv", "batch.html")
 #: What ``--inputs DIR`` takes from a directory: CSV, and Parquet (with pyarrow).
 RECORDING_SUFFIXES = (".csv", ".parquet", ".pq")
-#: Exit codes of ``trajik run``: solved cleanly, solved with events, bad input.
-EXIT_OK, EXIT_EVENTS, EXIT_BAD_INPUT = 0, 1, 2
-#: A run the batch could not finish for a reason outside its input: its worker process died
-#: (killed, out of memory) or it never reached one. ``--resume`` runs it again.
-EXIT_NOT_FINISHED = 3
 _PARTIAL = ".partial"
 _LIMIT_KINDS = ("limit", "velocity-limit")
 
@@ -177,8 +173,8 @@ def failed(job: RunJob, exc: BaseException | str, seconds: float = math.nan,
            code: int = EXIT_BAD_INPUT) -> RunRecord:
     """The record of a run that produced nothing: ``where: the one-line reason``.
 
-    ``code``: :data:`EXIT_BAD_INPUT`, or :data:`EXIT_NOT_FINISHED` when the reason was not the
-    run's own.
+    ``code``: :data:`~trajik._exits.EXIT_BAD_INPUT`, or
+    :data:`~trajik._exits.EXIT_NOT_FINISHED` when the reason was not the run's own.
     """
     return RunRecord(job.name, job.out, "failed", code, error=f"{job.where}: {exc}",
                      seconds=seconds)

@@ -24,11 +24,26 @@ Examples
 
 from __future__ import annotations
 
-from trajik.scenarios._doc import parse_toml
-from trajik.scenarios.check import Finding, check_scenario
-from trajik.scenarios.core import Scenario, load_scenario, parse_scenario, solve
-from trajik.scenarios.outputs import RunOutcome, redraw, run_scenario, write_outputs
-from trajik.scenarios.task import CHARTS
+from typing import TYPE_CHECKING
+
+from trajik._lazy import lazy_attributes
+
+if TYPE_CHECKING:
+    from trajik.scenarios._doc import parse_toml
+    from trajik.scenarios.check import Finding, check_scenario
+    from trajik.scenarios.core import Scenario, load_scenario, parse_scenario, solve
+    from trajik.scenarios.outputs import RunOutcome, redraw, run_scenario, write_outputs
+    from trajik.scenarios.task import CHARTS
+
+# imported on first use (see trajik._lazy): the CLI reads trajik.scenarios.settings on every
+# start, and needs the rest only to run a scenario
+__getattr__, __dir__ = lazy_attributes(globals(), {
+    "parse_toml": "trajik.scenarios._doc", "Finding": "trajik.scenarios.check",
+    "check_scenario": "trajik.scenarios.check", "Scenario": "trajik.scenarios.core",
+    "load_scenario": "trajik.scenarios.core", "parse_scenario": "trajik.scenarios.core",
+    "solve": "trajik.scenarios.core", "RunOutcome": "trajik.scenarios.outputs",
+    "redraw": "trajik.scenarios.outputs", "run_scenario": "trajik.scenarios.outputs",
+    "write_outputs": "trajik.scenarios.outputs", "CHARTS": "trajik.scenarios.task"})
 
 __all__ = ["CHARTS", "Finding", "RunOutcome", "Scenario", "check_scenario",
            "load_scenario", "parse_scenario", "parse_toml", "redraw",
