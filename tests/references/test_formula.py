@@ -156,6 +156,9 @@ def test_undefined_at_sample_time_names_the_component():
         ref.sample([1.5, 0.5])
     with pytest.raises(InvalidReference, match=r"^expressions\[0\].*first derivative"):
         FormulaReference(["sqrt(t)"], t_end=1.0).sample([0.0])
+    # two undefined: the first formula is named, at its own first undefined time (not the other's)
+    with pytest.raises(InvalidReference, match=r"^expressions\[0\].*at t = 0.5 "):
+        FormulaReference(["sqrt(t - 1)", "sqrt(t - 2)"], t_end=3.0).sample([2.5, 1.5, 0.5])
 
 
 SRC = str(Path(__file__).resolve().parents[2] / "src")

@@ -23,7 +23,7 @@ import math
 import tokenize
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -197,6 +197,7 @@ class FormulaReference(VectorReference):
             with np.errstate(all="ignore"):
                 columns = function(t)
             block = np.empty((t.size, self.dim))
+            first_complex = self.dim
             for i, col in enumerate(columns):
                 value = np.asarray(col)
                 if value.dtype == object:  # exact numbers SymPy kept (9**400): float or fail
@@ -204,17 +205,25 @@ class FormulaReference(VectorReference):
                         value = value.astype(np.float64)
                     except (TypeError, ValueError, OverflowError):
                         value = np.full(t.shape, np.nan)
-                if np.iscomplexobj(value) or not np.all(np.isfinite(value)):
-                    bad = np.flatnonzero(~np.isfinite(np.broadcast_to(value, t.shape).real))
-                    at = float(t[bad[0]]) if bad.size else float("nan")
-                    raise InvalidReference(
-                        f"expressions[{i}]",
-                        f"{_ORDER_NAMES[order]} is undefined or not real at t = {at!r}",
-                        got=self.expressions[i],
-                    )
+                if np.iscomplexobj(value):
+                    first_complex = min(first_complex, i)
+                    value = value.real
                 block[:, i] = value
+            # one check of the whole block (the analysis samples one time at a time, often)
+            bad = np.flatnonzero(~np.isfinite(block).all(axis=0))
+            first = min(int(bad[0]) if bad.size else self.dim, first_complex)
+            if first < self.dim:
+                self._undefined(order, first, t, block[:, first])
             out.append(block * scale)
         return Samples(t, out[0], out[1], out[2], out[3])
+
+    def _undefined(self, order: int, i: int, t: Array, values: Array) -> NoReturn:
+        # formula i's derivative of this order is not a finite real (values: its real part)
+        bad = np.flatnonzero(~np.isfinite(values))
+        at = float(t[bad[0]]) if bad.size else float("nan")
+        raise InvalidReference(f"expressions[{i}]",
+                               f"{_ORDER_NAMES[order]} is undefined or not real at t = {at!r}",
+                               got=self.expressions[i])
 
 
 def _check_tokens(index: int, text: str) -> None:
