@@ -10,7 +10,8 @@ Every measurement is a fresh process, timed from its start to its exit (imports 
   (scheme (11), Euler, 2 ms) as a competent user would write it with Numba in an afternoon,
   compiled with an empty cache (the yardstick of the issue on the first run);
 * ``trajik demo puma, cold`` and ``trajik demo, cold`` — with an empty ``NUMBA_CACHE_DIR`` each;
-* ``trajik demo, warm`` — the whole demo again on the cache the cold run left.
+* ``trajik demo, warm`` — the whole demo again on the cache the cold run left, :data:`WARM_RUNS`
+  times (the first run after a cold one reads high on this machine: a median of several).
 
 The cold runs are interleaved with the hand-written loop (hand, puma, hand, all, ...) so that
 each ratio compares neighbours in time: this machine's speed drifts. ``--compare TREE`` measures
@@ -31,6 +32,8 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+#: Warm demos per round, after each cold one.
+WARM_RUNS = 3
 HAND = ROOT / "benchmarks" / "_handwritten_clik.py"
 
 _KERNELS = r'''
@@ -97,8 +100,9 @@ def measure(trees: dict[str, Path], repeats: int) -> dict[str, list[float]]:
                 cache = fresh()
                 add(f"{label}: trajik demo, cold", _timed([*demo, "--out", str(fresh())], src,
                                                           cache, work))
-                add(f"{label}: trajik demo, warm", _timed([*demo, "--out", str(fresh())], src,
-                                                          cache, work))
+                for _ in range(WARM_RUNS):
+                    add(f"{label}: trajik demo, warm", _timed([*demo, "--out", str(fresh())],
+                                                              src, cache, work))
     return out
 
 
