@@ -16,7 +16,8 @@ SRC = pathlib.Path(__file__).resolve().parents[1] / "src" / "trajik"
 # Lowest first: a module may import its own layer and the layers below, never one above.
 LAYERS = (
     ("trajik._kernels", "trajik.exceptions", "trajik._version", "trajik.validation",
-     "trajik._checks", "trajik._files", "trajik._writer", "trajik._exits", "trajik._lazy"),
+     "trajik._checks", "trajik._files", "trajik._writer", "trajik._exits", "trajik._lazy",
+     "trajik._terminal"),
     ("trajik.models",),
     ("trajik.kinematics",),
     ("trajik.presets", "trajik.references", "trajik.schemes", "trajik.results",

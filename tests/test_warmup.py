@@ -66,9 +66,16 @@ def test_warming_waits_for_some_cases_and_reports_each_as_it_finishes(tmp_path, 
         assert set(warming.wait()) == {"puma", "puma-support"}
         with pytest.raises(InvalidInput, match="warmup case: was not started here"):
             warming.wait(["pose"])
-    lines = stream.getvalue().splitlines()
+    # one report per case (wrapped lines continue indented)
+    lines = [line for line in stream.getvalue().splitlines() if not line.startswith(" ")]
     assert [line.split("]")[0] for line in lines] == ["trajik warmup [1/2", "trajik warmup [2/2"]
     assert "puma-support" in lines[0] and "puma:" in lines[1]
+    # each report fits the 100 columns of the demo's tables (wrapped, the longest case named)
+    long = max(warmup.CASES, key=lambda c: len(c.what))
+    warming.progress = stream = io.StringIO()
+    warming._report(long.name, 123.4)
+    assert max(len(line) for line in stream.getvalue().splitlines()) <= 100
+    assert long.what.split()[-1] in stream.getvalue()
 
 
 def test_bad_warmup_requests_are_named():

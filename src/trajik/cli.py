@@ -22,7 +22,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from trajik import __version__, _files, presets
+from trajik import __version__, _files, _terminal, presets
 from trajik._exits import EXIT_BAD_INPUT, EXIT_EVENTS, EXIT_INTERRUPTED, EXIT_NOT_FINISHED, EXIT_OK
 from trajik._writer import Writer
 from trajik.exceptions import InvalidInput, TrajikError
@@ -92,12 +92,9 @@ _DEMO_COLUMNS = {
              ("max_velocity_deviation_from_normal_form", "dqd vs NF"),
              ("min_limit_slack", "slack"), ("runtime_s", "time s")),
 }
-TABLE_WIDTH = 100  # the widest terminal line the demo prints
 
 
 def _print_table(rows: list[dict[str, object]], columns: tuple[tuple[str, str], ...]) -> None:
-    import textwrap
-
     cells = [[_fmt(r[k]) for k, _ in columns] for r in rows]
     widths = [max(len(h), *(len(c[i]) for c in cells)) for i, (_, h) in enumerate(columns)]
     print("  ".join(h.ljust(w) for (_, h), w in zip(columns, widths, strict=True)).rstrip())
@@ -107,8 +104,7 @@ def _print_table(rows: list[dict[str, object]], columns: tuple[tuple[str, str], 
         events = r.get("events")
         if events:
             text = f"{r[columns[0][0]]}: " + "; ".join(str(ev) for ev in events)  # type: ignore[attr-defined]
-            print(textwrap.fill(text, TABLE_WIDTH, initial_indent="  ",
-                                subsequent_indent="    "))
+            print(_terminal.fill(text, "  "))
 
 
 def _fmt(v: object) -> str:
@@ -508,8 +504,6 @@ def _word(a: Any) -> str:
 
 # -- check ----------------------------------------------------------------------------------------
 def _cmd_check(args: argparse.Namespace) -> int:
-    import textwrap
-
     from trajik.scenarios import check_scenario, load_scenario
 
     code = EXIT_OK
@@ -529,9 +523,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
         print(f"{path}: {verdict}")
         for f in findings:
             # wrapped under the message's column: a finding can be 200 characters long
-            print(textwrap.fill(str(f), TABLE_WIDTH, initial_indent="  ",
-                                subsequent_indent=" " * 15, break_on_hyphens=False,
-                                break_long_words=False))
+            print(_terminal.fill(str(f), "  ", " " * 15))
         code = max(code, EXIT_BAD_INPUT if "error" in levels else
                    EXIT_EVENTS if "warning" in levels else EXIT_OK)
     return code

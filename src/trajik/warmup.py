@@ -27,6 +27,8 @@ from typing import IO, Any
 
 import numpy as np
 
+from trajik import _terminal
+
 __all__ = ["CASES", "DEMO_CASES", "CompileProgress", "Warming", "WarmupCase", "cache_dir",
            "case_named", "default_jobs", "is_warm", "warm"]
 
@@ -287,10 +289,10 @@ class Warming:
     def _report(self, name: str, seconds: float) -> None:
         self.done[name] = seconds
         if self.progress is not None:
-            print(f"trajik warmup [{len(self.done)}/{len(self.names)}] {name}: "
-                  f"{case_named(name).what} ({seconds:.1f} s; "
-                  f"{time.perf_counter() - self._tic:.0f} s in all)", file=self.progress,
-                  flush=True)
+            print(_terminal.fill(f"trajik warmup [{len(self.done)}/{len(self.names)}] {name}: "
+                                 f"{case_named(name).what} ({seconds:.1f} s; "
+                                 f"{time.perf_counter() - self._tic:.0f} s in all)"),
+                  file=self.progress, flush=True)
 
     def __enter__(self) -> Warming:
         return self
