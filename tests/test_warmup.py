@@ -69,7 +69,7 @@ def test_warming_waits_for_some_cases_and_reports_each_as_it_finishes(tmp_path, 
     # one report per case (wrapped lines continue indented)
     lines = [line for line in stream.getvalue().splitlines() if not line.startswith(" ")]
     assert [line.split("]")[0] for line in lines] == ["trajik warmup [1/2", "trajik warmup [2/2"]
-    assert "puma-support" in lines[0] and "puma:" in lines[1]
+    assert "] puma-support (" in lines[0] and "] puma (" in lines[1]
     # each report fits the 100 columns of the demo's tables (wrapped, the longest case named)
     long = max(warmup.CASES, key=lambda c: len(c.what))
     warming.progress = stream = io.StringIO()

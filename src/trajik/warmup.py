@@ -289,9 +289,10 @@ class Warming:
     def _report(self, name: str, seconds: float) -> None:
         self.done[name] = seconds
         if self.progress is not None:
-            print(_terminal.fill(f"trajik warmup [{len(self.done)}/{len(self.names)}] {name}: "
-                                 f"{case_named(name).what} ({seconds:.1f} s; "
-                                 f"{time.perf_counter() - self._tic:.0f} s in all)"),
+            # (the times first: a wrapped line breaks in the description, not in them)
+            print(_terminal.fill(f"trajik warmup [{len(self.done)}/{len(self.names)}] {name} "
+                                 f"({seconds:.1f} s; {time.perf_counter() - self._tic:.0f} s in "
+                                 f"all): {case_named(name).what}"),
                   file=self.progress, flush=True)
 
     def __enter__(self) -> Warming:
