@@ -358,9 +358,10 @@ class CompileProgress:
         if self._thread is not None:
             self._thread.join()
         if self._shown:
-            self._write(f"trajik: compiled {self._kernels} kernels in "
-                        f"{time.perf_counter() - self._first:.0f} s (cached in {cache_dir()}; "
-                        "later runs load them)\n")
+            self._write(_terminal.fill(
+                f"trajik: compiled {self._kernels} kernels in "
+                f"{time.perf_counter() - self._first:.0f} s (cached in {cache_dir()}; later runs "
+                "load them)") + "\n")
 
     def _on_start(self, name: str) -> None:
         if self._depth == 0:
