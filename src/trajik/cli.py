@@ -226,8 +226,6 @@ def _cmd_warmup(args: argparse.Namespace) -> int:
 
 
 # -- run ------------------------------------------------------------------------------------------
-
-
 def _scenario_text(path: str) -> tuple[str, dict[str, Any]]:
     """The TOML text of a scenario file and its parsed document (validated in the worker)."""
     from trajik.scenarios import parse_toml
