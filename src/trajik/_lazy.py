@@ -26,7 +26,8 @@ def lazy_attributes(package: dict[str, Any], names: dict[str, str]
     names : dict
         Each lazy attribute and the module that defines it.
 
-    >>> import types
+    Examples
+    --------
     >>> space = {"__name__": "demo"}
     >>> getattr_, dir_ = lazy_attributes(space, {"sqrt": "math"})
     >>> getattr_("sqrt")(9.0), "sqrt" in space, "sqrt" in dir_()

@@ -18,7 +18,8 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor
+from concurrent.futures import wait as first_finished
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
@@ -280,10 +281,11 @@ class Warming:
                 name = next(n for n in wanted if n not in self.done)
                 self._report(name, _run_case(name))
                 continue
-            for name, future in self._futures.items():
-                if name not in self.done and future.done():
+            pending = {f: n for n, f in self._futures.items() if n not in self.done}
+            finished = first_finished(pending, return_when=FIRST_COMPLETED).done
+            for future, name in pending.items():  # (in the cases' order)
+                if future in finished:
                     self._report(name, future.result())
-            time.sleep(0.05)
         return {n: self.done[n] for n in wanted}
 
     def _report(self, name: str, seconds: float) -> None:

@@ -102,6 +102,9 @@ def solve_puma(on_trajectory: Callable[[JointTrajectory], object] | None = None)
     return Solved(main, rows, {"demo": "puma", "comparison": rows})
 
 
+_TITLE = "PUMA 560 arm, scheme (11), Euler 2 ms"
+
+
 def puma_files(traj: JointTrajectory, out: Path, overwrite: bool = False) -> Files:
     """The files of :func:`solve_puma`'s run ``traj`` in ``out``, as tasks (:class:`Files`).
 
@@ -123,8 +126,6 @@ def puma_files(traj: JointTrajectory, out: Path, overwrite: bool = False) -> Fil
             "Kp = 100, Kd = 20, forward Euler at 2 ms; the other schemes are in the "
             "summary's comparison table."))
 
-
-_TITLE = "PUMA 560 arm, scheme (11), Euler 2 ms"
 
 
 def write_puma(solved: Solved, out: Path, overwrite: bool = False) -> None:
