@@ -120,11 +120,11 @@ def test_the_graph_is_read():
 
 
 def test_the_lazy_attributes_name_modules_that_define_them():
-    # trajik and trajik.scenarios import some of their names on first use (trajik._lazy): each
+    # trajik, trajik.demos and trajik.scenarios import names on first use (trajik._lazy): each
     # listed in __all__ resolves, to the object its module defines
     import importlib
 
-    for package in ("trajik", "trajik.scenarios"):
+    for package in ("trajik", "trajik.demos", "trajik.scenarios"):
         module = importlib.import_module(package)
         for name in module.__all__:
             assert getattr(module, name) is not None, f"{package}.{name}"
@@ -140,6 +140,23 @@ def test_the_console_script_starts_without_the_batch_runner_tracker_or_scenario_
     probe = ("import sys, trajik.cli; trajik.cli.build_parser(); "
              "print(sorted(m for m in sys.modules if m.startswith(('trajik.batch', "
              "'trajik.online', 'trajik.scenarios.core', 'trajik.scenarios.outputs'))))")
+    env = {**os.environ, "PYTHONPATH": str(SRC.parent)}
+    out = subprocess.run([sys.executable, "-c", probe], env=env, check=True,
+                         capture_output=True, text=True, timeout=300).stdout
+    assert out.strip() == "[]"
+
+
+def test_the_console_script_and_the_results_load_no_numba():
+    # `trajik demo` forks its writer before anything compiled is loaded: the writer draws and
+    # writes a demo's files with these modules alone, and imports matplotlib meanwhile
+    import os
+    import subprocess
+    import sys
+
+    probe = ("import sys, trajik, trajik.cli, trajik.results.plots, trajik.results.postures, "
+             "trajik.results.report, trajik.demos.solved; trajik.cli.build_parser(); "
+             "print(sorted(m for m in sys.modules if m.split('.')[0] in ('numba', 'llvmlite') "
+             "or m.startswith('trajik._kernels')))")
     env = {**os.environ, "PYTHONPATH": str(SRC.parent)}
     out = subprocess.run([sys.executable, "-c", probe], env=env, check=True,
                          capture_output=True, text=True, timeout=300).stdout

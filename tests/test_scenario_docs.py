@@ -9,9 +9,9 @@ import pytest
 
 from trajik import presets
 from trajik.scenarios import parse_scenario, parse_toml
+from trajik.scenarios.keys import OUTPUT_KEYS, RETIME_KEYS, RUN_KEYS, SCHEME_KEYS
 from trajik.scenarios.reference import _ORIENTATION_KEYS, REFERENCE_KEYS
 from trajik.scenarios.robot import _DH_KEYS, ROBOT_KEYS
-from trajik.scenarios.settings import OUTPUT_KEYS, RETIME_KEYS, RUN_KEYS, SCHEME_KEYS
 from trajik.scenarios.task import TASK_KEYS
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -12,9 +12,9 @@ from hypothesis import strategies as st
 
 from trajik.exceptions import TrajikError
 from trajik.scenarios import check_scenario, parse_scenario, parse_toml, solve
+from trajik.scenarios.keys import OUTPUT_KEYS, RUN_KEYS, SCHEME_KEYS
 from trajik.scenarios.reference import REFERENCE_KEYS
 from trajik.scenarios.robot import ROBOT_KEYS
-from trajik.scenarios.settings import OUTPUT_KEYS, RUN_KEYS, SCHEME_KEYS
 from trajik.scenarios.task import TASK_KEYS
 
 BASES = [

@@ -24,7 +24,8 @@ def lazy_attributes(package: dict[str, Any], names: dict[str, str]
         The package's ``globals()``: an attribute, once imported, is kept there (later lookups
         do not come back here).
     names : dict
-        Each lazy attribute and the module that defines it.
+        Each lazy attribute and the module that defines it; an attribute naming the package's
+        own submodule (``"presets": "trajik.presets"``) is that module.
 
     Examples
     --------
@@ -32,7 +33,11 @@ def lazy_attributes(package: dict[str, Any], names: dict[str, str]
     >>> getattr_, dir_ = lazy_attributes(space, {"sqrt": "math"})
     >>> getattr_("sqrt")(9.0), "sqrt" in space, "sqrt" in dir_()
     (3.0, True, True)
-    >>> getattr_("cbrt")
+    >>> import json.decoder
+    >>> getattr_, _ = lazy_attributes({"__name__": "json"}, {"decoder": "json.decoder"})
+    >>> getattr_("decoder") is json.decoder  # (the package's own submodule)
+    True
+    >>> lazy_attributes(space, {})[0]("cbrt")
     Traceback (most recent call last):
     ...
     AttributeError: module 'demo' has no attribute 'cbrt'
@@ -41,7 +46,9 @@ def lazy_attributes(package: dict[str, Any], names: dict[str, str]
         module = names.get(name)
         if module is None:
             raise AttributeError(f"module {package['__name__']!r} has no attribute {name!r}")
-        value = getattr(importlib.import_module(module), name)
+        imported = importlib.import_module(module)
+        own = module == f"{package['__name__']}.{name}"
+        value = imported if own else getattr(imported, name)
         package[name] = value
         return value
 

@@ -159,7 +159,11 @@ class Writer:
         return self._arrived.pop(job)
 
     def close(self) -> None:
-        """Wait for the tasks not waited for yet (their errors are dropped), then the writer."""
+        """Wait for the tasks not waited for yet (their errors are dropped), then the writer.
+
+        A writer that was never given a task is stopped at once, even in its ``prepare``
+        (which writes nothing): a command that fails on its input does not wait for it.
+        """
         for wait in self._waits:
             with contextlib.suppress(Exception):
                 wait()
@@ -169,6 +173,9 @@ class Writer:
                 self._sender.join()
             self._sock.close()
             self._sock = None
+            if self._next == 0:
+                with contextlib.suppress(ProcessLookupError):
+                    os.kill(self._pid, signal.SIGKILL)
             with contextlib.suppress(ChildProcessError):
                 os.waitpid(self._pid, 0)
 

@@ -22,11 +22,11 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from trajik import __version__, _files, _terminal, presets
+from trajik import __version__, _files, _terminal
 from trajik._exits import EXIT_BAD_INPUT, EXIT_EVENTS, EXIT_INTERRUPTED, EXIT_NOT_FINISHED, EXIT_OK
 from trajik._writer import Writer
 from trajik.exceptions import InvalidInput, TrajikError
-from trajik.scenarios.settings import FORMATS
+from trajik.scenarios.keys import FORMATS
 
 DEFAULT_RUNS_DIR = "trajik-runs"
 _IRB6_METHODS = ("normal-form", "generic", "dls", "resolved-rate")
@@ -57,6 +57,8 @@ def _raise_interrupt(signum: int, frame: Any) -> None:
 
 # -- robots ---------------------------------------------------------------------------------------
 def _cmd_robots(args: argparse.Namespace) -> int:
+    from trajik import presets
+
     for name, text in presets.describe().items():
         chain = presets.get(name)
         assert chain.limits is not None
@@ -122,6 +124,7 @@ def _demo_parts(name: str, method: str) -> tuple[Callable[..., Any], Callable[..
 
 
 def _cmd_demo(args: argparse.Namespace) -> int:
+    # args.writer: the Writer main forked for this command (see main)
     names = ["puma", "irb6"] if args.name == "all" else [args.name]
     parts = {n: _demo_parts(n, args.method) for n in names}
     if args.out is None:
@@ -150,9 +153,9 @@ def _demo(args: argparse.Namespace, names: list[str], parts: dict[str, Any],
     # each demo solves as soon as its own kinds of loop are compiled (a cold cache: the others
     # go on compiling), and its files are written side by side in forked processes from the
     # moment the run written out is solved, while the others solve (the figures are most of a
-    # warm demo); the writer loads matplotlib meanwhile, or during a compile
-    with (Writer(prepare=_prepare_figures) as writer,
-          _warming(names, quiet=getattr(args, "quiet", False)) as compiled):
+    # warm demo); the writer has loaded matplotlib meanwhile, or does during a compile
+    writer = args.writer
+    with _warming(names, quiet=getattr(args, "quiet", False)) as compiled:
         for name in names:
             compiled(name)
             solve, files_of = parts[name]
@@ -305,7 +308,7 @@ def _scenario_paths(given: Sequence[str]) -> list[str]:
 
 
 def _figures(text: str | None) -> tuple[str, ...] | None:
-    from trajik.scenarios.settings import FIGURES
+    from trajik.scenarios.keys import FIGURES
 
     if text is None:
         return None
@@ -530,7 +533,7 @@ def _cmd_check(args: argparse.Namespace) -> int:
 # -- plot -----------------------------------------------------------------------------------------
 def _cmd_plot(args: argparse.Namespace) -> int:
     from trajik.scenarios import redraw
-    from trajik.scenarios.settings import DEFAULT_FIGURES
+    from trajik.scenarios.keys import DEFAULT_FIGURES
 
     # the names parsed as run --figures parses them (spaces and empty items dropped)
     names = _figures(args.figures)
@@ -585,7 +588,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace files in an existing --out")
     p.add_argument("--method", default="normal-form", choices=_IRB6_METHODS,
                    help="solver of the irb6 demo (default: normal-form)")
-    p.set_defaults(func=_cmd_demo)
+    p.set_defaults(func=_cmd_demo, writes_figures=True)
 
     p = sub.add_parser(
         "warmup", parents=[common], help="compile the kernels ahead",
@@ -682,7 +685,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     from trajik.warmup import CompileProgress
 
     try:
-        with CompileProgress(sys.stderr, enabled=not getattr(args, "quiet", False)):
+        with contextlib.ExitStack() as stack:
+            if getattr(args, "writes_figures", False):
+                # forked before anything loads Numba (the progress line below does, on a
+                # terminal): the writer's matplotlib import runs beside this process's own
+                args.writer = stack.enter_context(Writer(prepare=_prepare_figures))
+            stack.enter_context(CompileProgress(sys.stderr,
+                                                enabled=not getattr(args, "quiet", False)))
             return int(args.func(args))
     except KeyboardInterrupt:
         # every file is written to a temporary name and renamed whole: none is left cut

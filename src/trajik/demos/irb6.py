@@ -32,7 +32,7 @@ from trajik.demos.solved import Files, Solved, write_data, write_summary_and_rep
 from trajik.exceptions import InvalidInput
 from trajik.references import FormulaReference, Samples, VectorReference
 from trajik.results.plots import plot_joints
-from trajik.results.postures import PostureGeometry, draw_postures, posture_geometry
+from trajik.results.postures import draw_postures, posture_geometry
 from trajik.results.trajectory import JointTrajectory, guard_path
 from trajik.schemes.scheme import Scheme
 from trajik.singular import irb6
@@ -239,16 +239,17 @@ def irb6_files(traj: JointTrajectory, out: Path, overwrite: bool = False,
     out = Path(out)
     make_directory(out, "out")
     label = f"IRb-6, example (27), {method}"
+    geometry = posture_geometry(presets.irb6_on_track(), traj, every=250)
     return Files(
         parts=(partial(write_data, traj, out, overwrite),
                partial(plot_joints, traj, out / "joints.png", joints=[0, 1, 2, 3],
                        overwrite=overwrite,
                        title=f"{label}: joint a) positions, b) velocities, c) accelerations"),
-               # (the postures' kinematics here, where the kernels are loaded: a process that
-               # drew them would load them first, 0.2 s)
-               partial(_draw_postures,
-                       posture_geometry(presets.irb6_on_track(), traj, every=250),
-                       out / "postures.png", overwrite,
+               # (the postures' kinematics and the task path here, where the kernels are
+               # loaded: the process that draws them has none)
+               partial(draw_postures, geometry, out / "postures.png", plane=(0, 2),
+                       target=paper_reference().sample(geometry.t).x[:, :3],
+                       overwrite=overwrite,
                        title=f"{label}: postures every 0.25 s over the track (y1-y3 plane)")),
         last=partial(
             write_summary_and_report, out, overwrite, title=label,
@@ -257,12 +258,6 @@ def irb6_files(traj: JointTrajectory, out: Path, overwrite: bool = False,
             "ellipse through the singular configuration q2 = 90 deg at t0 = 3 s; solved by the "
             f"{method} method, compared with the other methods in the summary's comparison "
             "table."))
-
-
-def _draw_postures(geometry: PostureGeometry, path: Path, overwrite: bool, title: str) -> None:
-    draw_postures(geometry, path, plane=(0, 2),
-                  target=paper_reference().sample(geometry.t).x[:, :3], overwrite=overwrite,
-                  title=title)
 
 
 def write_irb6(solved: Solved, out: Path, overwrite: bool = False) -> None:

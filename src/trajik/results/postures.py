@@ -8,16 +8,18 @@ from :meth:`trajik.models.Chain.frames`; prismatic joints are drawn as the guide
 from __future__ import annotations
 
 from pathlib import Path
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from trajik import validation
 from trajik.exceptions import InvalidInput
-from trajik.models import Chain
 from trajik.results.plots import TITLE_Y, new_figure, save_figure
 from trajik.results.trajectory import JointTrajectory
+
+if TYPE_CHECKING:  # (drawing needs no kernels: the chain is only computed with, by the caller)
+    from trajik.models import Chain
 
 __all__ = ["PostureGeometry", "draw_postures", "plot_postures", "posture_geometry",
            "posture_points"]

@@ -35,7 +35,7 @@ if TYPE_CHECKING:
     from trajik.scenarios.outputs import RunOutcome, redraw, run_scenario, write_outputs
     from trajik.scenarios.task import CHARTS
 
-# imported on first use (see trajik._lazy): the CLI reads trajik.scenarios.settings on every
+# imported on first use (see trajik._lazy): the CLI reads trajik.scenarios.keys on every
 # start, and needs the rest only to run a scenario
 __getattr__, __dir__ = lazy_attributes(globals(), {
     "parse_toml": "trajik.scenarios._doc", "Finding": "trajik.scenarios.check",

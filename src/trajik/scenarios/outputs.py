@@ -18,8 +18,8 @@ from trajik.results.report import write_report
 from trajik.results.trajectory import JointTrajectory
 from trajik.scenarios._doc import Table, json_safe
 from trajik.scenarios.core import Scenario, solve
+from trajik.scenarios.keys import DEFAULT_FIGURES, FIGURES
 from trajik.scenarios.robot import build_chain
-from trajik.scenarios.settings import DEFAULT_FIGURES, FIGURES
 
 __all__ = ["RunOutcome", "check_directory", "draw_figures", "output_names", "redraw",
            "run_scenario", "write_outputs"]
@@ -113,7 +113,7 @@ def output_names(scenario: Scenario) -> tuple[str, ...]:
 
 def draw_figures(traj: JointTrajectory, directory: Path, names: tuple[str, ...],
                  overwrite: bool, title: str = "", chain: Chain | None = None) -> dict[str, Path]:
-    """Draw the named figures (:data:`~trajik.scenarios.settings.FIGURES`) as PNG files.
+    """Draw the named figures (:data:`~trajik.scenarios.keys.FIGURES`) as PNG files.
 
     ``"postures"`` and ``"limits"`` need the ``chain`` and are skipped without it.
 
@@ -213,7 +213,7 @@ def redraw(run_dir: str | Path, names: tuple[str, ...] = DEFAULT_FIGURES,
     run_dir : str or Path
         A directory written by :func:`run_scenario` (with the ``npz`` format).
     names : tuple of str
-        Figures among :data:`~trajik.scenarios.settings.FIGURES`; ``"postures"`` rebuilds the
+        Figures among :data:`~trajik.scenarios.keys.FIGURES`; ``"postures"`` rebuilds the
         robot from the scenario stored in ``summary.json``.
     out : str or Path, optional
         Where to draw (``run_dir`` by default, whose own figures are replaced). Another
