@@ -161,3 +161,21 @@ def test_the_console_script_and_the_results_load_no_numba():
     out = subprocess.run([sys.executable, "-c", probe], env=env, check=True,
                          capture_output=True, text=True, timeout=300).stdout
     assert out.strip() == "[]"
+
+
+def test_the_demos_writer_prepares_without_numba():
+    # what trajik demo's writer runs ahead (matplotlib, the demos' figure grids) needs nothing
+    # compiled: it is forked before this process loads Numba
+    import os
+    import subprocess
+    import sys
+
+    probe = ("import sys, trajik.cli as c; "
+             "steps = c._prepare_demo_figures(c.build_parser().parse_args(['demo'])); "
+             "n = sum(1 for _ in steps); from trajik.results import plots; "
+             "print(n, sum(map(len, plots._BUILT.values())), "
+             "[m for m in sys.modules if m.split('.')[0] in ('numba', 'llvmlite')])")
+    env = {**os.environ, "PYTHONPATH": str(SRC.parent)}
+    out = subprocess.run([sys.executable, "-c", probe], env=env, check=True,
+                         capture_output=True, text=True, timeout=300).stdout
+    assert out.split() == ["3", "3", "[]"]  # (the PUMA's two figures, the IRb-6's one)

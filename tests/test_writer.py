@@ -126,3 +126,27 @@ def test_without_fork_a_task_runs_at_once_here(tmp_path, monkeypatch, why):
         assert (tmp_path / "here.txt").read_text().split()[0] == str(os.getpid())
         with pytest.raises(TrajikError, match="figures"):
             writer.submit(_bad)
+
+
+def _endless_steps(path):
+    # a prepare that is never done: a step ahead at a time, counted in ``path``
+    def steps():
+        k = 0
+        while True:
+            k += 1
+            Path(path).write_text(str(k))
+            yield
+
+    return steps()
+
+
+@forks
+def test_steps_ahead_never_hold_a_task_up(tmp_path):
+    # the writer takes its prepare's steps only while no task waits: with steps that never
+    # end, tasks still run, and the writer still closes
+    count = tmp_path / "steps.txt"
+    with Writer(prepare=functools.partial(_endless_steps, count)) as writer:
+        for k in range(3):
+            writer.submit(functools.partial(_write_pid, tmp_path / f"{k}.txt"))()
+    assert int(count.read_text()) >= 1
+    assert all((tmp_path / f"{k}.txt").is_file() for k in range(3))

@@ -36,7 +36,7 @@ import struct
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from types import TracebackType
 from typing import Any
 
@@ -63,7 +63,10 @@ class Writer:
     Parameters
     ----------
     prepare : callable, optional
-        What the writer runs once, before any task (errors ignored: only a head start).
+        What the writer runs once, before any task (errors ignored: only a head start). If it
+        returns an iterator (a generator function), the writer then takes a step of it
+        whenever no task is waiting to start: work ahead that never holds a task up (each
+        task forked takes what is done by then).
     timeout : float
         Seconds a task may run before it is killed and its wait raises.
 
@@ -209,9 +212,11 @@ def _serve(sock: socket.socket, prepare: Callable[[], object] | None, timeout: f
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     sys.stdout = os.fdopen(os.dup(1), "w")
     sys.stderr = os.fdopen(os.dup(2), "w")
+    ahead: Iterator[object] | None = None
     if prepare is not None:
         with contextlib.suppress(Exception):
-            prepare()
+            made = prepare()
+            ahead = made if isinstance(made, Iterator) else None
     # what the writer holds now lives as long as it does: out of the collector's sight, so that
     # a task's collections walk only what the task made (and leave the shared pages unwritten)
     gc.freeze()
@@ -221,12 +226,20 @@ def _serve(sock: socket.socket, prepare: Callable[[], object] | None, timeout: f
         now = time.monotonic()
         wait = max(0.0, min(t.deadline for t in tasks.values()) - now) if tasks else None
         fds = list(tasks) + ([sock.fileno()] if listening else [])
-        ready, _, _ = select.select(fds, [], [], wait)
+        ready, _, _ = select.select(fds, [], [], 0.0 if ahead is not None else wait)
+        if not ready and ahead is not None:  # (nothing to do but the next step ahead)
+            try:
+                next(ahead)
+            except Exception:  # (StopIteration, or a failed head start: the tasks see to it)
+                ahead = None
+            gc.freeze()
+            continue
         for fd in ready:
             if fd == sock.fileno():
                 message = _receive(sock)
                 if message is None:
                     listening = False
+                    ahead = None
                 else:
                     job, payload = message
                     task = _start(job, payload, sock, tasks, timeout)

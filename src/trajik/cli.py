@@ -123,9 +123,13 @@ def _demo_parts(name: str, method: str) -> tuple[Callable[..., Any], Callable[..
             lambda traj, out, force: demos.irb6_files(traj, out, force, method))
 
 
+def _demo_names(args: argparse.Namespace) -> list[str]:
+    return ["puma", "irb6"] if args.name == "all" else [args.name]
+
+
 def _cmd_demo(args: argparse.Namespace) -> int:
     # args.writer: the Writer main forked for this command (see main)
-    names = ["puma", "irb6"] if args.name == "all" else [args.name]
+    names = _demo_names(args)
     parts = {n: _demo_parts(n, args.method) for n in names}
     if args.out is None:
         root = _fresh_dir(Path("trajik-demo"))
@@ -202,13 +206,13 @@ def _warming(names: list[str], quiet: bool) -> Iterator[Callable[[str], object]]
         yield lambda name: warming.wait([c for c in cases if c.split("-")[0] == name])
 
 
-def _prepare_figures() -> None:
-    from trajik.results.plots import prepare
+def _prepare_demo_figures(args: argparse.Namespace) -> Iterator[None]:
+    # the writer's head start, a step at a time between its tasks: matplotlib, then the grids
+    # of the demos' figures (a failure is the writer's to drop: the figures report their own)
+    from trajik.demos.solved import FIGURE_GRIDS
+    from trajik.results.plots import preparing
 
-    try:
-        prepare()
-    except Exception:  # (only a head start: the demo's own figures report any real failure)
-        return
+    return preparing(grid for name in _demo_names(args) for grid in FIGURE_GRIDS[name])
 
 
 def _cmd_warmup(args: argparse.Namespace) -> int:
@@ -588,7 +592,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--force", action="store_true", help="replace files in an existing --out")
     p.add_argument("--method", default="normal-form", choices=_IRB6_METHODS,
                    help="solver of the irb6 demo (default: normal-form)")
-    p.set_defaults(func=_cmd_demo, writes_figures=True)
+    p.set_defaults(func=_cmd_demo, prepare_writer=_prepare_demo_figures)
 
     p = sub.add_parser(
         "warmup", parents=[common], help="compile the kernels ahead",
@@ -686,10 +690,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     try:
         with contextlib.ExitStack() as stack:
-            if getattr(args, "writes_figures", False):
+            prepare = getattr(args, "prepare_writer", None)
+            if prepare is not None:  # (a command that writes its files in forked processes)
                 # forked before anything loads Numba (the progress line below does, on a
                 # terminal): the writer's matplotlib import runs beside this process's own
-                args.writer = stack.enter_context(Writer(prepare=_prepare_figures))
+                args.writer = stack.enter_context(Writer(functools.partial(prepare, args)))
             stack.enter_context(CompileProgress(sys.stderr,
                                                 enabled=not getattr(args, "quiet", False)))
             return int(args.func(args))

@@ -11,7 +11,16 @@ from tests.conftest import source_env
 from trajik import presets
 from trajik.exceptions import InvalidInput
 from trajik.references import Line, PathReference, Sinusoidal
-from trajik.results.plots import plot_errors, plot_joints, plot_limits, plot_sigma
+from trajik.results import plots
+from trajik.results.plots import (
+    ERRORS_GRID,
+    joints_grid,
+    plot_errors,
+    plot_joints,
+    plot_limits,
+    plot_sigma,
+    prepare,
+)
 from trajik.schemes import Scheme
 from trajik.tracking import track
 
@@ -60,8 +69,8 @@ arm = presets.puma560_arm()
 run = track(arm, ConstantVector(arm.fk(np.zeros(3))[:3, 3], t_end=0.01), q0=np.zeros(3),
             dt=0.005)
 plot_errors(run, {str(tmp_path / "e.png")!r})
-from trajik.results.plots import prepare
-prepare()  # (the first figure's set-up, as trajik demo runs it while kernels compile)
+from trajik.results.plots import prepare, joints_grid
+prepare([joints_grid(2)])  # (as trajik demo's writer runs it, while this process loads)
 import matplotlib
 print("matplotlib.pyplot" in sys.modules, matplotlib.rcParams._get_backend_or_none())
 """
@@ -81,3 +90,23 @@ def test_bad_limit_bands_are_named(tmp_path, traj):
         with pytest.raises(InvalidInput, match=rf"^{field}: "):
             plot_limits(run, lower, arm.limits.upper, tmp_path / "limits.png")
     assert not (tmp_path / "limits.png").exists()
+
+
+def test_a_figure_on_a_grid_built_ahead_is_the_same_picture(tmp_path, traj):
+    # prepare() builds a figure's axes and first ticks before its data comes: the figure
+    # drawn on them must be the one drawn from nothing, pixel for pixel (these panels draw
+    # 5 to 11 ticks an axis: fewer than were built ahead, and more)
+    _, run = traj
+    for name, grid, draw in (("joints", joints_grid(3), lambda p: plot_joints(run, p)),
+                             ("errors", ERRORS_GRID, lambda p: plot_errors(run, p)),
+                             ("two", joints_grid(2), lambda p: plot_joints(run, p, [2, 0]))):
+        fresh = draw(tmp_path / f"{name}-fresh.png")
+        prepare([grid, grid])
+        assert len(plots._BUILT[grid]) == 2, name
+        ahead = [draw(tmp_path / f"{name}-ahead-{k}.png") for k in range(2)]
+        assert plots._BUILT[grid] == [], name  # both taken
+        with Image.open(fresh) as im:
+            expected = np.asarray(im)
+        for path in ahead:
+            with Image.open(path) as im:
+                assert np.array_equal(np.asarray(im), expected), path.name

@@ -9,10 +9,20 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, NamedTuple
 
+from trajik.results.plots import ERRORS_GRID, Grid, joints_grid
 from trajik.results.report import write_report
 from trajik.results.trajectory import JointTrajectory
 
-__all__ = ["Files", "Solved", "write_data", "write_summary_and_report"]
+__all__ = ["FIGURE_GRIDS", "Files", "Solved", "write_data", "write_summary_and_report"]
+
+#: The layouts of each demo's figures (:func:`~trajik.demos.puma.puma_files`,
+#: :func:`~trajik.demos.irb6.irb6_files`), which ``trajik demo``'s writer builds ahead
+#: (:func:`trajik.results.plots.prepare`). Here, not beside the figures: the writer imports
+#: no solver.
+FIGURE_GRIDS: dict[str, tuple[Grid, ...]] = {
+    "puma": (ERRORS_GRID, joints_grid(3)),  # the PUMA's 3 joints
+    "irb6": (joints_grid(4),),  # the track and the first three arm joints
+}
 
 
 class Solved(NamedTuple):

@@ -11,7 +11,8 @@ Angles are drawn in degrees (a display edge); lengths in metres.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Iterator, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -22,8 +23,9 @@ from trajik import validation
 from trajik._files import atomic_open
 from trajik.results.trajectory import JointTrajectory
 
-__all__ = ["TITLE_Y", "margins", "new_figure", "plot_errors", "plot_joints", "plot_limits",
-           "plot_sigma", "prepare", "save_figure"]
+__all__ = ["ERRORS_GRID", "TITLE_Y", "Grid", "joints_grid", "margins", "new_figure",
+           "plot_errors", "plot_joints", "plot_limits", "plot_sigma", "prepare", "preparing",
+           "save_figure"]
 
 #: Height of every axes title (fraction of the axes, just above its top edge). A fixed height:
 #: matplotlib's automatic one measures the axes' tick labels once more per title to lift it over
@@ -50,13 +52,29 @@ def new_figure(width: float, height: float) -> Any:
     return fig
 
 
-def prepare() -> None:
+def prepare(grids: Iterable[Grid] = ()) -> None:
     """Import matplotlib and draw a titled line once, to memory: what a first figure pays.
 
     About 0.35 s here (the import, Agg's font loading and its text layout; on a machine where
     matplotlib never ran, its font list is built too), spent while there is nothing else to do:
-    a worker's start, or ``trajik demo`` waiting for its kernels to compile. The figure is drawn
-    to a buffer and dropped.
+    a worker's start, or ``trajik demo`` waiting for its kernels (or, warm, for its imports).
+    The figure is drawn to a buffer and dropped.
+
+    Each of ``grids`` is then built ahead (:meth:`Grid.build`, with its first ticks), for the
+    next figure of that layout to take: a third of such a figure's time (measured: the IRb-6
+    demo's 12-panel joints figure 0.30 s after a grid built ahead, 0.45 s from nothing; the
+    building 0.19 s). Worth it where the figure's data comes later; in a process forked
+    afterwards (``trajik demo``'s writer), each fork takes its own copy.
+    """
+    for _ in preparing(grids):
+        pass
+
+
+def preparing(grids: Iterable[Grid] = ()) -> Iterator[None]:
+    """:func:`prepare` a step at a time: the first figure, then one grid per step.
+
+    For a process with other work to watch for between the steps (``trajik demo``'s writer,
+    :class:`trajik._writer.Writer`).
     """
     import io
 
@@ -66,6 +84,69 @@ def prepare() -> None:
     ax.set_title("t", y=TITLE_Y)
     ax.set_xlabel("t [s]")
     fig.savefig(io.BytesIO(), format="png", dpi=20)
+    for grid in grids:
+        yield
+        built = grid.build()
+        for ax in built[0].axes:
+            # (drawing creates each tick the locator asks for, and most of a panel's time is
+            # there: these are taken as they are, more made if a figure's data needs more)
+            ax.xaxis.get_major_ticks(_TICKS_AHEAD)
+            ax.yaxis.get_major_ticks(_TICKS_AHEAD)
+        _BUILT.setdefault(grid, []).append(built)
+
+
+_TICKS_AHEAD = 6  # per axis (the demo's panels draw 5-9)
+_BUILT: dict[Grid, list[tuple[Any, Any]]] = {}  # the grids prepare() built, not taken yet
+
+
+@dataclass(frozen=True)
+class Grid:
+    """A figure's layout: ``rows`` x ``cols`` axes sharing x, each gridded.
+
+    Sizes and margins in inches, gaps as fractions of an axes (as :func:`margins` takes them).
+
+    Examples
+    --------
+    >>> fig, axes = joints_grid(2).take()
+    >>> axes.shape, [float(v) for v in fig.get_size_inches()]
+    ((3, 2), [6.2, 6.5])
+    """
+
+    width: float
+    height: float
+    rows: int
+    cols: int
+    left: float = 0.75
+    right: float = 0.2
+    bottom: float = 0.55
+    top: float = 0.6
+    wspace: float = 0.3
+    hspace: float = 0.45
+    which: str = "major"  # the ticks the grid lines follow
+
+    def build(self) -> tuple[Any, Any]:
+        """A new figure in this layout and its axes, ``(rows, cols)``."""
+        fig = new_figure(self.width, self.height)
+        axes = fig.subplots(self.rows, self.cols, squeeze=False, sharex=True)
+        for ax in axes.flat:
+            ax.grid(True, which=self.which, alpha=0.3)
+        margins(fig, left=self.left, right=self.right, bottom=self.bottom, top=self.top,
+                wspace=self.wspace, hspace=self.hspace)
+        return fig, axes
+
+    def take(self) -> tuple[Any, Any]:
+        """One built ahead by :func:`prepare` if one is left, else :meth:`build`."""
+        ready = _BUILT.get(self)
+        return ready.pop() if ready else self.build()
+
+
+def joints_grid(n: int) -> Grid:
+    """The layout of :func:`plot_joints` for ``n`` joints: a column each."""
+    return Grid(2.6 * n + 1, 6.5, 3, n, left=0.6, top=0.65, wspace=0.35, hspace=0.35)
+
+
+#: The layout of :func:`plot_errors`.
+ERRORS_GRID = Grid(7, 5.5, 2, 1, left=0.85, top=0.75, hspace=0.2, which="both")
 
 
 def margins(fig: Any, left: float = 0.75, right: float = 0.2, bottom: float = 0.55,
@@ -94,17 +175,15 @@ def save_figure(fig: Any, path: str | Path, overwrite: bool) -> Path:
 def plot_errors(traj: JointTrajectory, path: str | Path, overwrite: bool = False,
                 title: str | None = None) -> Path:
     """Task error norms ``||e||`` and ``||edot||`` against time, to ``path``."""
-    fig = new_figure(7, 5.5)
-    axes = fig.subplots(2, 1, sharex=True)
+    fig, grid = ERRORS_GRID.take()
+    axes = grid[:, 0]
     for ax, values, label in ((axes[0], traj.error_norm, "||e||"),
                               (axes[1], traj.error_rate_norm, "||edot||")):
         ax.plot(traj.t, values, lw=1.2)
         ax.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
         ax.set_ylabel(label)
-        ax.grid(True, which="both", alpha=0.3)
     axes[0].set_title(title or "Task errors: a) position, b) velocity", y=TITLE_Y)
     axes[1].set_xlabel("t [s]")
-    margins(fig, left=0.85, top=0.75, hspace=0.2)
     return save_figure(fig, path, overwrite)
 
 
@@ -112,8 +191,7 @@ def plot_joints(traj: JointTrajectory, path: str | Path, joints: Sequence[int] |
                 overwrite: bool = False, title: str | None = None) -> Path:
     """Positions, velocities and accelerations of ``joints`` (indices; all by default)."""
     idx = list(range(traj.dof)) if joints is None else list(joints)
-    fig = new_figure(2.6 * len(idx) + 1, 6.5)
-    axes = fig.subplots(3, len(idx), squeeze=False, sharex=True)
+    fig, axes = joints_grid(len(idx)).take()
     rows = ((traj.q, ""), (traj.qd, "'"), (traj.qdd, "''"))
     for c, j in enumerate(idx):
         name = traj.coordinates[j]
@@ -124,11 +202,9 @@ def plot_joints(traj: JointTrajectory, path: str | Path, joints: Sequence[int] |
             ax = axes[r][c]
             ax.plot(traj.t, arr[:, j] * scale, lw=1.2)
             ax.set_title(f"{name}{tick} [{units[r]}]", fontsize=9, y=TITLE_Y)
-            ax.grid(True, alpha=0.3)
             if r == 2:
                 ax.set_xlabel("t [s]")
     fig.suptitle(title or "Joint a) positions, b) velocities, c) accelerations")
-    margins(fig, left=0.6, top=0.65, wspace=0.35, hspace=0.35)
     return save_figure(fig, path, overwrite)
 
 
