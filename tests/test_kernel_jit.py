@@ -9,6 +9,7 @@ from numba.core import config, targetconfig
 from numba.core.compiler import Flags
 from numba.core.cpu import CPUTargetOptions
 
+from tests.conftest import source_env
 from trajik import presets
 from trajik._kernels import jit
 from trajik._kernels.chain import fk_one
@@ -227,8 +228,8 @@ def test_a_lean_load_runs_cached_code_and_a_later_compile_sees_everything(tmp_pa
     import sys
 
     (tmp_path / "user_kernels.py").write_text(_USER_KERNELS)
-    path = os.pathsep.join([str(tmp_path), os.environ.get("PYTHONPATH", "")])
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PYTHONPATH": path}
+    env = source_env(NUMBA_CACHE_DIR=str(tmp_path / "cache"))  # (this tree, installed or not)
+    env["PYTHONPATH"] = os.pathsep.join([str(tmp_path), env["PYTHONPATH"]])
     runs = [subprocess.run([sys.executable, "-c", _LOAD_THEN_COMPILE], env=env, check=True,
                            capture_output=True, text=True, timeout=600)
             for _ in range(2)]
