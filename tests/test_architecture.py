@@ -131,51 +131,41 @@ def test_the_lazy_attributes_name_modules_that_define_them():
             assert name in dir(module)
 
 
-def test_the_console_script_starts_without_the_batch_runner_tracker_or_scenario_runs():
-    # what every `trajik` command pays before it starts: the CLI, its parser, and the solver
+def _probe(code):
+    # what a fresh interpreter on this tree prints after running ``code``
     import os
     import subprocess
     import sys
 
-    probe = ("import sys, trajik.cli; trajik.cli.build_parser(); "
-             "print(sorted(m for m in sys.modules if m.startswith(('trajik.batch', "
-             "'trajik.online', 'trajik.scenarios.core', 'trajik.scenarios.outputs'))))")
     env = {**os.environ, "PYTHONPATH": str(SRC.parent)}
-    out = subprocess.run([sys.executable, "-c", probe], env=env, check=True,
-                         capture_output=True, text=True, timeout=300).stdout
+    return subprocess.run([sys.executable, "-c", code], env=env, check=True,
+                          capture_output=True, text=True, timeout=300).stdout
+
+
+def test_the_console_script_starts_without_the_batch_runner_tracker_or_scenario_runs():
+    # what every `trajik` command pays before it starts: the CLI, its parser, and the solver
+    out = _probe("import sys, trajik.cli; trajik.cli.build_parser(); "
+                 "print(sorted(m for m in sys.modules if m.startswith(('trajik.batch', "
+                 "'trajik.online', 'trajik.scenarios.core', 'trajik.scenarios.outputs'))))")
     assert out.strip() == "[]"
 
 
 def test_the_console_script_and_the_results_load_no_numba():
     # `trajik demo` forks its writer before anything compiled is loaded: the writer draws and
     # writes a demo's files with these modules alone, and imports matplotlib meanwhile
-    import os
-    import subprocess
-    import sys
-
-    probe = ("import sys, trajik, trajik.cli, trajik.results.plots, trajik.results.postures, "
-             "trajik.results.report, trajik.demos.solved; trajik.cli.build_parser(); "
-             "print(sorted(m for m in sys.modules if m.split('.')[0] in ('numba', 'llvmlite') "
-             "or m.startswith('trajik._kernels')))")
-    env = {**os.environ, "PYTHONPATH": str(SRC.parent)}
-    out = subprocess.run([sys.executable, "-c", probe], env=env, check=True,
-                         capture_output=True, text=True, timeout=300).stdout
+    out = _probe("import sys, trajik, trajik.cli, trajik.results.plots, trajik.results.postures, "
+                 "trajik.results.report, trajik.demos.solved; trajik.cli.build_parser(); "
+                 "print(sorted(m for m in sys.modules if m.split('.')[0] in ('numba', 'llvmlite') "
+                 "or m.startswith('trajik._kernels')))")
     assert out.strip() == "[]"
 
 
 def test_the_demos_writer_prepares_without_numba():
     # what trajik demo's writer runs ahead (matplotlib, the demos' figure grids) needs nothing
     # compiled: it is forked before this process loads Numba
-    import os
-    import subprocess
-    import sys
-
-    probe = ("import sys, trajik.cli as c; "
-             "steps = c._prepare_demo_figures(c.build_parser().parse_args(['demo'])); "
-             "n = sum(1 for _ in steps); from trajik.results import plots; "
-             "print(n, sum(map(len, plots._BUILT.values())), "
-             "[m for m in sys.modules if m.split('.')[0] in ('numba', 'llvmlite')])")
-    env = {**os.environ, "PYTHONPATH": str(SRC.parent)}
-    out = subprocess.run([sys.executable, "-c", probe], env=env, check=True,
-                         capture_output=True, text=True, timeout=300).stdout
+    out = _probe("import sys, trajik.cli as c; "
+                 "steps = c._prepare_demo_figures(c.build_parser().parse_args(['demo'])); "
+                 "n = sum(1 for _ in steps); from trajik.results import plots; "
+                 "print(n, sum(map(len, plots._BUILT.values())), "
+                 "[m for m in sys.modules if m.split('.')[0] in ('numba', 'llvmlite')])")
     assert out.split() == ["3", "3", "[]"]  # (the PUMA's two figures, the IRb-6's one)
