@@ -141,25 +141,39 @@ def compiled():  # every compiled (or loaded) signature of every kernel of traji
                 out |= {(info.name + "." + name, str(sig)) for sig in value.signatures}
     return out
 
-out = Path(sys.argv[1])
-for name in warmup.DEMO_CASES:
+out, demo, method, written_out = Path(sys.argv[1]), sys.argv[2], sys.argv[3], sys.argv[4] == "1"
+for name in (warmup.demo_cases(demo, method, written_out) if demo else warmup.DEMO_CASES):
     warmup.case_named(name).run()
 before = compiled()
-run_puma(out / "puma")
-run_irb6(out / "irb6")
+if written_out:  # (the run the IRb-6 demo writes out, and its files)
+    from trajik.demos import irb6_files, solve_example27
+
+    for part in irb6_files(solve_example27(method), out, method=method).parts:
+        part()
+else:
+    if demo in ("", "puma"):
+        run_puma(out / "puma")
+    if demo in ("", "irb6"):
+        run_irb6(out / "irb6", method)
 print(json.dumps(sorted({name for name, _ in compiled() - before})))
 """
 
 
-def test_the_demo_cases_cover_every_kernel_the_demo_runs(tmp_path):
-    # trajik demo warms DEMO_CASES on all cores, then runs: a kernel they miss would compile
-    # after the warm-up, on one core (tens of seconds for a kind of loop). In a fresh process:
-    # in this one, earlier tests may have loaded the demo's kernels already.
+@pytest.mark.parametrize(("demo", "method", "written_out"), [
+    ("", "normal-form", False), ("irb6", "normal-form", False), ("puma", "normal-form", False),
+    *(("irb6", m, True) for m in ("normal-form", "generic", "dls", "resolved-rate"))])
+def test_the_demo_cases_cover_every_kernel_the_demo_runs(tmp_path, demo, method, written_out):
+    # trajik demo warms the demos' cases on all cores, then runs: a kernel they miss would
+    # compile after the warm-up, on one core (tens of seconds for a kind of loop). Each demo
+    # alone, both, and the IRb-6 run written out, which starts once its own cases are compiled
+    # (warmup.demo_cases). In a fresh process: in this one, earlier tests may have loaded the
+    # demo's kernels already.
     import json
     import subprocess
     import sys
 
-    proc = subprocess.run([sys.executable, "-c", _DEMO_COVERAGE, str(tmp_path)], env=source_env(),
+    proc = subprocess.run([sys.executable, "-c", _DEMO_COVERAGE, str(tmp_path), demo, method,
+                           "1" if written_out else "0"], env=source_env(),
                           capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert json.loads(proc.stdout.strip().splitlines()[-1]) == []

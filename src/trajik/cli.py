@@ -159,14 +159,15 @@ def _demo(args: argparse.Namespace, names: list[str], parts: dict[str, Any],
     # moment the run written out is solved, while the others solve (the figures are most of a
     # warm demo); the writer has loaded matplotlib meanwhile, or does during a compile
     writer = args.writer
-    with _warming(names, quiet=getattr(args, "quiet", False)) as compiled:
+    with _warming(names, args.method, quiet=getattr(args, "quiet", False)) as compiled:
         for name in names:
-            compiled(name)
+            compiled(name, True)
             solve, files_of = parts[name]
 
             def start(traj: Any, name: str = name, files_of: Any = files_of) -> None:
                 files[name] = files_of(traj, outs[name], args.force)
                 waits[name] = [writer.submit(part) for part in files[name].parts]
+                compiled(name, False)  # (the comparison's other runs: while the files draw)
 
             solved[name] = solve(start)
         code = EXIT_OK
@@ -187,23 +188,25 @@ def _demo(args: argparse.Namespace, names: list[str], parts: dict[str, Any],
 
 
 @contextlib.contextmanager
-def _warming(names: list[str], quiet: bool) -> Iterator[Callable[[str], object]]:
+def _warming(names: list[str], method: str,
+             quiet: bool) -> Iterator[Callable[[str, bool], object]]:
     # A cold cache: compile the demo's kinds of loop on every core at once (each kind compiles
-    # on its own); yields the wait for one demo's kinds, so that each demo runs on the cached
-    # kernels as soon as its own are compiled, while the others still compile.
+    # on its own); yields the wait for one demo's kinds (those of the run it writes out, or all
+    # of them: warmup.demo_cases), so that each demo runs on the cached kernels as soon as its
+    # own are compiled, while the others still compile.
     from trajik import warmup
 
-    cases = [c for c in warmup.DEMO_CASES if c.split("-")[0] in names]
+    cases = [c for c in warmup.DEMO_CASES if any(c in warmup.demo_cases(n) for n in names)]
     jobs = warmup.default_jobs()
     if jobs < 2 or warmup.is_warm(cases):
-        yield lambda name: None  # (compiled here, with the progress line, if cold after all)
+        yield lambda name, written_out: None  # (compiled here, with the progress line, if cold)
         return
     if not quiet:  # (progress, on stderr: the tables keep stdout)
         print(f"trajik: first run: compiling the demo's kernels on {min(jobs, len(cases))} "
               f"processes (later runs skip this)\ntrajik: kernel cache: {warmup.cache_dir()}",
               file=sys.stderr, flush=True)
     with warmup.Warming(cases, jobs=jobs, progress=None if quiet else sys.stderr) as warming:
-        yield lambda name: warming.wait([c for c in cases if c.split("-")[0] == name])
+        yield lambda name, written_out: warming.wait(warmup.demo_cases(name, method, written_out))
 
 
 def _prepare_demo_figures(args: argparse.Namespace) -> Iterator[None]:

@@ -31,7 +31,7 @@ import numpy as np
 from trajik import _terminal
 
 __all__ = ["CASES", "DEMO_CASES", "CompileProgress", "Warming", "WarmupCase", "cache_dir",
-           "case_named", "default_jobs", "is_warm", "warm"]
+           "case_named", "default_jobs", "demo_cases", "is_warm", "warm"]
 
 
 @dataclass(frozen=True)
@@ -169,6 +169,30 @@ kernels in the cache, and the damped inverse, last, the IRb-6 law the passage co
 Measured (``trajik demo``, empty cache): the kernels ready at 29 s against 31 s with the PUMA
 loop beside the passage, 57.6 against 59.3 s of work.
 """
+
+_DEMO_NEEDS = {
+    "puma": ("puma-support", "puma"),
+    # (the PUMA demo's support holds the joint frames the IRb-6's postures figure draws)
+    "irb6": ("irb6-passage", "puma-support", "irb6-dls"),
+}
+
+
+def demo_cases(demo: str, method: str = "normal-form", written_out: bool = False) -> list[str]:
+    """The cases of :data:`DEMO_CASES` the demo ``demo`` needs, in that order.
+
+    With ``written_out``, only those of the run it writes out (the IRb-6 demo's ``method``):
+    ``trajik demo`` solves that run, and starts drawing its files, as soon as these are
+    compiled, while the comparison's other kinds still compile. The normal-form solution is no
+    loop, but the kernels of its task and its figures are the damped inverse's and the PUMA
+    support's; the singular passage (``generic``) plans with the damped inverse's kind too.
+
+    >>> demo_cases("irb6"), demo_cases("irb6", "normal-form", written_out=True)
+    (['irb6-passage', 'puma-support', 'irb6-dls'], ['puma-support', 'irb6-dls'])
+    """
+    needs = _DEMO_NEEDS[demo]
+    if written_out and demo == "irb6" and method != "generic":  # (the passage needs all three)
+        needs = ("puma-support", "irb6-dls")
+    return [c for c in DEMO_CASES if c in needs]
 
 
 def cache_dir() -> Path:
