@@ -154,10 +154,11 @@ def _demo(args: argparse.Namespace, names: list[str], parts: dict[str, Any],
     solved: dict[str, Any] = {}
     files: dict[str, Any] = {}
     waits: dict[str, list[Callable[[], None]]] = {}
-    # each demo solves as soon as its own kinds of loop are compiled (a cold cache: the others
-    # go on compiling), and its files are written side by side in forked processes from the
-    # moment the run written out is solved, while the others solve (the figures are most of a
-    # warm demo); the writer has loaded matplotlib meanwhile, or does during a compile
+    # a cold cache: each demo solves the run it writes out as soon as that run's kinds of loop
+    # are compiled, and its comparison's other runs once all of its kinds are (the other kinds
+    # go on compiling meanwhile: warmup.demo_cases); its files are written side by side in
+    # forked processes from the moment the run written out is solved, while the others solve
+    # (the figures are most of a warm demo); the writer has loaded matplotlib meanwhile
     writer = args.writer
     with _warming(names, args.method, quiet=getattr(args, "quiet", False)) as compiled:
         for name in names:

@@ -95,7 +95,7 @@ def preparing(grids: Iterable[Grid] = ()) -> Iterator[None]:
         _BUILT.setdefault(grid, []).append(built)
 
 
-_TICKS_AHEAD = 6  # per axis (the demo's panels draw 5-9)
+_TICKS_AHEAD = 6  # per axis (the demos' panels draw 5-9)
 _BUILT: dict[Grid, list[tuple[Any, Any]]] = {}  # the grids prepare() built, not taken yet
 
 
@@ -175,8 +175,8 @@ def save_figure(fig: Any, path: str | Path, overwrite: bool) -> Path:
 def plot_errors(traj: JointTrajectory, path: str | Path, overwrite: bool = False,
                 title: str | None = None) -> Path:
     """Task error norms ``||e||`` and ``||edot||`` against time, to ``path``."""
-    fig, grid = ERRORS_GRID.take()
-    axes = grid[:, 0]
+    fig, panels = ERRORS_GRID.take()
+    axes = panels[:, 0]
     for ax, values, label in ((axes[0], traj.error_norm, "||e||"),
                               (axes[1], traj.error_rate_norm, "||edot||")):
         ax.plot(traj.t, values, lw=1.2)
