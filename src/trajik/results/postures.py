@@ -18,7 +18,7 @@ from trajik.exceptions import InvalidInput
 from trajik.results.plots import TITLE_Y, new_figure, save_figure
 from trajik.results.trajectory import JointTrajectory
 
-if TYPE_CHECKING:  # (drawing needs no kernels: the chain is only computed with, by the caller)
+if TYPE_CHECKING:  # (annotations only: a chain brings its kernels, and drawing loads none)
     from trajik.models import Chain
 
 __all__ = ["PostureGeometry", "draw_postures", "plot_postures", "posture_geometry",
