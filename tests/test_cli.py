@@ -1,5 +1,6 @@
 """The ``trajik`` command line, in-process (``main([...])``) plus one console-entry smoke test."""
 
+import csv
 import json
 import subprocess
 import sys
@@ -560,14 +561,15 @@ def test_inputs_solve_each_recording_with_one_summary(tmp_path, capsys):
     assert sorted(p.name for p in out.iterdir()) == ["batch.csv", "batch.html", "demo0", "demo1",
                                                      "demo2"]
     assert not (out / "demo0" / "errors.png").exists()  # --figures none
-    rows = [line.split(",") for line in (out / "batch.csv").read_text().splitlines()[1:]]
-    assert [r[:2] for r in rows] == [["broken", "failed"], ["demo0", "ok"], ["demo1", "ok"],
-                                     ["demo2", "ok"]]
-    errors = [float(r[3]) for r in rows[1:]]
+    with (out / "batch.csv").open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [(r["name"], r["status"], r["exit_code"]) for r in rows] == [
+        ("broken", "failed", "2"), ("demo0", "ok", "0"), ("demo1", "ok", "0"), ("demo2", "ok", "0")]
+    errors = [float(r["max_task_error_m"]) for r in rows[1:]]
     assert errors == sorted(errors)  # a longer move at the same speed profile: larger errors
     for r in rows[1:]:
-        summary = json.loads((out / r[0] / "summary.json").read_text())
-        assert float(r[3]) == pytest.approx(summary["max_task_error"], rel=1e-5)
+        summary = json.loads((out / r["name"] / "summary.json").read_text())
+        assert float(r["max_task_error_m"]) == pytest.approx(summary["max_task_error"], rel=1e-5)
     html = (out / "batch.html").read_text()
     assert '<a href="demo1/report.html">demo1</a>' in html
 
@@ -639,6 +641,7 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_finished_runs(tmp_path):
     rows = [line.split(",") for line in (out / "batch.csv").read_text().splitlines()[1:]]
     status = {r[0]: r[1] for r in rows}
     assert "cancelled" in status.values()
+    assert {r[2] for r in rows if r[1] == "cancelled"} == {"130"}  # (exit_code: Ctrl-C's)
     kept = sorted(p.name for p in out.iterdir() if p.is_dir())
     assert kept == sorted(k for k, st in status.items() if st != "cancelled"), (status, kept)
     for name in kept:  # every directory there is complete

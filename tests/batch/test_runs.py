@@ -173,6 +173,7 @@ def test_batch_summary_csv_and_html(tmp_path):
     csv_file, html_file = write_batch_summary(tmp_path, records, title="three")
     rows = list(csv.DictReader(csv_file.open()))
     assert [r["status"] for r in rows] == ["ok", "events", "failed"]
+    assert [r["exit_code"] for r in rows] == ["0", "1", "2"]
     assert float(rows[0]["max_task_error_m"]) == 1.5e-3 and rows[0]["seconds"] == "0.250"
     assert rows[1]["limit_events"] == "2" and rows[1]["events"] == "2"
     assert rows[2]["error"] == 'c.csv: bad, "quoted"' and rows[2]["max_task_error_m"] == ""
@@ -200,6 +201,12 @@ def test_batch_summary_never_replaces_a_users_file(tmp_path):
     write_batch_summary(tmp_path, records, title="first")  # trajik's own: replaced again
     write_batch_summary(tmp_path, records, title="again")
     assert "again · trajik" in (tmp_path / "batch.html").read_text()
+    # a batch.csv as trajik wrote it before its exit_code column is trajik's too
+    (tmp_path / "batch.csv").write_text(
+        "name,status,samples,max_task_error_m,final_task_error_m,limit_events,events,seconds,"
+        "directory,error\na,ok,11,,,0,0,,a,\n")
+    write_batch_summary(tmp_path, records, title="upgraded")
+    assert (tmp_path / "batch.csv").read_text().startswith("name,status,exit_code,")
     for name in ("batch.csv", "batch.html"):
         (tmp_path / name).write_text("the user's own")
         with pytest.raises(InvalidInput, match=rf"^--out: holds {name}, which trajik did not "

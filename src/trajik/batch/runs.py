@@ -327,12 +327,12 @@ def recordings(pattern: str) -> list[Path]:
     return files
 
 
-_COLUMNS = ("name", "status", "samples", "max_task_error_m", "final_task_error_m",
+_COLUMNS = ("name", "status", "exit_code", "samples", "max_task_error_m", "final_task_error_m",
             "limit_events", "events", "seconds", "directory", "error")
 
 
 def _row(r: RunRecord) -> list[Any]:
-    return [r.name, r.status, r.samples, _cell(r.max_error), _cell(r.final_error),
+    return [r.name, r.status, r.code, r.samples, _cell(r.max_error), _cell(r.final_error),
             r.limit_events, len(r.events), _cell(r.seconds, "{:.3f}"), r.out, r.error]
 
 
@@ -340,9 +340,13 @@ def _cell(v: float, fmt: str = "{:.6g}") -> str:
     return "" if not math.isfinite(v) else fmt.format(v)
 
 
-#: What begins each batch file trajik writes (its header row; its page's title): another
-#: file of that name is the user's, and never replaced.
-_BATCH_MARKS = {BATCH_FILES[0]: ",".join(_COLUMNS) + "\n", BATCH_FILES[1]: " · trajik</title>"}
+#: What begins each batch file trajik writes (its header row, also as trajik wrote it before
+#: the exit_code column; its page's title): another file of that name is the user's, and never
+#: replaced.
+_BATCH_MARKS: dict[str, str | tuple[str, ...]] = {
+    BATCH_FILES[0]: tuple(",".join(c for c in _COLUMNS if c not in dropped) + "\n"
+                          for dropped in ((), ("exit_code",))),
+    BATCH_FILES[1]: " · trajik</title>"}
 
 
 def check_batch_directory(directory: Path, field: str = "--out",
@@ -370,9 +374,9 @@ def check_batch_directory(directory: Path, field: str = "--out",
                 head = fh.read(4096).decode("utf-8", errors="replace")
         except OSError:
             head = ""
+        mark = _BATCH_MARKS[name]
         ours = (not p.is_symlink() and p.is_file() and
-                (head.startswith(_BATCH_MARKS[name]) if name.endswith(".csv")
-                 else _BATCH_MARKS[name] in head))
+                (head.startswith(mark) if isinstance(mark, tuple) else mark in head))
         if not ours:
             raise InvalidInput(field, f"holds {name}, which trajik did not write (the batch "
                                "summary goes there); nothing was run", got=str(p),
@@ -380,7 +384,7 @@ def check_batch_directory(directory: Path, field: str = "--out",
 
 
 def write_batch_summary(directory: Path, records: list[RunRecord], title: str) -> list[Path]:
-    """``batch.csv`` and ``batch.html``: one row per run (status, errors, limit events, time).
+    """``batch.csv`` and ``batch.html``: one row per run (status, exit code, errors, time).
 
     Written whole to a temporary name and renamed, so a reader never sees half a table.
 
