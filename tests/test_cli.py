@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tests.conftest import source_env
+from tests.conftest import SMALL_SCENARIO, source_env
 from trajik import __version__, demos
 from trajik.cli import main
 
@@ -17,25 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples" / "scenarios"
 PUMA_LINE = EXAMPLES / "puma_line.toml"
 
-SMALL = """
-[robot]
-preset = "puma560_arm"
-[reference]
-type = "line"
-start = [0.4521, -0.15005, 0.4318]
-direction = [0, 1, -1]
-length = 0.2
-duration = 0.2
-[scheme]
-law = "resolved-acceleration"
-Kp = 100
-Kd = 20
-[run]
-dt = 0.005
-q0 = [0, 0, 0]
-[output]
-figures = ["errors"]
-"""
+SMALL = SMALL_SCENARIO
 
 
 def write(tmp_path, name, text):

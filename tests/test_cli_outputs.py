@@ -5,25 +5,11 @@ import json
 import numpy as np
 import pytest
 
+from tests.conftest import SMALL_SCENARIO
 from trajik import _files
 from trajik.cli import EXIT_INTERRUPTED, main
 
-SMALL = """
-[robot]
-preset = "puma560_arm"
-[reference]
-type = "line"
-start = [0.4521, -0.15005, 0.4318]
-direction = [0, 1, -1]
-length = 0.2
-duration = 0.2
-[run]
-dt = 0.005
-q0 = [0, 0, 0]
-[output]
-figures = ["errors"]
-formats = ["csv", "npz", "json"]
-"""
+SMALL = SMALL_SCENARIO + 'formats = ["csv", "npz", "json"]\n'  # (in [output])
 
 
 def _scenario(tmp_path, text=SMALL, name="s.toml"):

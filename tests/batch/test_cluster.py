@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import trajik
+from tests.conftest import SMALL_SCENARIO
 from trajik.cli import main
 from trajik.exceptions import InvalidInput
 
@@ -14,21 +15,7 @@ pytest.importorskip("distributed", reason='needs dask.distributed: pip install "
 
 pytestmark = [pytest.mark.dask, pytest.mark.slow]
 
-SMALL = """
-[robot]
-preset = "puma560_arm"
-[reference]
-type = "line"
-start = [0.4521, -0.15005, 0.4318]
-direction = [0, 1, -1]
-length = LENGTH
-duration = 0.2
-[run]
-dt = 0.005
-q0 = [0, 0, 0]
-[output]
-figures = ["errors"]
-"""
+SMALL = SMALL_SCENARIO
 # written by the run itself (timings of that run), not by the trajectory
 TIMED = ("timings",)
 
@@ -48,9 +35,9 @@ def test_dask_local_writes_what_a_local_run_writes(tmp_path, capsys):
     paths = []
     for k, length in enumerate(("0.2", "0.1", "0.15")):
         paths.append(tmp_path / f"s{k}.toml")
-        paths[-1].write_text(SMALL.replace("LENGTH", length))
+        paths[-1].write_text(SMALL.replace("length = 0.2", f"length = {length}"))
     bad = tmp_path / "bad.toml"
-    bad.write_text(SMALL.replace("LENGTH", "-1"))
+    bad.write_text(SMALL.replace("length = 0.2", "length = -1"))
     args = ["run", *map(str, paths), str(bad)]
     assert main([*args, "--out", str(tmp_path / "local"), "--jobs", "1"]) == 2
     assert main([*args, "--out", str(tmp_path / "dask"), "--dask", "local", "--jobs", "2"]) == 2
