@@ -14,7 +14,9 @@ Every measurement is a fresh process, timed from its start to its exit (imports 
   times (the first run after a cold one reads high on this machine: a median of several).
 
 The cold runs are interleaved with the hand-written loop (hand, puma, hand, all, ...) so that
-each ratio compares neighbours in time: this machine's speed drifts. ``--compare TREE`` measures
+each ratio compares neighbours in time: this machine's speed drifts. The table gives both each
+cold demo's median over the round's median loop and the ratios pair by pair (each demo over the
+loop run just before it), the fairer reading when the machine drifts. ``--compare TREE`` measures
 another checkout's ``src`` the same way (e.g. the commit before a change), and ``--kernels``
 adds the compile time of each kernel for the first ``track`` of the PUMA demo (exclusive of the
 kernels it calls, from Numba's compile events).
@@ -69,9 +71,14 @@ def _timed(cmd: list[str], src: Path, cache: Path, cwd: Path) -> float:
     return seconds
 
 
-def measure(trees: dict[str, Path], repeats: int) -> dict[str, list[float]]:
-    """Seconds per measurement name, ``repeats`` each, interleaved with the hand-written loop."""
+def measure(trees: dict[str, Path], repeats: int
+            ) -> tuple[dict[str, list[float]], dict[str, list[float]]]:
+    """Seconds per measurement name, ``repeats`` each, interleaved with the hand-written loop.
+
+    And, per cold demo, its ratios to the hand-written loop run just before it (the pairs).
+    """
     out: dict[str, list[float]] = {}
+    pairs: dict[str, list[float]] = {}
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         k = 0
@@ -83,7 +90,11 @@ def measure(trees: dict[str, Path], repeats: int) -> dict[str, list[float]]:
 
         def add(name: str, value: float) -> None:
             out.setdefault(name, []).append(value)
-            print(f"{name}: {value:.1f} s", file=sys.stderr, flush=True)
+            note = ""
+            if name.endswith(", cold") and not name.startswith("hand"):
+                pairs.setdefault(name, []).append(value / out["hand-written loop, cold"][-1])
+                note = f" ({pairs[name][-1]:.2f}x the loop just before)"
+            print(f"{name}: {value:.1f} s{note}", file=sys.stderr, flush=True)
 
         for _ in range(repeats):
             for label, tree in trees.items():
@@ -103,7 +114,7 @@ def measure(trees: dict[str, Path], repeats: int) -> dict[str, list[float]]:
                 for _ in range(WARM_RUNS):
                     add(f"{label}: trajik demo, warm", _timed([*demo, "--out", str(fresh())],
                                                               src, cache, work))
-    return out
+    return out, pairs
 
 
 def kernels(tree: Path) -> dict[str, tuple[float, int]]:
@@ -118,13 +129,18 @@ def kernels(tree: Path) -> dict[str, tuple[float, int]]:
     return {n: (float(v[0]), int(v[1])) for n, v in data.items()}
 
 
-def markdown(results: dict[str, list[float]], per_kernel: dict[str, dict[str, tuple[float, int]]]
-             ) -> str:
+def markdown(results: dict[str, list[float]], pairs: dict[str, list[float]],
+             per_kernel: dict[str, dict[str, tuple[float, int]]]) -> str:
+    # the pairs' column is the fairer reading: this machine's speed drifts within a round
     hand = statistics.median(results["hand-written loop, cold"])
-    lines = ["| measurement | seconds (median) | ÷ hand-written loop, cold |", "|---|---|---|"]
+    lines = ["| measurement | seconds (median) | ÷ hand-written loop, cold (round's median) "
+             "| ÷ the loop just before (median; each pair) |", "|---|---|---|---|"]
     for name, values in results.items():
         med = statistics.median(values)
-        lines.append(f"| {name} | {med:.1f} | {med / hand:.2f} |")
+        ratios = pairs.get(name)
+        each = (f"{statistics.median(ratios):.2f}; " + ", ".join(f"{r:.2f}" for r in ratios)
+                if ratios else "")
+        lines.append(f"| {name} | {med:.1f} | {med / hand:.2f} | {each} |")
     for label, table in per_kernel.items():
         total = sum(v[0] for v in table.values())
         lines += ["", f"Compile time per kernel, first `track` of the PUMA demo ({label}; "
@@ -147,9 +163,9 @@ def main(argv: list[str] | None = None) -> int:
     trees = {"this tree": ROOT}
     if args.compare is not None:
         trees[f"{args.compare.name}"] = args.compare.resolve()
-    results = measure(trees, args.repeats)
+    results, pairs = measure(trees, args.repeats)
     per_kernel = {label: kernels(tree) for label, tree in trees.items()} if args.kernels else {}
-    text = markdown(results, per_kernel)
+    text = markdown(results, pairs, per_kernel)
     if args.markdown:
         args.markdown.write_text(text)
     print(text)
