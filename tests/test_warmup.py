@@ -10,6 +10,7 @@ from numba import njit
 from tests.conftest import source_env
 from trajik import warmup
 from trajik.cli import main
+from trajik.demos.irb6 import IRB6_METHODS
 from trajik.exceptions import InvalidInput
 
 
@@ -161,7 +162,7 @@ print(json.dumps(sorted({name for name, _ in compiled() - before})))
 
 @pytest.mark.parametrize(("demo", "method", "written_out"), [
     ("", "normal-form", False), ("irb6", "normal-form", False), ("puma", "normal-form", False),
-    *(("irb6", m, True) for m in ("normal-form", "generic", "dls", "resolved-rate"))])
+    *(("irb6", m, True) for m in IRB6_METHODS)])
 def test_the_demo_cases_cover_every_kernel_the_demo_runs(tmp_path, demo, method, written_out):
     # trajik demo warms the demos' cases on all cores, then runs: a kernel they miss would
     # compile after the warm-up, on one core (tens of seconds for a kind of loop). Each demo

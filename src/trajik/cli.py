@@ -130,7 +130,6 @@ def _demo_names(args: argparse.Namespace) -> list[str]:
 def _cmd_demo(args: argparse.Namespace) -> int:
     # args.writer: the Writer main forked for this command (see main)
     names = _demo_names(args)
-    parts = {n: _demo_parts(n, args.method) for n in names}
     if args.out is None:
         root = _fresh_dir(Path("trajik-demo"))
     else:
@@ -141,6 +140,7 @@ def _cmd_demo(args: argparse.Namespace) -> int:
     # those made here are removed again if the demo stops before writing into them
     made = [d for out in outs.values() for d in _files.make_directory(out, "--out")]
     try:
+        parts = {n: _demo_parts(n, args.method) for n in names}  # (the solver loads here)
         return _demo(args, names, parts, outs)
     except BaseException:
         for d in reversed(made):

@@ -190,8 +190,11 @@ def demo_cases(demo: str, method: str = "normal-form", written_out: bool = False
     (['irb6-passage', 'puma-support', 'irb6-dls'], ['puma-support', 'irb6-dls'])
     """
     needs = _DEMO_NEEDS[demo]
-    if written_out and demo == "irb6" and method != "generic":  # (the passage needs all three)
-        needs = ("puma-support", "irb6-dls")
+    if written_out and demo == "irb6":
+        from trajik.demos.irb6 import IRB6_METHODS
+
+        if not IRB6_METHODS[method][1]:  # (a run with the passage needs all three)
+            needs = ("puma-support", "irb6-dls")
     return [c for c in DEMO_CASES if c in needs]
 
 
