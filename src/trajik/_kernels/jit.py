@@ -45,6 +45,8 @@ import llvmlite.binding as ll
 from numba import njit
 from numba.core import caching, codegen, targetconfig
 
+from trajik._kernels.internal import INTERNAL_PREFIX, InternalLibrary
+
 __all__ = ["elf_defined_symbols", "flags_equal", "flags_hash", "install_fast_flag_equality",
            "install_lean_cache_load", "install_lean_library_load", "kernel"]
 
@@ -208,10 +210,14 @@ def lean_unserialize(cls: Any, target_codegen: Any, state: Any) -> Any:
 
     The machine code is loaded as before; the symbols it defines come from its own symbol
     table (:func:`elf_defined_symbols`), and the module (bitcode) is kept to be parsed when a
-    compile links the library into a caller (:func:`module_for_linking`). Anything but ELF
-    machine code with a symbol table loads as before.
+    compile links the library into a caller (:func:`module_for_linking`). An internal kernel's
+    entry, bitcode alone, loads as its :class:`~trajik._kernels.internal.InternalLibrary`
+    (without the JIT engine). Anything else but ELF machine code with a symbol table loads as
+    before.
     """
     name, kind, data = state
+    if kind == "bitcode" and name.startswith(INTERNAL_PREFIX):
+        return InternalLibrary.load(target_codegen, name, data)
     try:
         names = elf_defined_symbols(data[0]) if kind == "object" else None
     except (struct.error, IndexError, ValueError):  # (a cut or odd object: Numba's own load)
