@@ -9,7 +9,8 @@ import pytest
 from numba import njit
 
 from trajik._kernels import chain, linalg, tasks
-from trajik._kernels.internal import INTERNAL_PREFIX, InternalDispatcher, InternalLibrary, internal
+from trajik._kernels.internal import InternalDispatcher, internal
+from trajik._kernels.libraries import INTERNAL_PREFIX, InternalLibrary
 
 jit_only = pytest.mark.skipif(not hasattr(linalg.gram_into, "py_func"),
                               reason="NUMBA_DISABLE_JIT=1: kernels are plain functions")
@@ -97,7 +98,7 @@ _SECOND_RUN = """
 import sys
 sys.path.insert(0, sys.argv[1])
 import cached
-from trajik._kernels.internal import InternalLibrary
+from trajik._kernels.libraries import InternalLibrary
 assert cached.second(2.0) == 7.0
 library = next(iter(cached.scaled.overloads.values())).library
 assert isinstance(library, InternalLibrary), type(library)

@@ -45,17 +45,21 @@ import llvmlite.binding as ll
 from numba import njit
 from numba.core import caching, codegen, targetconfig
 
-from trajik._kernels.internal import INTERNAL_PREFIX, InternalLibrary
+from trajik._kernels.libraries import INTERNAL_PREFIX, InternalLibrary, KernelCompiler
 
 __all__ = ["elf_defined_symbols", "flags_equal", "flags_hash", "install_fast_flag_equality",
            "install_lean_cache_load", "install_lean_library_load", "kernel"]
 
 #: Target options every kernel compiles with (see the module).
-KERNEL_OPTIONS: dict[str, Any] = {"cache": True, "no_cfunc_wrapper": True}
+KERNEL_OPTIONS: dict[str, Any] = {"cache": True, "no_cfunc_wrapper": True,
+                                  "pipeline_class": KernelCompiler}
 
 
 def kernel(**options: Any) -> Callable[[Callable[..., Any]], Any]:
     """``njit`` for a kernel: cached, without a C wrapper (see the module).
+
+    Compiled into a :class:`~trajik._kernels.libraries.KernelLibrary` (without LLVM's loop
+    vectoriser).
 
     Parameters
     ----------
@@ -211,7 +215,7 @@ def lean_unserialize(cls: Any, target_codegen: Any, state: Any) -> Any:
     The machine code is loaded as before; the symbols it defines come from its own symbol
     table (:func:`elf_defined_symbols`), and the module (bitcode) is kept to be parsed when a
     compile links the library into a caller (:func:`module_for_linking`). An internal kernel's
-    entry, bitcode alone, loads as its :class:`~trajik._kernels.internal.InternalLibrary`
+    entry, bitcode alone, loads as its :class:`~trajik._kernels.libraries.InternalLibrary`
     (without the JIT engine). Anything else but ELF machine code with a symbol table loads as
     before.
     """
