@@ -111,7 +111,6 @@ class InternalLibrary(KernelLibrary):
 
     EMITS_NO_CODE = _numba_as_measured()
 
-
     @property
     def codegen(self) -> Any:
         return _EnvironmentsUnset(self._codegen) if self.EMITS_NO_CODE else self._codegen
