@@ -633,3 +633,11 @@ def test_ctrl_c_stops_cleanly_and_keeps_the_finished_runs(tmp_path):
     # and a resumed run finishes the rest
     assert main(["run", *map(str, paths), "--out", str(out), "--resume", "--jobs", "1"]) in (0, 1)
     assert sorted(p.name for p in out.iterdir() if p.is_dir()) == sorted(f"s{k}" for k in range(n))
+
+
+def test_the_demo_offers_every_irb6_method_the_demo_has_and_no_other():
+    # (the parser keeps its own list of names, so that --help loads no solver)
+    from trajik import cli
+    from trajik.demos.irb6 import IRB6_METHODS
+
+    assert cli._IRB6_METHODS == tuple(IRB6_METHODS)

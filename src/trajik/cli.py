@@ -29,6 +29,7 @@ from trajik.exceptions import InvalidInput, TrajikError
 from trajik.scenarios.keys import FORMATS
 
 DEFAULT_RUNS_DIR = "trajik-runs"
+# trajik.demos.irb6.IRB6_METHODS' names, written out so that parsing loads no solver (tested)
 _IRB6_METHODS = ("normal-form", "generic", "dls", "resolved-rate")
 
 
